@@ -1,0 +1,50 @@
+#!/usr/bin/env bash
+# Idempotent bootstrap: creates .venv (Python 3.11 or 3.12), installs the pinned
+# dependencies of requirements.txt and the four packages of src/ in development mode.
+# A second run with nothing changed returns in about a second.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+REPO_ROOT="$(pwd)"
+VENV="$REPO_ROOT/.venv"
+STAMP="$VENV/.setup-stamp"
+
+fingerprint() {
+    cat requirements.txt src/*/setup.py src/*/setup.cfg src/*/package.xml | sha256sum | cut -d' ' -f1
+}
+
+if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$(fingerprint)" ] && [ -x "$VENV/bin/python" ]; then
+    exit 0
+fi
+
+pick_python() {
+    # pybullet 3.2.7 ships a binary wheel for 3.11; 3.12 compiles it (~4 min).
+    for candidate in "${PYTHON:-}" python3.11 python3.12 python3; do
+        [ -n "$candidate" ] || continue
+        command -v "$candidate" >/dev/null 2>&1 || continue
+        version="$("$candidate" -c 'import sys; print("%d.%d" % sys.version_info[:2])' 2>/dev/null)" || continue
+        case "$version" in
+            3.11|3.12) echo "$candidate"; return 0 ;;
+        esac
+    done
+    return 1
+}
+
+if [ ! -x "$VENV/bin/python" ]; then
+    if ! PY="$(pick_python)"; then
+        echo "setup.sh: need Python 3.11 or 3.12 (ROS 2 Jazzy wheels); found none." >&2
+        echo "          Install one (e.g. apt-get install python3.11-venv) or set PYTHON=/path/to/python3.11" >&2
+        exit 1
+    fi
+    echo "setup.sh: creating .venv with $PY ($("$PY" --version 2>&1))"
+    "$PY" -m venv "$VENV"
+fi
+
+echo "setup.sh: installing pinned dependencies (requirements.txt)"
+"$VENV/bin/python" -m pip install --quiet --upgrade pip setuptools wheel
+"$VENV/bin/python" -m pip install --quiet -r requirements.txt
+echo "setup.sh: installing src/* packages in development mode"
+for pkg in src/*/; do
+    "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e "$pkg"
+done
+fingerprint > "$STAMP"
+echo "setup.sh: done ($("$VENV/bin/python" --version 2>&1), venv at $VENV)"
