@@ -1,0 +1,186 @@
+"""Unit tests of the plant's pure bookkeeping: lockstep gate, watchdog, stats, stamps."""
+import math
+
+import pytest
+from hypothesis import given, strategies as st
+
+from sim_bridge import lockstep as ls
+from sim_bridge import ros_conversions as rc
+
+T_NS = 25_000_000
+
+
+def gate(policy='hold', timeout=0.5):
+    g = ls.LockstepGate(['r1', 'r2'], timeout, policy)
+    g.open(0, wall_now=100.0)
+    return g
+
+
+def test_ready_only_when_every_robot_answered_the_current_stamp():
+    g = gate()
+    assert not g.ready() and g.missing() == ['r1', 'r2']
+    assert g.offer('r2', 0, 'c2') == ls.ACCEPTED
+    assert not g.ready() and g.missing() == ['r1']
+    assert g.offer('r1', 0, 'c1') == ls.ACCEPTED
+    assert g.ready()
+    d = g.decide()
+    assert d.commands == {'r1': 'c1', 'r2': 'c2'} and d.late == [] and d.stamp_ns == 0
+
+
+def test_stale_future_and_unknown_commands_do_not_count():
+    g = gate()
+    g.decide()
+    g.open(T_NS, 101.0)
+    assert g.offer('r1', 0, 'old') == ls.STALE
+    assert g.offer('r1', 2 * T_NS, 'next') == ls.FUTURE
+    assert g.offer('r1', T_NS + 1, 'off-grid') == ls.FUTURE
+    assert g.offer('r9', T_NS, 'who') == ls.UNKNOWN
+    assert g.missing() == ['r1', 'r2'] and not g.ready()
+
+
+def test_repeat_for_same_stamp_replaces():
+    g = gate()
+    g.offer('r1', 0, 'a')
+    g.offer('r1', 0, 'b')
+    g.offer('r2', 0, 'c')
+    assert g.decide().commands['r1'] == 'b'
+
+
+def test_timeout_deadline_and_hold_policy_reuse_last_applied_command():
+    g = gate('hold', timeout=0.5)
+    g.offer('r1', 0, 'a1')
+    g.offer('r2', 0, 'a2')
+    g.decide()
+    g.open(T_NS, 200.0)
+    assert g.deadline() == pytest.approx(200.5)
+    assert not g.timed_out(200.49)
+    assert g.timed_out(200.5)
+    g.offer('r1', T_NS, 'b1')
+    d = g.decide()
+    assert d.commands == {'r1': 'b1', 'r2': 'a2'}
+    assert d.late == ['r2'] and d.newly_late == ['r2'] and d.resumed == []
+
+
+def test_stop_policy_brakes_the_late_robot():
+    g = gate('stop')
+    g.offer('r1', 0, 'a1')
+    d = g.decide()
+    assert d.commands == {'r1': 'a1', 'r2': None}
+    assert g.held('r2') is None
+
+
+def test_late_reported_once_per_episode_then_resumed():
+    g = gate()
+    d0 = g.decide()
+    assert d0.newly_late == ['r1', 'r2']
+    g.open(T_NS, 1.0)
+    g.offer('r1', T_NS, 'x')
+    d1 = g.decide()
+    assert d1.late == ['r2'] and d1.newly_late == [] and d1.resumed == ['r1']
+    g.open(2 * T_NS, 2.0)
+    g.offer('r1', 2 * T_NS, 'x')
+    g.offer('r2', 2 * T_NS, 'y')
+    d2 = g.decide()
+    assert d2.late == [] and d2.resumed == ['r2']
+
+
+def test_rejected_content_counts_as_answer_and_keeps_held_command():
+    g = gate()
+    g.offer('r1', 0, 'good1')
+    g.offer('r2', 0, 'good2')
+    g.decide()
+    g.open(T_NS, 1.0)
+    assert g.offer('r1', T_NS, None, reject=True) == ls.ACCEPTED
+    g.offer('r2', T_NS, 'new2')
+    assert g.ready()
+    assert g.decide().commands == {'r1': 'good1', 'r2': 'new2'}
+
+
+def test_rejected_repeat_does_not_overwrite_a_good_command_for_the_same_stamp():
+    g = gate()
+    g.offer('r1', 0, 'good')
+    g.offer('r1', 0, None, reject=True)
+    g.offer('r2', 0, 'x')
+    assert g.decide().commands['r1'] == 'good'
+
+
+def test_stamps_must_increase_and_policy_timeout_are_validated():
+    g = gate()
+    with pytest.raises(ValueError, match='increase'):
+        g.open(0, 1.0)
+    with pytest.raises(ValueError, match='missing_command_policy'):
+        g.policy = 'coast'
+    assert g.policy == 'hold'
+    for bad in (0.0, -1.0, math.nan, math.inf, 'x', True):
+        with pytest.raises(ValueError, match='lockstep_timeout'):
+            g.timeout_s = bad
+    assert g.timeout_s == 0.5
+    g.timeout_s = 2
+    assert g.timeout_s == 2.0
+
+
+@pytest.mark.parametrize('robots, rule', [
+    ([], 'at least one'), (['r1', 'r1'], 'distinct'), (['r1', ''], 'non-empty'),
+    ('r1', 'list'), ([3], 'non-empty strings')])
+def test_bad_robot_lists_are_refused(robots, rule):
+    with pytest.raises(ValueError, match=rule):
+        ls.LockstepGate(robots, 1.0)
+    with pytest.raises(ValueError, match=rule):
+        ls.CommandWatchdog(robots, 1.0)
+
+
+def test_watchdog_trips_once_and_resumes():
+    w = ls.CommandWatchdog(['r1', 'r2'], 0.3)
+    w.start(10.0)
+    assert w.braked('r1') and w.braked('r2')       # never heard from: braked
+    assert w.note_command('r1', 10.1) is False
+    assert not w.braked('r1')
+    assert w.check(10.29) == []
+    assert w.check(10.31) == ['r2']                # r2 silent since start
+    assert w.check(10.41) == ['r1']                # r1 silent since 10.1
+    assert w.check(11.0) == []                     # reported once per episode
+    assert w.braked('r1')
+    assert w.note_command('r1', 11.0) is True      # resumed
+    assert not w.braked('r1')
+    assert w.check(11.2) == []
+    with pytest.raises(ValueError, match='unknown robot'):
+        w.note_command('r3', 11.0)
+
+
+def test_period_to_ns_is_exact_and_refuses_bad_periods():
+    assert ls.period_to_ns(0.025) == 25_000_000
+    assert ls.period_to_ns(0.01) == 10_000_000
+    for bad in (0.0, -0.025, math.nan, math.inf, 1.5e-10):
+        with pytest.raises(ValueError, match='control_period'):
+            ls.period_to_ns(bad)
+    with pytest.raises(ValueError, match='whole number of nanoseconds'):
+        ls.period_to_ns(0.0250000004)
+
+
+def test_run_stats():
+    s = ls.RunStats(T_NS, wall_start=5.0)
+    for _ in range(400):
+        s.count_step()
+    out = s.summary(wall_now=7.0)
+    assert out['sim_time_s'] == pytest.approx(10.0)
+    assert out['real_time_factor'] == pytest.approx(5.0)
+    assert out['steps_per_s'] == pytest.approx(200.0)
+    assert '400 steps' in s.format(7.0)
+
+
+@given(st.integers(min_value=0, max_value=2**62))
+def test_stamp_round_trip_is_exact(stamp_ns):
+    assert rc.time_to_ns(rc.ns_to_time(stamp_ns)) == stamp_ns
+
+
+def test_stamps_of_consecutive_steps_differ_by_exactly_one_period():
+    stamps = [rc.ns_to_time(k * T_NS) for k in range(1000)]
+    diffs = {rc.time_to_ns(b) - rc.time_to_ns(a) for a, b in zip(stamps, stamps[1:])}
+    assert diffs == {T_NS}
+    assert (stamps[40].sec, stamps[40].nanosec) == (1, 0)
+
+
+def test_ns_to_time_refuses_negative_and_float():
+    for bad in (-1, 1.5, True):
+        with pytest.raises(ValueError, match='stamp'):
+            rc.ns_to_time(bad)
