@@ -1,0 +1,283 @@
+"""The virtual robot a follower tracks, placed by the formation (rho [m], phi [rad]).
+
+Two variants with the same interface:
+
+* ``PaperVirtualRobot``: eq. 1 as printed; the virtual robot copies the leader's speed,
+  heading and yaw rate. On a curve (or while rho, phi change) the offset point does not
+  move like that, so a steady formation error remains (see steady_state.py). A formation
+  switch is a step, as in the paper.
+* ``ExactVirtualRobot``: same position (eq. 1), but speed, heading and yaw rate are those
+  of the offset point itself, from its analytic derivative, so it is the trajectory of a
+  car-like robot and the follower's error goes to zero. A formation switch is a smooth,
+  rate-limited transition so these derivatives stay bounded.
+
+phi convention: 0 puts the follower behind the leader, -pi/2 to its left, +pi/2 to its
+right.
+"""
+from __future__ import annotations
+
+import math
+from typing import Optional, Union
+
+from formation_kinematics.checks import finite_float, positive_float
+from formation_kinematics.geometry import PlanarState, wrap_angle
+from formation_kinematics.steady_state import paper_virtual_robot_steady_error  # noqa: F401
+from formation_kinematics.transition import SmoothTransition
+
+VARIANTS = ('paper', 'exact')
+
+
+def _check_formation(rho, phi):
+    return positive_float('rho', rho), wrap_angle(finite_float('phi', phi))
+
+
+def _check_leader(leader) -> PlanarState:
+    if not isinstance(leader, PlanarState):
+        raise TypeError(f'leader must be a PlanarState, got {type(leader).__name__}')
+    return leader
+
+
+def virtual_position(leader: PlanarState, rho: float, phi: float):
+    """(x_v, y_v) [m] = p_L - rho (cos(theta_L + phi), sin(theta_L + phi)), eq. 1."""
+    bearing = leader.theta + phi
+    return leader.x - rho * math.cos(bearing), leader.y - rho * math.sin(bearing)
+
+
+def paper_virtual_robot(leader: PlanarState, rho: float, phi: float) -> PlanarState:
+    """Virtual robot of eq. 1: offset position, leader's speed, heading and yaw rate.
+
+    omega_v = omega_L is eq. 1's phi_v = phi_L (same speed, same steering).
+    """
+    leader = _check_leader(leader)
+    rho, phi = _check_formation(rho, phi)
+    x_v, y_v = virtual_position(leader, rho, phi)
+    return PlanarState(x_v, y_v, leader.theta, leader.v, leader.omega)
+
+
+def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
+                        rho_rate: float = 0.0, phi_rate: float = 0.0,
+                        rho_accel: float = 0.0, phi_accel: float = 0.0,
+                        leader_accel: float = 0.0, leader_yaw_accel: float = 0.0,
+                        min_speed: float = 1e-3) -> PlanarState:
+    """The offset point of eq. 1 with the speed, heading and yaw rate it really has.
+
+    In the leader's frame the point's velocity is (a, b) with alpha' = omega_L + phi'
+        a = v_L - rho' cos(phi) + rho alpha' sin(phi)
+        b =     - rho' sin(phi) - rho alpha' cos(phi)
+    v_v = +-|(a, b)| (negative when a < 0: the point moves backwards relative to the
+    leader's heading, and the virtual robot reverses), theta_v = theta_L + delta with
+    delta the direction of (a, b) (or of -(a, b) when reversing), and
+    omega_v = omega_L + delta' with delta' = (a b' - b a') / (a^2 + b^2); the
+    denominator is kept >= min_speed^2 [m^2/s^2] so omega_v stays bounded where the
+    point is (nearly) at rest. Rates: rho' [m/s], phi' [rad/s], rho'' [m/s^2],
+    phi'' [rad/s^2], leader v_L' [m/s^2] and omega_L' [rad/s^2].
+    """
+    leader = _check_leader(leader)
+    rho, phi = _check_formation(rho, phi)
+    rho_rate, phi_rate = finite_float('rho_rate', rho_rate), finite_float('phi_rate', phi_rate)
+    rho_accel = finite_float('rho_accel', rho_accel)
+    phi_accel = finite_float('phi_accel', phi_accel)
+    leader_accel = finite_float('leader_accel', leader_accel)
+    leader_yaw_accel = finite_float('leader_yaw_accel', leader_yaw_accel)
+    min_speed = positive_float('min_speed', min_speed)
+
+    c, s = math.cos(phi), math.sin(phi)
+    alpha_rate = leader.omega + phi_rate
+    alpha_accel = leader_yaw_accel + phi_accel
+    a = leader.v - rho_rate * c + rho * alpha_rate * s
+    b = -rho_rate * s - rho * alpha_rate * c
+    a_rate = (leader_accel - rho_accel * c + rho_rate * phi_rate * s + rho_rate * alpha_rate * s
+              + rho * alpha_accel * s + rho * alpha_rate * phi_rate * c)
+    b_rate = (-rho_accel * s - rho_rate * phi_rate * c - rho_rate * alpha_rate * c
+              - rho * alpha_accel * c + rho * alpha_rate * phi_rate * s)
+
+    speed = math.hypot(a, b)
+    direction = 1.0 if a >= 0.0 else -1.0
+    delta = math.atan2(direction * b, direction * a) if speed > 0.0 else 0.0
+    delta_rate = (a * b_rate - b * a_rate) / max(speed ** 2, min_speed ** 2)
+    x_v, y_v = virtual_position(leader, rho, phi)
+    return PlanarState(x_v, y_v, leader.theta + delta, direction * speed,
+                       leader.omega + delta_rate)
+
+
+class _VirtualRobotBase:
+    """Shared validation of the update interface."""
+
+    def _check_time(self, t) -> float:
+        t = finite_float('t', t)
+        if self._last_t is not None and t < self._last_t:
+            raise ValueError(f't must not decrease: got t={t!r} after t={self._last_t!r} '
+                             '(call reset() after a time jump)')
+        return t
+
+
+class PaperVirtualRobot(_VirtualRobotBase):
+    """Eq. 1 as printed; ``set_formation`` takes effect at once (a step)."""
+
+    def __init__(self, rho: float, phi: float):
+        self._rho, self._phi = _check_formation(rho, phi)
+        self._last_t: Optional[float] = None
+
+    @property
+    def rho(self) -> float:
+        """Current distance to the leader [m]."""
+        return self._rho
+
+    @property
+    def phi(self) -> float:
+        """Current bearing from the leader [rad], in (-pi, pi]."""
+        return self._phi
+
+    def set_formation(self, rho: float, phi: float) -> None:
+        """New formation, applied as a step from the next update on."""
+        self._rho, self._phi = _check_formation(rho, phi)
+
+    def reset(self) -> None:
+        """Forget the time history (e.g. after a simulation restart)."""
+        self._last_t = None
+
+    def update(self, leader: PlanarState, t: float) -> PlanarState:
+        """Virtual robot for the leader state at time t [s] (t must not decrease)."""
+        leader = _check_leader(leader)
+        t = self._check_time(t)
+        self._last_t = t
+        return paper_virtual_robot(leader, self._rho, self._phi)
+
+
+class ExactVirtualRobot(_VirtualRobotBase):
+    """Offset point differentiated exactly; formation switches are smooth transitions.
+
+    The leader's acceleration v_L' and yaw acceleration omega_L' enter omega_v; pass them
+    to ``update`` if known, otherwise they are estimated from successive updates by a
+    first-order filtered difference (time constant ``rate_filter_time_constant`` [s];
+    0 gives the raw difference). A switch moves rho and phi along quintics with
+    |rho'| <= max_rho_rate [m/s] and |phi'| <= max_phi_rate [rad/s], phi the short way
+    round, starting at the first update after ``set_formation``.
+    """
+
+    def __init__(self, rho: float, phi: float, max_rho_rate: float = 1.0,
+                 max_phi_rate: float = 0.2, rate_filter_time_constant: float = 0.1,
+                 min_speed: float = 1e-3):
+        rho, phi = _check_formation(rho, phi)
+        self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
+        self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
+        tau = finite_float('rate_filter_time_constant', rate_filter_time_constant)
+        if tau < 0.0:
+            raise ValueError(f'rate_filter_time_constant must be a finite number >= 0 [s], '
+                             f'got {tau!r}')
+        self._tau = tau
+        self._min_speed = positive_float('min_speed', min_speed)
+        self._pending: Optional[tuple] = None
+        self._clear_history()
+
+    # -- formation ---------------------------------------------------------------------
+    @property
+    def rho(self) -> float:
+        """Distance to the leader [m] in effect at the last update."""
+        return self._rho_path.state(self._now())[0]
+
+    @property
+    def phi(self) -> float:
+        """Bearing from the leader [rad] in effect at the last update, in (-pi, pi]."""
+        return wrap_angle(self._phi_path.state(self._now())[0])
+
+    @property
+    def target_rho(self) -> float:
+        return self._pending[0] if self._pending else self._rho_path.target
+
+    @property
+    def target_phi(self) -> float:
+        return self._pending[1] if self._pending else wrap_angle(self._phi_path.target)
+
+    @property
+    def in_transition(self) -> bool:
+        """True while a formation switch is pending or under way."""
+        t = self._now()
+        return (self._pending is not None or self._rho_path.active(t)
+                or self._phi_path.active(t))
+
+    @property
+    def leader_rate_estimates(self):
+        """Current (v_L' [m/s^2], omega_L' [rad/s^2]) estimates."""
+        return self._accel_estimate, self._yaw_accel_estimate
+
+    def set_formation(self, rho: float, phi: float) -> None:
+        """Move to a new formation smoothly, starting at the next update."""
+        self._pending = _check_formation(rho, phi)
+
+    def reset(self) -> None:
+        """Forget the time history; a pending or running switch completes at once."""
+        rho, phi = self.target_rho, self.target_phi
+        self._rho_path.reset(rho)
+        self._phi_path.reset(phi)
+        self._pending = None
+        self._clear_history()
+
+    def _clear_history(self) -> None:
+        self._last_t: Optional[float] = None
+        self._last_leader: Optional[PlanarState] = None
+        self._last_output: Optional[PlanarState] = None
+        self._accel_estimate = 0.0
+        self._yaw_accel_estimate = 0.0
+
+    def _now(self) -> float:
+        return self._last_t if self._last_t is not None else -math.inf
+
+    # -- the step -------------------------------------------------------------------------
+    def update(self, leader: PlanarState, t: float, leader_accel: Optional[float] = None,
+               leader_yaw_accel: Optional[float] = None) -> PlanarState:
+        """Virtual robot for the leader state at time t [s] (t must not decrease).
+
+        A repeated t returns the previous output unchanged.
+        """
+        leader = _check_leader(leader)
+        t = self._check_time(t)
+        if leader_accel is not None:
+            leader_accel = finite_float('leader_accel', leader_accel)
+        if leader_yaw_accel is not None:
+            leader_yaw_accel = finite_float('leader_yaw_accel', leader_yaw_accel)
+        if self._last_t is not None and t == self._last_t and self._last_output is not None:
+            return self._last_output
+
+        self._estimate_leader_rates(leader, t)
+        if self._pending is not None:
+            rho, phi = self._pending
+            if self._last_t is None:  # nothing has moved yet: no need to glide
+                self._rho_path.reset(rho)
+                self._phi_path.reset(phi)
+            else:
+                phi_now = self._phi_path.state(t)[0]
+                self._rho_path.retarget(rho, t)
+                self._phi_path.retarget(phi_now + wrap_angle(phi - phi_now), t)
+            self._pending = None
+        rho, rho_rate, rho_accel = self._rho_path.state(t)
+        phi, phi_rate, phi_accel = self._phi_path.state(t)
+        out = exact_virtual_robot(
+            leader, rho, phi, rho_rate, phi_rate, rho_accel, phi_accel,
+            self._accel_estimate if leader_accel is None else leader_accel,
+            self._yaw_accel_estimate if leader_yaw_accel is None else leader_yaw_accel,
+            self._min_speed)
+        self._last_t, self._last_leader, self._last_output = t, leader, out
+        return out
+
+    def _estimate_leader_rates(self, leader: PlanarState, t: float) -> None:
+        previous = self._last_leader
+        if previous is None or t <= self._last_t:
+            return
+        dt = t - self._last_t
+        gain = dt / (self._tau + dt)
+        self._accel_estimate += gain * ((leader.v - previous.v) / dt - self._accel_estimate)
+        self._yaw_accel_estimate += gain * ((leader.omega - previous.omega) / dt
+                                            - self._yaw_accel_estimate)
+
+
+VirtualRobot = Union[PaperVirtualRobot, ExactVirtualRobot]
+
+
+def make_virtual_robot(variant: str, rho: float, phi: float, **kw) -> VirtualRobot:
+    """A virtual robot by name: 'paper' (eq. 1 as printed) or 'exact'."""
+    classes = {'paper': PaperVirtualRobot, 'exact': ExactVirtualRobot}
+    if variant not in classes:
+        raise ValueError(f"variant must be one of {', '.join(repr(v) for v in VARIANTS)}, "
+                         f"got {variant!r}")
+    return classes[variant](rho, phi, **kw)
