@@ -1,0 +1,191 @@
+"""inner_loop: the dynamics loop of one robot (paper figs. 2 and 3), two SISO axes.
+
+Runs in the robot's namespace. Once ``cmd_vel`` (desired v, yaw rate) and
+``joint_states`` (rear-wheel speed, steering angle) stamped t_k are in, it turns the yaw
+rate into a steering angle (the one place this happens), runs the speed and steering
+axes and publishes, stamped t_k:
+
+| mode              | paper       | output                                          |
+|-------------------|-------------|-------------------------------------------------|
+| ``cm_dynamics``   | fig. 2      | ``cmd_effort``: drive and steering torques      |
+| ``pid``           | sim. 1 base | ``cmd_effort``: same, from PID loops            |
+| ``cm_compensation``| fig. 3     | ``cmd_drive``: command + characteristic-model correction |
+| ``passthrough``   | sim. 2 base | ``cmd_drive``: the command as is                |
+
+and ``cm_state`` (reference, measurement, e, s, u and the identified f1, f2, g0 of each
+axis) for bags and plots. Every axis parameter of cm_dynamics' defaults can be overridden
+as ``speed.<name>`` / ``steering.<name>``.
+"""
+from __future__ import annotations
+
+import math
+import sys
+from typing import Dict, Optional
+
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped
+from rclpy.node import Node
+from sensor_msgs.msg import JointState
+
+from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
+from formation_kinematics.node_support import (STATE_QOS, ConfigurationError,
+                                               DeclaredParameters, ParameterSpec, StampPairer,
+                                               run_node, stamp_to_ns)
+from formation_kinematics.steering import steering_angle_from_yaw_rate
+
+# mode -> (controller kind per axis or None for pass-through, axis config family, output)
+MODES = {
+    'cm_dynamics': ('cm', 'torque', 'effort'),
+    'pid': ('pid', 'torque', 'effort'),
+    'cm_compensation': ('cm', 'compensation', 'drive'),
+    'passthrough': (None, 'compensation', 'drive'),
+}
+AXES = ('speed', 'steering')
+JOINTS = ('rear_wheel', 'steering')
+
+
+def _mode_from_overrides(node) -> str:
+    override = node._parameter_overrides.get('mode')  # needed before declaring axis params
+    return str(override.value) if override is not None else 'cm_dynamics'
+
+
+class InnerLoopNode(Node):
+
+    def __init__(self):
+        super().__init__('inner_loop')
+        self.robot = self.get_namespace().strip('/')
+        mode = _mode_from_overrides(self)
+        if mode not in MODES:
+            raise ConfigurationError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
+        self.kind, family, self.output = MODES[mode]
+        specs = [
+            ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure', choices=tuple(MODES),
+                          read_only=True),
+            ParameterSpec('wheelbase', 1.9, 'wheelbase l [m]', range=(0.1, 20.0),
+                          read_only=True),
+            ParameterSpec('wheel_radius', 0.4, 'rear-wheel radius [m]', range=(0.01, 5.0),
+                          read_only=True),
+            ParameterSpec('max_steering_angle', 0.6, 'steering limit [rad]', range=(0.01, 1.5),
+                          read_only=True),
+            ParameterSpec('min_steering_speed', 0.3, 'below this speed [m/s] the yaw rate is '
+                          'turned into a steering angle as if at this speed',
+                          range=(0.01, 10.0), read_only=True),
+        ]
+        self._axis_keys: Dict[str, list] = {}
+        if self.kind is not None:
+            for axis in AXES:
+                defaults = default_axis_config(family, axis)
+                self._axis_keys[axis] = list(defaults)
+                specs += [ParameterSpec(f'{axis}.{key}', value,
+                                        f'{axis} axis ({self.kind}, {family}): {key}',
+                                        read_only=True)
+                          for key, value in defaults.items()]
+        self.params = DeclaredParameters(self, specs)
+        self.axes = {}
+        if self.kind is not None:
+            for axis in AXES:
+                config = {k: self.params[f'{axis}.{k}'] for k in self._axis_keys[axis]}
+                try:
+                    self.axes[axis] = make_axis_controller(self.kind, axis, config)
+                except ValueError as exc:
+                    raise ConfigurationError(f'{axis}.{exc}') from exc
+        self.pairer = StampPairer(('cmd_vel', 'joint_states'))
+        if self.output == 'effort':
+            self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', STATE_QOS)
+        else:
+            self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_drive', STATE_QOS)
+        self.state_pub = self.create_publisher(DiagnosticArray, 'cm_state', STATE_QOS)
+        self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, STATE_QOS)
+        self.create_subscription(JointState, 'joint_states', self._on_joint_states, STATE_QOS)
+        self.get_logger().info(f'{self.robot}: inner loop in {mode} mode, publishing '
+                               f'cmd_{self.output}')
+
+    # -- inputs ----------------------------------------------------------------------
+    def _on_cmd_vel(self, msg: TwistStamped) -> None:
+        if not (math.isfinite(msg.twist.linear.x) and math.isfinite(msg.twist.angular.z)):
+            self.get_logger().warn('cmd_vel has non-finite values; skipped',
+                                   throttle_duration_sec=5.0)
+            return
+        self._offer('cmd_vel', msg)
+
+    def _on_joint_states(self, msg: JointState) -> None:
+        measured = self._measure(msg)
+        if measured is None:
+            return
+        self._offer('joint_states', measured)
+
+    def _offer(self, name, payload) -> None:
+        stamp = payload.header.stamp if name == 'cmd_vel' else payload[0]
+        ready = self.pairer.add(name, stamp_to_ns(stamp), payload)
+        if ready is not None:
+            self._step(ready['cmd_vel'], ready['joint_states'])
+
+    def _measure(self, msg: JointState) -> Optional[tuple]:
+        """(stamp, rear-wheel speed [m/s], steering angle [rad]) or None if unusable."""
+        try:
+            wheel = msg.name.index(JOINTS[0])
+            steer = msg.name.index(JOINTS[1])
+            speed = msg.velocity[wheel] * self.params['wheel_radius']
+            angle = msg.position[steer]
+        except (ValueError, IndexError):
+            self.get_logger().warn(f'joint_states must name {JOINTS} with velocity and '
+                                   f'position; got names {list(msg.name)}',
+                                   throttle_duration_sec=5.0)
+            return None
+        if not (math.isfinite(speed) and math.isfinite(angle)):
+            self.get_logger().warn('joint_states has non-finite values; skipped',
+                                   throttle_duration_sec=5.0)
+            return None
+        return msg.header.stamp, speed, angle
+
+    # -- the step --------------------------------------------------------------------
+    def _step(self, cmd: TwistStamped, measured: tuple) -> None:
+        stamp, speed, angle = measured
+        p = self.params
+        v_ref = cmd.twist.linear.x
+        phi_ref = steering_angle_from_yaw_rate(v_ref, cmd.twist.angular.z, p['wheelbase'],
+                                               p['max_steering_angle'],
+                                               p['min_steering_speed'])
+        references = {'speed': v_ref, 'steering': phi_ref}
+        measurements = {'speed': speed, 'steering': angle}
+        u = {axis: (self.axes[axis].update(references[axis], measurements[axis])
+                    if axis in self.axes else 0.0) for axis in AXES}
+        if self.output == 'effort':
+            out = JointState()
+            out.header.stamp = stamp
+            out.name = list(JOINTS)
+            out.effort = [float(u['speed']), float(u['steering'])]
+        else:
+            out = TwistStamped()
+            out.header.stamp = stamp
+            out.twist.linear.x = float(v_ref + u['speed'])
+            limit = p['max_steering_angle']
+            out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
+        self.cmd_pub.publish(out)
+        self.state_pub.publish(self._diagnostics(stamp, references, measurements, u))
+
+    def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:
+        array = DiagnosticArray()
+        array.header.stamp = stamp
+        for axis in AXES:
+            status = DiagnosticStatus(name=f'{self.robot}/{axis}', hardware_id=self.robot)
+            if axis in self.axes:
+                s = self.axes[axis].state
+                fields = {'mode': s.mode, 'reference': s.reference, 'measured': s.measured,
+                          'e': s.e, 's': s.s, 'u': s.u, 'f1': s.f1, 'f2': s.f2, 'g0': s.g0}
+            else:
+                fields = {'mode': 'passthrough', 'reference': references[axis],
+                          'measured': measurements[axis], 'u': 0.0,
+                          'e': measurements[axis] - references[axis]}
+            status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
+                             for k, v in fields.items()]
+            array.status.append(status)
+        return array
+
+
+def main(args=None):
+    sys.exit(run_node(InnerLoopNode, args))
+
+
+if __name__ == '__main__':
+    main()

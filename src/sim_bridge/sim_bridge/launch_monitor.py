@@ -1,0 +1,200 @@
+"""The launcher's ROS side: watches the clock and the formation errors, runs the events.
+
+Kept apart from launcher.py so that building a run (which processes, which arguments) stays
+pure and testable without ROS.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List
+
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from formation_kinematics.formation_cli import FormationClient
+from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
+from formation_kinematics.node_support import STATE_QOS, stamp_to_ns
+
+PROGRESS_PERIOD = 5.0  # [s wall]
+
+
+class LaunchMonitor(Node):
+    """Collects /clock and every robot's formation_error (for the summary)."""
+
+    def __init__(self, robots: List[str]):
+        super().__init__('launch_monitor')
+        self.sim_time = None            # [s] latest /clock
+        self.errors: Dict[str, list] = {r: [] for r in robots}
+        self.create_subscription(Clock, '/clock', self._on_clock,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        for robot in robots:
+            self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
+                                     lambda m, r=robot: self._on_error(r, m), STATE_QOS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.sim_time = stamp_to_ns(msg.clock) * 1e-9
+
+    def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
+        self.errors[robot].append((stamp_to_ns(msg.header.stamp) * 1e-9,
+                                   msg.vector.x, msg.vector.y, msg.vector.z))
+
+
+def _say(opts, text: str) -> None:
+    print(f'[launch] {text}', flush=True)
+
+
+def run_supervised(opts, specs, supervisor_cls) -> int:
+    sc = opts.scenario
+    run_dir: Path = opts.run_dir
+    (run_dir / 'logs').mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONUNBUFFERED'] = '1'
+    _say(opts, f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
+    _say(opts, f"mode {opts.mode}, {opts.duration:g} s of sim time, "
+               f"{'real time' if opts.realtime else 'lockstep'}, ROS_DOMAIN_ID="
+               f"{env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
+
+    stop_requested = []
+    previous = {s: signal.signal(s, lambda signum, _f: stop_requested.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    monitor = LaunchMonitor(list(sc.robots))
+    client = FormationClient(monitor, timeout=5.0)
+    supervisor = supervisor_cls(run_dir / 'logs')
+    pending = list(sc.events)
+    failures: List[str] = []
+    outcome = 'interrupted'
+    event_log: List[str] = []
+    wall_start = time.monotonic()
+    try:
+        for spec in specs:
+            supervisor.start(spec, env)
+        _say(opts, f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
+        last_progress = time.monotonic()
+        first_clock_wall = None
+        while not stop_requested:
+            rclpy.spin_once(monitor, timeout_sec=0.05)
+            now = time.monotonic()
+            t = monitor.sim_time
+            if t is not None and t > 0 and first_clock_wall is None:
+                first_clock_wall = now
+                _say(opts, f'system up after {now - wall_start:.1f} s; simulating')
+            exited = supervisor.exited()
+            if 'plant' in exited and exited['plant'] == 0 and \
+                    len(exited) == 1 and t is not None and t >= opts.duration - 1e-6:
+                outcome = 'completed'
+                end = time.monotonic() + 0.5   # let the last messages arrive
+                while time.monotonic() < end:
+                    rclpy.spin_once(monitor, timeout_sec=0.05)
+                break
+            if exited:
+                for name, code in exited.items():
+                    failures.append(name)
+                    _say(opts, f'ERROR: {name} exited with code {code} before the end; '
+                               f'last lines of {supervisor.log_path(name)}:\n'
+                               f'{supervisor.tail(name)}')
+                outcome = 'failed'
+                break
+            if first_clock_wall is None and now - wall_start > 90.0:
+                _say(opts, 'ERROR: the simulation did not start within 90 s; see the logs '
+                           f'in {run_dir / "logs"} (plant.log names the robots it waits for)')
+                outcome = 'failed'
+                failures.append('startup')
+                break
+            while pending and t is not None and t >= pending[0].time:
+                event = pending.pop(0)
+                for robot, changes in event.changes.items():
+                    try:
+                        result = client.switch(robot, changes)
+                        line = f't={t:.2f} s (event at {event.time:g} s): {result.describe()}'
+                    except TimeoutError as exc:
+                        line = f't={t:.2f} s: event {event.label}: {robot}: {exc}'
+                    event_log.append(line)
+                    _say(opts, line)
+            if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
+                last_progress = now
+                wall = now - (first_clock_wall or now)
+                rtf = t / wall if wall > 0 else float('nan')
+                _say(opts, f'sim time {t:7.2f} / {opts.duration:g} s, real-time factor '
+                           f'{rtf:.2f}')
+    finally:
+        wall = time.monotonic() - wall_start
+        codes = supervisor.stop_all()
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    unclean = {n: c for n, c in codes.items() if c not in (0, None) and n not in failures}
+    if outcome == 'interrupted':
+        _say(opts, 'interrupted: all processes stopped')
+    for name, code in unclean.items():
+        _say(opts, f'warning: {name} did not stop cleanly (exit code {code}); see '
+                   f'{supervisor.log_path(name)}')
+    sim_t = monitor.sim_time or 0.0
+    summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t)
+    print(summary, flush=True)
+    if opts.record_dir is not None and opts.plots and outcome == 'completed':
+        make_figures(opts)
+    if outcome == 'completed' and not unclean:
+        return 0
+    return 130 if outcome == 'interrupted' else 1
+
+
+def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
+    sc = opts.scenario
+    switch_times = tuple(e.time for e in sc.events)
+    lines = [f'# Run summary: {sc.name} ({opts.mode})', '',
+             f'- outcome: {outcome}',
+             f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
+             f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
+             f"{'real time' if opts.realtime else 'lockstep'})",
+             f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}']
+    if opts.record_dir is not None:
+        lines.append(f'- bag: {opts.record_dir}')
+    lines += [f'- event: {e}' for e in event_log]
+    lines.append('')
+    lines.append('| robot | role | final pos. error [m] | final angle error [deg] | '
+                 'peak pos. error after first settle [m] | samples |')
+    lines.append('|---|---|---|---|---|---|')
+    detail = []
+    for robot, role in sc.robots.items():
+        series = errors.get(robot) or []
+        if not series:
+            lines.append(f'| {robot} | {role} | no data | | | 0 |')
+            continue
+        t, xe, ye, te = (list(c) for c in zip(*series))
+        segments = summarize_formation_errors(t, xe, ye, te, switch_times=switch_times)
+        last = segments[-1]
+        peak = max(s.peak_position_error for s in segments)
+        lines.append(f'| {robot} | {role} | {last.final_position_error:.4f} | '
+                     f'{math.degrees(last.final_angle_error):.3f} | {peak:.3f} | {len(t)} |')
+        detail.append(f'\n## {robot} ({role}), per formation segment\n')
+        detail.append(to_markdown_table(segments))
+    text = '\n'.join(lines + detail) + '\n'
+    (opts.run_dir / 'summary.md').write_text(text)
+    return text
+
+
+def make_figures(opts) -> None:
+    out = opts.run_dir / 'figures'
+    cmd = [sys.executable, '-m', 'sim_bridge.plotting', str(opts.record_dir), '--out', str(out)]
+    switch_times = [f'{e.time:g}' for e in opts.scenario.events]
+    if switch_times:
+        cmd += ['--switch-times', ','.join(switch_times)]
+    result = subprocess.run(cmd, capture_output=True, text=True)
+    if result.returncode == 0:
+        _say(opts, f'figures in {out}')
+    else:
+        _say(opts, f'warning: figures failed ({" ".join(cmd)}):\n{result.stderr[-2000:]}')

@@ -1,0 +1,209 @@
+"""launch_formation: start a whole formation scenario, one process per node, and supervise it.
+
+    launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
+                                [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
+
+Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
+kinematic_controller and its inner_loop, each with its own log file under the run
+directory; waits until the simulation runs; carries out the scenario's events through the
+parameter services at their simulation time; shows progress (sim time, real-time factor);
+stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
+(with the tail of its log) and makes the launch exit non-zero. The run is recorded as a
+rosbag2 MCAP bag (``<run dir>/bag`` unless ``--record DIR`` or ``--no-record``) and figures
+are drawn from it; at the end it prints the final and peak formation errors per follower
+and writes ``summary.md``.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional
+
+from sim_bridge.scenario import (ACTUATOR_FOR_MODE, INNER_LOOP_MODES, Scenario, ScenarioError,
+                                 load_scenario, resolve_scenario_path)
+
+STARTUP_TIMEOUT = 90.0   # [s wall] until the simulation clock must be advancing
+STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
+
+
+@dataclass
+class ProcessSpec:
+    name: str                     # e.g. r2/virtual_robot
+    argv: List[str]
+    essential: bool = True        # its death before the end is a failure
+    stop_last: bool = False       # the recorder: stopped after everything else
+
+
+@dataclass
+class RunOptions:
+    scenario: Scenario
+    mode: str
+    duration: float
+    realtime: bool
+    run_dir: Path
+    record_dir: Optional[Path]
+    plots: bool = True
+    quiet: bool = False
+    extra_plant_args: List[str] = field(default_factory=list)
+
+
+def repo_root() -> Path:
+    return Path(os.environ.get('REPO_ROOT', Path.cwd()))
+
+
+def _module(module: str) -> List[str]:
+    return [sys.executable, '-m', module]
+
+
+def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
+    """Every process of the run, in start order (pure: testable without starting them)."""
+    sc = opts.scenario
+    params = ['--params-file', str(sc.params_file)]
+    sim_time = ['-p', 'use_sim_time:=true']
+    actuator = ACTUATOR_FOR_MODE[opts.mode]
+    specs: List[ProcessSpec] = []
+    if opts.record_dir is not None:
+        specs.append(ProcessSpec('recorder', _module('sim_bridge.recorder_node') + [
+            '--ros-args', '-p', f'output:={opts.record_dir}'] + sim_time,
+            stop_last=True))
+    for robot, role in sc.robots.items():
+        ns = ['-r', f'__ns:=/{robot}']
+        reference = ('leader_planner.planner_node' if role == 'leader'
+                     else 'formation_kinematics.virtual_robot_node')
+        specs.append(ProcessSpec(f"{robot}/{reference.split('.')[-1].replace('_node', '')}",
+                                 _module(reference) + ['--ros-args'] + ns + params + sim_time))
+        specs.append(ProcessSpec(f'{robot}/kinematic_controller',
+                                 _module('formation_kinematics.kinematic_controller_node')
+                                 + ['--ros-args'] + ns + params + sim_time))
+        specs.append(ProcessSpec(f'{robot}/inner_loop',
+                                 _module('cm_dynamics.inner_loop_node') + ['--ros-args'] + ns
+                                 + params + sim_time + ['-p', f'mode:={opts.mode}']))
+    plant = _module('sim_bridge.plant_node') + ['--ros-args'] + params + [
+        '-p', 'use_sim_time:=false',
+        '-p', f'duration:={opts.duration!r}',
+        '-p', f"mode:={'realtime' if opts.realtime else 'lockstep'}"]
+    for robot in sc.robots:
+        plant += ['-p', f'{robot}.actuator:={actuator}']
+    specs.append(ProcessSpec('plant', plant + opts.extra_plant_args))
+    return specs
+
+
+class Supervisor:
+    """Starts processes with their own log files and stops all of them, always."""
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = log_dir
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self.specs: Dict[str, ProcessSpec] = {}
+        self._logs = {}
+
+    def log_path(self, name: str) -> Path:
+        return self.log_dir / (name.replace('/', '_') + '.log')
+
+    def start(self, spec: ProcessSpec, env: Dict[str, str]) -> None:
+        log = open(self.log_path(spec.name), 'w')
+        self._logs[spec.name] = log
+        self.specs[spec.name] = spec
+        # Own process group: a Ctrl-C in the terminal reaches the launcher only, which
+        # then stops the nodes in order (recorder last, so it sees everything).
+        self.procs[spec.name] = subprocess.Popen(
+            spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=env, start_new_session=True)
+
+    def exited(self) -> Dict[str, int]:
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def tail(self, name: str, lines: int = 12) -> str:
+        try:
+            text = self.log_path(name).read_text(errors='replace').splitlines()
+        except OSError:
+            return ''
+        return '\n'.join('    ' + line for line in text[-lines:])
+
+    def stop(self, names: List[str]) -> Dict[str, int]:
+        """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; exit codes."""
+        live = [n for n in names if self.procs[n].poll() is None]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            for n in live:
+                try:
+                    os.killpg(self.procs[n].pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + STOP_GRACE
+            while time.monotonic() < deadline and any(self.procs[n].poll() is None
+                                                      for n in live):
+                time.sleep(0.05)
+            live = [n for n in live if self.procs[n].poll() is None]
+            if not live:
+                break
+        return {n: self.procs[n].returncode for n in names}
+
+    def stop_all(self) -> Dict[str, int]:
+        first = [n for n, s in self.specs.items() if not s.stop_last]
+        codes = self.stop(first)
+        codes.update(self.stop([n for n, s in self.specs.items() if s.stop_last]))
+        for log in self._logs.values():
+            log.close()
+        return codes
+
+
+def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='launch_formation', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', nargs='?', default='sim1_circle',
+                        help='scenario name in config/, directory, or scenario.yaml '
+                        '(default: sim1_circle)')
+    parser.add_argument('--mode', choices=INNER_LOOP_MODES, help='inner-loop mode for every '
+                        'robot (default: the scenario\'s)')
+    parser.add_argument('--duration', type=float, help='simulation time to run [s] '
+                        '(default: the scenario\'s)')
+    parser.add_argument('--realtime', action='store_true', help='plant steps on the wall '
+                        'clock instead of lockstep')
+    parser.add_argument('--record', type=Path, metavar='DIR', help='record the bag into DIR '
+                        '(must not exist yet; default: <run dir>/bag)')
+    parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--run-dir', type=Path, help='where logs and the summary go '
+                        '(default: runs/<scenario>-<mode>-<time>)')
+    parser.add_argument('--no-plots', action='store_true', help='skip figures from the bag')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    return parser.parse_args(argv)
+
+
+def make_options(args: argparse.Namespace) -> RunOptions:
+    root = repo_root()
+    path = resolve_scenario_path(args.scenario, root / 'config')
+    scenario = load_scenario(path, formations_file=root / 'config' / 'formations.yaml')
+    mode = args.mode or scenario.mode
+    duration = args.duration if args.duration is not None else scenario.duration
+    if not duration > 0:
+        raise ScenarioError(f'--duration must be > 0, got {duration}')
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    run_dir = args.run_dir or root / 'runs' / f'{scenario.name}-{mode}-{stamp}'
+    record = None if args.no_record else (args.record or run_dir / 'bag')
+    if record is not None and record.exists():
+        raise ScenarioError(f'--record {record}: already exists; choose a new directory '
+                            '(nothing was overwritten)')
+    return RunOptions(scenario=scenario, mode=mode, duration=duration,
+                      realtime=args.realtime, run_dir=run_dir, record_dir=record,
+                      plots=not args.no_plots, quiet=args.quiet)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parse_args(argv)
+    try:
+        opts = make_options(args)
+    except ScenarioError as exc:
+        print(f'launch_formation: {exc}', file=sys.stderr)
+        return 2
+    from sim_bridge.launch_monitor import run_supervised
+    return run_supervised(opts, build_process_specs(opts), Supervisor)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
