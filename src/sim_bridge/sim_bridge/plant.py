@@ -23,7 +23,7 @@ import pybullet as p
 from .drive_modules import (DriveGains, SpeedController, SteeringServo, brake_torque,
                             saturate, tuned_gains)
 from .load_schedule import LoadSchedule, constant
-from .robot_model import (FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
+from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
                           RobotParams, SteeringRack, ackermann_wheel_angles,
                           chassis_inertia_diagonal, robot_urdf)
 from .terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
@@ -120,6 +120,7 @@ class _Robot:
         self.steer = [joints[n] for n in FRONT_STEER_JOINTS]
         self.front = [joints[n] for n in FRONT_WHEEL_JOINTS]
         self.wheels = self.rear + self.front
+        self.axle_roll = joints[FRONT_AXLE_JOINT]
         self.rack = SteeringRack(prm.steering_inertia_kg_m2, prm.steering_damping_nms_per_rad,
                                  prm.max_steering_angle_rad)
         gains = spec.drive_gains or tuned_gains(
@@ -225,8 +226,11 @@ class PlantSim:
             p.changeDynamics(body, link, lateralFriction=prm.tyre_friction, rollingFriction=0.0,
                              spinningFriction=0.0, physicsClientId=cid)
         # Wheels are torque driven: switch their default velocity motors off (NOTES).
-        p.setJointMotorControlArray(body, robot.wheels, p.VELOCITY_CONTROL,
-                                    targetVelocities=[0.0] * 4, forces=[0.0] * 4,
+        # Wheels are torque driven and the front axle pivots freely: switch their default
+        # velocity motors off (NOTES).
+        free = robot.wheels + [robot.axle_roll]
+        p.setJointMotorControlArray(body, free, p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * len(free), forces=[0.0] * len(free),
                                     physicsClientId=cid)
         self._apply_load(robot, 0.0)
         return robot

@@ -16,6 +16,7 @@ from dataclasses import dataclass, fields
 REAR_WHEEL_JOINTS = ('rear_left_wheel_joint', 'rear_right_wheel_joint')
 FRONT_STEER_JOINTS = ('front_left_steer_joint', 'front_right_steer_joint')
 FRONT_WHEEL_JOINTS = ('front_left_wheel_joint', 'front_right_wheel_joint')
+FRONT_AXLE_JOINT = 'front_axle_roll_joint'
 
 
 def _finite(value, what: str) -> float:
@@ -43,6 +44,8 @@ class RobotParams:
     chassis_above_axle_m: float = 0.3        # box centre above the axle line
     wheel_mass_kg: float = 30.0              # each of four
     knuckle_mass_kg: float = 5.0             # each of two front steering knuckles
+    front_axle_mass_kg: float = 20.0         # the pivoting front axle beam
+    front_axle_roll_limit_rad: float = 0.3   # its roll travel either way
     max_steering_angle_rad: float = 0.6      # bicycle-equivalent angle phi
     max_drive_torque_nm: float = 4000.0      # total, split over the two rear wheels
     steering_inertia_kg_m2: float = 4.0      # rack J
@@ -88,8 +91,10 @@ class RobotParams:
         return 0.5 * self.wheel_mass_kg * self.wheel_radius_m ** 2
 
     def unloaded_mass_kg(self) -> float:
-        """Mass [kg] of the robot without load: chassis, four wheels, two knuckles."""
-        return self.chassis_mass_kg + 4.0 * self.wheel_mass_kg + 2.0 * self.knuckle_mass_kg
+        """Mass [kg] of the robot without load: chassis, four wheels, two knuckles and
+        the front axle beam."""
+        return (self.chassis_mass_kg + 4.0 * self.wheel_mass_kg + 2.0 * self.knuckle_mass_kg
+                + self.front_axle_mass_kg)
 
     def total_mass_kg(self, load_kg: float) -> float:
         """Mass [kg] of the whole robot carrying ``load_kg``."""
@@ -197,7 +202,10 @@ def _wheel_link(name: str, p: RobotParams) -> str:
 
 def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
     """URDF text of the robot: chassis box (base), two rear wheels on continuous joints,
-    two front knuckles on revolute (steer) joints each carrying a continuous wheel.
+    a front axle beam pivoting in roll about the chassis' long axis (as on heavy off-road
+    vehicles: without suspension it keeps all four wheels on rough ground, where a rigid
+    four-wheeler stands on three or two), carrying two knuckles on revolute (steer) joints,
+    each carrying a continuous wheel.
 
     Joint damping and friction are zero: all resistance is modelled explicitly.
     """
@@ -220,12 +228,20 @@ def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
         parts.append(_wheel_link(link, p))
         parts.append(f'<joint name="{joint}" type="continuous"><parent link="chassis"/><child link="{link}"/>'
                      f'<origin xyz="{ax!r} {side * half!r} {az!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>{dyn}</joint>')
+    am = p.front_axle_mass_kg
+    a_roll = am * p.track_m ** 2 / 12.0  # a slender beam across the track
+    roll = p.front_axle_roll_limit_rad
+    parts.append(f'<link name="front_axle">{_inertial(am, a_roll, a_roll, am * 0.01)}</link>')
+    parts.append(f'<joint name="{FRONT_AXLE_JOINT}" type="revolute"><parent link="chassis"/>'
+                 f'<child link="front_axle"/><origin xyz="{ax + p.wheelbase_m!r} 0 {az!r}" rpy="0 0 0"/>'
+                 f'<axis xyz="1 0 0"/><limit lower="{-roll!r}" upper="{roll!r}" effort="0" velocity="100"/>'
+                 f'{dyn}</joint>')
     for steer, wheel, side in zip(FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, (1.0, -1.0)):
         knuckle = steer.replace('_steer_joint', '_knuckle')
         wheel_link = wheel.replace('_joint', '')
         parts.append(f'<link name="{knuckle}">{_inertial(km, ki, ki, ki)}</link>')
-        parts.append(f'<joint name="{steer}" type="revolute"><parent link="chassis"/><child link="{knuckle}"/>'
-                     f'<origin xyz="{ax + p.wheelbase_m!r} {side * half!r} {az!r}" rpy="0 0 0"/>'
+        parts.append(f'<joint name="{steer}" type="revolute"><parent link="front_axle"/><child link="{knuckle}"/>'
+                     f'<origin xyz="0 {side * half!r} 0" rpy="0 0 0"/>'
                      f'<axis xyz="0 0 1"/><limit lower="{-steer_limit!r}" upper="{steer_limit!r}" '
                      f'effort="{p.knuckle_max_force_nm!r}" velocity="100"/>{dyn}</joint>')
         parts.append(_wheel_link(wheel_link, p))
