@@ -158,12 +158,14 @@ def subscription_profile(offered, depth):
 def playback_profile(offered, default_depth=1000):
     """The publisher QoS dict for playback: the first recorded profile.
 
-    Discovery reports depth 0 (it is not on the wire), so keep-last depth 0 becomes
-    ``default_depth``; no recorded profile gives reliable, volatile, ``default_depth``.
+    Discovery reports history 'unknown' and depth 0 (not on the wire): those become
+    keep-last ``default_depth``; no recorded profile gives reliable, volatile, ``default_depth``.
     """
     if offered:
         profile = dict(normalize(offered[0]))
-        if profile['history'] != 'keep_all' and profile['depth'] == 0:
+        if profile['history'] in ('unknown', 'system_default'):
+            profile['history'] = 'keep_last'
+        if profile['history'] == 'keep_last' and profile['depth'] == 0:
             profile['depth'] = default_depth
         return profile
     return subscription_profile([], default_depth)
