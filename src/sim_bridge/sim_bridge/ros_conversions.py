@@ -86,19 +86,6 @@ class DriveCommand:
     steering_angle: float    # [rad], bicycle-equivalent front angle setpoint
 
 
-@dataclass(frozen=True)
-class CommandBounds:
-    """Plausibility bounds: a command beyond these is refused, not saturated.
-
-    Values inside them go to the plant, which saturates at the actuator limits; these
-    catch garbage (units mixed up, uninitialised memory), not a controller pushing hard.
-    """
-    max_drive_torque: float      # [N m]
-    max_steering_torque: float   # [N m]
-    max_speed: float             # [m/s]
-    max_steering_angle: float    # [rad]
-
-
 def _checked(robot, field_name, value, bound):
     if not math.isfinite(value):
         raise ValueError(f'{robot}: {field_name} = {value!r} is not finite')
@@ -109,6 +96,8 @@ def _checked(robot, field_name, value, bound):
 
 def effort_command_from_joint_state(robot, msg, bounds):
     """/ri/cmd_effort -> (stamp_ns, EffortCommand); ValueError naming the rule broken.
+
+    bounds: plant_config.CommandBounds (plausibility limits, not actuator limits).
 
     name must hold both joints (any order); effort has one entry per name.
     """

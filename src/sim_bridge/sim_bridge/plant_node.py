@@ -1,0 +1,435 @@
+"""The plant node: one PyBullet world for all robots, the owner of /clock.
+
+Thin: parameters (schema and checks in plant_config), topics, timers, message conversion
+(ros_conversions); the lockstep and watchdog decisions live in lockstep.py, the physics in
+plant.PlantSim. Single-threaded: readiness is checked in the command callbacks (the step
+runs as soon as the last command for t_k arrives) and a steady-clock timer, reset at every
+step, ends a wait that lasts lockstep_timeout. Nothing busy-waits.
+
+Run: ``plant --ros-args --params-file config/plant_example.yaml``.
+"""
+import math
+import signal
+import sys
+import time
+
+import rclpy
+from rclpy.clock import Clock, ClockType
+from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterValueException,
+                              ParameterUninitializedException)
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy)
+from rclpy.signals import SignalHandlerOptions
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                ParameterType, SetParametersResult)
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from visualization_msgs.msg import Marker, MarkerArray
+
+from sim_bridge import lockstep, plant_config
+from sim_bridge import ros_conversions as conv
+
+STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=10, durability=DurabilityPolicy.VOLATILE)
+CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                       depth=1, durability=DurabilityPolicy.VOLATILE)
+MARKER_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
+                        history=HistoryPolicy.KEEP_LAST, depth=1)
+WARN_THROTTLE_S = 2.0
+STARTUP_POLL_S = 0.05
+
+_ROS_TYPES = {
+    'double': (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
+    'integer': (Parameter.Type.INTEGER, ParameterType.PARAMETER_INTEGER),
+    'string': (Parameter.Type.STRING, ParameterType.PARAMETER_STRING),
+    'bool': (Parameter.Type.BOOL, ParameterType.PARAMETER_BOOL),
+    'double_array': (Parameter.Type.DOUBLE_ARRAY, ParameterType.PARAMETER_DOUBLE_ARRAY),
+    'string_array': (Parameter.Type.STRING_ARRAY, ParameterType.PARAMETER_STRING_ARRAY),
+}
+
+
+def _descriptor(spec):
+    """ParameterDescriptor for a ParamSpec: description, type, range, read-only flag."""
+    desc = ParameterDescriptor(name=spec.name, type=_ROS_TYPES[spec.kind][1],
+                               description=spec.description, read_only=False)
+    constraints = []
+    if spec.choices:
+        constraints.append(f'one of {list(spec.choices)}')
+    if spec.length is not None:
+        constraints.append(f'{spec.length} elements')
+    if not spec.runtime:
+        constraints.append('fixed while running')
+    desc.additional_constraints = '; '.join(constraints)
+    if spec.kind == 'double' and spec.low is not None:
+        desc.floating_point_range = [FloatingPointRange(
+            from_value=float(spec.low), to_value=float(spec.high), step=0.0)]
+    elif spec.kind == 'integer' and spec.low is not None:
+        desc.integer_range = [IntegerRange(from_value=int(spec.low), to_value=int(spec.high),
+                                           step=1)]
+    return desc
+
+
+class PlantNode(Node):
+    """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
+
+    def __init__(self, plant_factory=None, **node_kwargs):
+        super().__init__('plant', automatically_declare_parameters_from_overrides=False,
+                         **node_kwargs)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._force_wall_time()
+        robots_spec = plant_config.ParamSpec(
+            'robots', 'string_array', ['r1'], 'names of the robots (each gets /<name>/... topics)')
+        names = plant_config.check_robot_names(self._declare(robots_spec))
+        self._specs = plant_config.all_param_specs(names)
+        values = {'robots': names}
+        for spec in self._specs.values():
+            values[spec.name] = self._declare(spec)
+        self.config = plant_config.build_config(values)
+        self.settings = self.config.settings
+        self.robots = names
+        self._actuator = {_spec_field(r, 'name'): _spec_field(r, 'actuator')
+                          for r in self.config.robots}
+        self.plant = self._make_plant(plant_factory)
+
+        s = self.settings
+        self._period_ns = s.period_ns
+        self._step_index = 0
+        self._finished = False
+        self.exit_code = 0
+        self._gate = lockstep.LockstepGate(names, s.lockstep_timeout, s.missing_command_policy)
+        self._watchdog = lockstep.CommandWatchdog(names, s.command_timeout)
+        self._held = {name: None for name in names}     # real-time mode
+        self._marker_every = (max(1, round(s.marker_period / s.control_period))
+                              if s.marker_period > 0.0 else 0)
+        self._duration_ns = round(s.duration * 1e9)
+
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
+        for name in names:
+            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS)
+            self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
+                                                          STATE_QOS)
+            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass', STATE_QOS)
+            self.create_subscription(JointState, f'/{name}/cmd_effort',
+                                     lambda msg, n=name: self._on_command(n, 'effort', msg),
+                                     STATE_QOS)
+            self.create_subscription(TwistStamped, f'/{name}/cmd_drive',
+                                     lambda msg, n=name: self._on_command(n, 'drive', msg),
+                                     STATE_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, '/plant/markers', MARKER_QOS)
+
+        self._wall_start = time.monotonic()
+        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
+        self._timeout_timer = None
+        self._step_timer = None
+        self._startup_timer = None
+        if s.progress_period > 0.0:
+            self.create_timer(s.progress_period, self._on_progress, clock=self._steady)
+        self.add_on_set_parameters_callback(self._on_set_parameters)
+        if s.mode == 'lockstep':
+            self._startup_timer = self.create_timer(STARTUP_POLL_S, self._on_startup_poll,
+                                                    clock=self._steady)
+        else:
+            self._start_realtime()
+        self.get_logger().info(
+            f'plant: robots {names} ({", ".join(self._actuator[n] for n in names)}), '
+            f'mode {s.mode}, T = {s.control_period} s x {s.physics_substeps} substeps, '
+            f'duration {s.duration or "unlimited"} s')
+
+    # ---- parameters -------------------------------------------------------------------
+
+    def _force_wall_time(self):
+        """The plant stamps with its own simulation time; it must not follow /clock."""
+        if self.get_parameter('use_sim_time').value:
+            self.get_logger().warn('use_sim_time:=true ignored: the plant owns /clock '
+                                   'and runs on the wall clock')
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+
+    def _declare(self, spec):
+        """Declare one parameter; a bad override becomes a ConfigError naming it."""
+        ros_type = _ROS_TYPES[spec.kind][0]
+        empty_array = spec.kind.endswith('_array') and not spec.default
+        try:
+            if empty_array:
+                param = self.declare_parameter(spec.name, ros_type, _descriptor(spec))
+            else:
+                param = self.declare_parameter(spec.name, spec.default, _descriptor(spec))
+            value = param.value
+        except InvalidParameterTypeException as err:
+            hint = ' (write 1.0, not 1, for a double)' if spec.kind == 'double' else ''
+            raise plant_config.ConfigError(
+                spec.name, f'{spec.name} must be of type {spec.kind}{hint}: {err}') from None
+        except InvalidParameterValueException as err:
+            rule = (f'[{spec.low}, {spec.high}]' if spec.low is not None else 'its rules')
+            raise plant_config.ConfigError(
+                spec.name, f'{spec.name} must be in {rule}: {err}') from None
+        except ParameterUninitializedException:
+            value = list(spec.default)
+        if value is None:
+            value = spec.default
+        if spec.kind.endswith('_array'):
+            value = list(value)
+        return plant_config.check_value(spec, value)
+
+    def _on_set_parameters(self, params):
+        for param in params:
+            reason = plant_config.runtime_change_error(self._specs, param.name, param.value)
+            if reason is not None:
+                return SetParametersResult(successful=False, reason=reason)
+        for param in params:
+            if param.name == 'lockstep_timeout':
+                self._gate.timeout_s = param.value
+                if self._timeout_timer is not None:
+                    self._timeout_timer.timer_period_ns = round(param.value * 1e9)
+                    self._timeout_timer.reset()
+            elif param.name == 'missing_command_policy':
+                self._gate.policy = param.value
+            elif param.name == 'command_timeout':
+                self._watchdog.timeout_s = param.value
+        return SetParametersResult(successful=True)
+
+    def _make_plant(self, plant_factory):
+        if plant_factory is None:
+            from sim_bridge.plant import PlantSim as plant_factory
+        try:
+            return plant_factory(self.config.world, self.config.robots,
+                                 control_period=self.settings.control_period,
+                                 physics_substeps=self.settings.physics_substeps)
+        except ValueError as err:
+            raise plant_config.ConfigError('plant', f'plant refused the configuration: {err}') \
+                from None
+
+    # ---- commands ---------------------------------------------------------------------
+
+    def _on_command(self, robot, kind, msg):
+        if self._finished:
+            return
+        if kind != self._actuator[robot]:
+            self.get_logger().warn(
+                f'{robot} is a {self._actuator[robot]} robot: its cmd_{kind} is refused '
+                f'(publish /{robot}/cmd_{self._actuator[robot]})',
+                throttle_duration_sec=WARN_THROTTLE_S)
+            return
+        parse = (conv.effort_command_from_joint_state if kind == 'effort'
+                 else conv.drive_command_from_twist)
+        stamp_ns = conv.time_to_ns(msg.header.stamp)
+        try:
+            stamp_ns, command = parse(robot, msg, self.config.bounds)
+        except ValueError as err:
+            self.get_logger().warn(f'refused command: {err}; {robot} keeps its last command',
+                                   throttle_duration_sec=WARN_THROTTLE_S)
+            command = None
+        if self.settings.mode == 'realtime':
+            if command is not None:
+                self._held[robot] = command
+                if self._watchdog.note_command(robot, time.monotonic()):
+                    self.get_logger().info(f'watchdog: commands from {robot} resumed')
+            return
+        verdict = self._gate.offer(robot, stamp_ns, command, reject=command is None)
+        if verdict != lockstep.ACCEPTED:
+            self.get_logger().debug(
+                f'{verdict} command from {robot} stamped {stamp_ns} ns ignored '
+                f'(waiting for {self._gate.stamp_ns} ns)', throttle_duration_sec=WARN_THROTTLE_S)
+            return
+        if self._gate.ready():
+            self._lockstep_step()
+
+    # ---- lockstep ---------------------------------------------------------------------
+
+    def _on_startup_poll(self):
+        # A robot is ready when its command topic has a publisher and its state a reader
+        # (a state published before anyone listens would only cost a lockstep timeout).
+        waiting = [r for r in self.robots
+                   if self.count_publishers(f'/{r}/cmd_{self._actuator[r]}') == 0
+                   or (self._odom_pub[r].get_subscription_count() == 0
+                       and self._joint_pub[r].get_subscription_count() == 0)]
+        elapsed = time.monotonic() - self._wall_start
+        if waiting and elapsed < self.settings.startup_timeout:
+            return
+        if waiting:
+            self.get_logger().warn(
+                f'start-up: no command publisher (or no state reader) for {waiting} after '
+                f'{self.settings.startup_timeout} s; starting anyway (lockstep_timeout applies)')
+        self._startup_timer.cancel()
+        self.destroy_timer(self._startup_timer)
+        self._startup_timer = None
+        self._wall_start = time.monotonic()
+        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
+        self._publish_state()
+        self._gate.open(0, time.monotonic())
+        self._timeout_timer = self.create_timer(self.settings.lockstep_timeout,
+                                                self._on_lockstep_timeout, clock=self._steady)
+
+    def _on_lockstep_timeout(self):
+        if self._finished or self._gate.ready():
+            return
+        self._lockstep_step()
+
+    def _lockstep_step(self):
+        decision = self._gate.decide()
+        if decision.newly_late:
+            self.get_logger().warn(
+                f'lockstep: no command stamped {decision.stamp_ns * 1e-9:.3f} s from '
+                f'{decision.newly_late} within {self._gate.timeout_s} s; applying policy '
+                f'{self._gate.policy!r} and stepping')
+        elif decision.late:
+            self.get_logger().warn(
+                f'lockstep: still late: {decision.late} (policy {self._gate.policy!r})',
+                throttle_duration_sec=WARN_THROTTLE_S)
+        if decision.resumed:
+            self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
+        self._apply(decision.commands)
+        self._advance()
+        if not self._finished:
+            self._gate.open(self._step_index * self._period_ns, time.monotonic())
+            self._timeout_timer.reset()
+
+    # ---- real time --------------------------------------------------------------------
+
+    def _start_realtime(self):
+        self._publish_state()
+        self._watchdog.start(time.monotonic())
+        self._step_timer = self.create_timer(self.settings.control_period,
+                                             self._on_realtime_tick, clock=self._steady)
+
+    def _on_realtime_tick(self):
+        if self._finished:
+            return
+        for robot in self._watchdog.check(time.monotonic()):
+            self.get_logger().warn(
+                f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
+        self._apply({r: None if self._watchdog.braked(r) else self._held[r]
+                     for r in self.robots})
+        self._advance()
+
+    # ---- stepping and publishing ------------------------------------------------------
+
+    def _apply(self, commands):
+        for robot, command in commands.items():
+            if command is None:
+                self.plant.brake(robot)
+            elif isinstance(command, conv.EffortCommand):
+                self.plant.set_effort(robot, command.drive_torque, command.steering_torque)
+            else:
+                self.plant.set_drive(robot, command.speed, command.steering_angle)
+
+    def _advance(self):
+        self.plant.step()
+        self._step_index += 1
+        self._stats.count_step()
+        self._publish_state()
+        if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
+            self._finish()
+
+    def _publish_state(self):
+        stamp_ns = self._step_index * self._period_ns
+        stamp = conv.ns_to_time(stamp_ns)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        states = {}
+        for robot in self.robots:
+            state = self.plant.state(robot)
+            states[robot] = state
+            self._odom_pub[robot].publish(conv.odometry_from_state(robot, state, stamp_ns))
+            self._joint_pub[robot].publish(conv.joint_state_from_state(state, stamp_ns))
+            self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
+        if self._marker_every and self._step_index % self._marker_every == 0:
+            self._marker_pub.publish(self._markers(states, stamp))
+
+    def _markers(self, states, stamp):
+        """Robot bodies (chassis boxes) and name labels, in `world`."""
+        p = self.config.robot_params
+        out = MarkerArray()
+        for index, robot in enumerate(self.robots):
+            st = states[robot]
+            qx, qy, qz, qw = conv.quaternion_from_rpy(st.roll, st.pitch, st.yaw)
+            ahead = 0.5 * p.wheelbase_m     # chassis centre ahead of the rear axle
+            for mid, kind in ((2 * index, Marker.CUBE), (2 * index + 1, Marker.TEXT_VIEW_FACING)):
+                m = Marker()
+                m.header.stamp = stamp
+                m.header.frame_id = conv.WORLD_FRAME
+                m.ns = 'plant'
+                m.id = mid
+                m.type = kind
+                m.action = Marker.ADD
+                m.pose.position.x = float(st.x + ahead * math.cos(st.yaw))
+                m.pose.position.y = float(st.y + ahead * math.sin(st.yaw))
+                m.pose.position.z = float(st.z + p.chassis_above_axle_m)
+                m.pose.orientation.x, m.pose.orientation.y = qx, qy
+                m.pose.orientation.z, m.pose.orientation.w = qz, qw
+                if kind == Marker.CUBE:
+                    m.scale.x, m.scale.y = p.chassis_length_m, p.chassis_width_m
+                    m.scale.z = p.chassis_height_m
+                    m.color.r, m.color.g, m.color.b, m.color.a = 0.8, 0.5, 0.1, 1.0
+                else:
+                    m.text = robot
+                    m.pose.position.z += p.chassis_height_m
+                    m.scale.z = 0.8
+                    m.color.r = m.color.g = m.color.b = m.color.a = 1.0
+                out.markers.append(m)
+        return out
+
+    def _on_progress(self):
+        self.get_logger().info(f'progress: {self._stats.format(time.monotonic())}')
+
+    def _finish(self):
+        self._finished = True
+        self.get_logger().info(f'duration {self.settings.duration} s reached: '
+                               f'{self._stats.format(time.monotonic())}')
+
+    @property
+    def finished(self):
+        return self._finished
+
+    def close(self):
+        """Release the physics (idempotent)."""
+        plant, self.plant = getattr(self, 'plant', None), None
+        if plant is not None:
+            plant.close()
+
+
+def _spec_field(spec, key):
+    """A RobotSpec field (a plain dict stands in while sim_bridge.plant is absent)."""
+    return spec[key] if isinstance(spec, dict) else getattr(spec, key)
+
+
+def main(args=None):
+    """Console script `plant`: 0 on duration reached, Ctrl-C, SIGTERM or external shutdown;
+    2 on an invalid configuration."""
+    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    stop = []
+    previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
+                for sig in (signal.SIGINT, signal.SIGTERM)}
+    logger = rclpy.logging.get_logger('plant')
+    node = None
+    code = 0
+    try:
+        node = PlantNode()
+        executor = SingleThreadedExecutor()
+        executor.add_node(node)
+        while not stop and not node.finished and rclpy.ok():
+            executor.spin_once(timeout_sec=0.1)
+        if stop:
+            logger.info(f'signal {signal.Signals(stop[0]).name}: shutting down')
+    except plant_config.ConfigError as err:
+        logger.error(f'invalid configuration: {err}')
+        code = 2
+    except (KeyboardInterrupt, ExternalShutdownException):
+        pass
+    finally:
+        if node is not None:
+            node.close()
+            node.destroy_node()
+        rclpy.try_shutdown()
+        for sig, handler in previous.items():
+            signal.signal(sig, handler)
+    return code
+
+
+if __name__ == '__main__':
+    sys.exit(main())

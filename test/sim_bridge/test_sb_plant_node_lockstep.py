@@ -1,0 +1,89 @@
+"""The plant node in lockstep: it waits for commands, steps exactly one period per command
+set, and reports (never hangs on) a robot that stops answering."""
+import pytest
+
+from plant_fixtures import PlantClient, PlantProcess, T_NS, finite_state, speed
+
+pytestmark = pytest.mark.integration
+
+
+def base_params(robots, **over):
+    params = {'robots': list(robots), 'startup_timeout': 10.0, 'progress_period': 0.0,
+              'marker_period': 0.0, 'world': {'settle_time': 0.1}}
+    for index, (name, actuator) in enumerate(robots.items()):
+        params[name] = {'actuator': actuator, 'initial_pose': [0.0, -6.0 * index, 0.0]}
+    params.update(over)
+    return params
+
+
+@pytest.fixture
+def client_factory():
+    clients = []
+
+    def make(robots):
+        clients.append(PlantClient(robots))
+        return clients[-1]
+    yield make
+    for c in clients:
+        c.close()
+
+
+def test_waits_for_commands_then_steps_exactly_one_period_per_command(tmp_path, client_factory):
+    robots = {'r1': 'effort'}
+    client = client_factory(robots)
+    with PlantProcess(tmp_path, base_params(robots, lockstep_timeout=60.0)) as plant:
+        assert client.wait_for_plant(), plant.log()
+        assert client.last_stamp('r1') == 0
+        # No command: the plant must not advance.
+        client.spin_for(1.5)
+        assert set(client.clock_ns) == {0}
+        assert [client.last_stamp('r1')] == [0] and len(client.odom['r1']) == 1
+        # Future-stamped and stale commands do not count either.
+        client.send('r1', T_NS, 100.0, 0.0)
+        client.spin_for(0.5)
+        assert len(client.odom['r1']) == 1
+        # One correctly stamped command -> exactly one step of exactly T.
+        for k in range(20):
+            n = len(client.odom['r1'])
+            client.send('r1', k * T_NS, 2000.0, 0.0)
+            assert client.spin_until(lambda: len(client.odom['r1']) > n, 10.0), plant.log()
+            client.spin_for(0.02)
+            assert len(client.odom['r1']) == n + 1          # one state per command set
+            assert client.last_stamp('r1') == (k + 1) * T_NS
+        client.send('r1', 5 * T_NS, 2000.0, 0.0)            # stale: ignored
+        client.spin_for(0.3)
+        assert client.last_stamp('r1') == 20 * T_NS
+        stamps = [s for s in client.clock_ns]
+        assert stamps == [k * T_NS for k in range(21)]
+        joint_stamps = [j.header.stamp for j in client.joints['r1']]
+        assert [(s.sec, s.nanosec) for s in joint_stamps][-1] == (0, 500_000_000)
+        # The drive torque moved the robot forward.
+        assert 0.05 < speed(client.odom['r1'][-1]) < 5.0
+        assert all(finite_state(m) for m in client.odom['r1'])
+        assert plant.stop() == 0
+
+
+def test_late_robot_is_named_and_the_plant_keeps_stepping(tmp_path, client_factory):
+    robots = {'r1': 'effort', 'r2': 'drive'}
+    client = client_factory(robots)
+    params = base_params(robots, lockstep_timeout=0.3, missing_command_policy='stop')
+    answering = {'r1', 'r2'}
+    client.responder = lambda robot, stamp, odom: (0.0, 0.0) if robot in answering else None
+    with PlantProcess(tmp_path, params) as plant:
+        assert client.wait_for_plant(), plant.log()
+        assert client.spin_until(lambda: client.last_stamp('r2') >= 40 * T_NS, 15.0), plant.log()
+        assert 'late' not in plant.log()
+        answering.discard('r2')
+        k = client.last_stamp('r1') // T_NS
+        # Still stepping, one step per lockstep_timeout, with r2 braked.
+        assert client.spin_until(lambda: client.last_stamp('r1') >= (k + 5) * T_NS, 10.0), \
+            plant.log()
+        log = plant.log()
+        late_lines = [line for line in log.splitlines() if 'lockstep: no command' in line]
+        assert late_lines and "['r2']" in late_lines[0] and 'r1' not in late_lines[0], log
+        assert "'stop'" in late_lines[0]
+        answering.add('r2')
+        k = client.last_stamp('r1') // T_NS
+        assert client.spin_until(lambda: client.last_stamp('r1') >= (k + 20) * T_NS, 10.0)
+        assert "commands from ['r2'] back on time" in plant.log()
+        assert plant.stop() == 0
