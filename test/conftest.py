@@ -50,3 +50,89 @@ def ros_domain_id():
 @pytest.fixture(scope='session')
 def repo_root():
     return REPO_ROOT
+
+
+# ------------------------------------------------------------------ process helpers
+import signal
+import subprocess
+import sys
+import time
+
+
+class NodeProcess:
+    """A ROS node started as its own process, its output kept for assertions."""
+
+    def __init__(self, argv, log_path):
+        self.argv = argv
+        self.log_path = log_path
+        self._log = open(log_path, 'w')
+        self.proc = subprocess.Popen(argv, stdout=self._log, stderr=subprocess.STDOUT,
+                                     stdin=subprocess.DEVNULL, start_new_session=True)
+
+    def output(self) -> str:
+        self._log.flush()
+        return open(self.log_path, errors='replace').read()
+
+    def alive(self) -> bool:
+        return self.proc.poll() is None
+
+    def stop(self, sig=signal.SIGINT, timeout=10.0) -> int:
+        if self.proc.poll() is None:
+            try:
+                os.killpg(self.proc.pid, sig)
+            except ProcessLookupError:
+                pass
+            try:
+                self.proc.wait(timeout=timeout)
+            except subprocess.TimeoutExpired:
+                os.killpg(self.proc.pid, signal.SIGKILL)
+                self.proc.wait()
+        self._log.close()
+        return self.proc.returncode
+
+    def wait(self, timeout: float) -> int:
+        return self.proc.wait(timeout=timeout)
+
+
+@pytest.fixture
+def start_node(tmp_path):
+    """start_node(module, *ros_args) -> NodeProcess; every process is stopped afterwards."""
+    started = []
+
+    def _start(module, *ros_args, name=None):
+        name = name or f'{module.rsplit(".", 1)[-1]}_{len(started)}'
+        argv = [sys.executable, '-m', module, '--ros-args', *ros_args]
+        proc = NodeProcess(argv, tmp_path / f'{name}.log')
+        started.append(proc)
+        return proc
+
+    yield _start
+    for proc in started:
+        proc.stop()
+
+
+@pytest.fixture
+def ros_node():
+    """An rclpy node in this test process (rclpy initialised for the test only)."""
+    import rclpy
+    rclpy.init()
+    node = rclpy.create_node(f'test_probe_{os.getpid()}')
+    yield node
+    node.destroy_node()
+    rclpy.try_shutdown()
+
+
+def _spin_until(node, predicate, timeout: float, step: float = 0.02) -> bool:
+    import rclpy
+    deadline = time.monotonic() + timeout
+    while time.monotonic() < deadline:
+        if predicate():
+            return True
+        rclpy.spin_once(node, timeout_sec=step)
+    return predicate()
+
+
+@pytest.fixture
+def spin_until():
+    """spin_until(node, predicate, timeout) -> bool: spin until predicate() or timeout [s]."""
+    return _spin_until

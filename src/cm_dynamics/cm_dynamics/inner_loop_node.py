@@ -44,23 +44,17 @@ AXES = ('speed', 'steering')
 JOINTS = ('rear_wheel', 'steering')
 
 
-def _mode_from_overrides(node) -> str:
-    override = node._parameter_overrides.get('mode')  # needed before declaring axis params
-    return str(override.value) if override is not None else 'cm_dynamics'
-
-
 class InnerLoopNode(Node):
 
     def __init__(self):
         super().__init__('inner_loop')
         self.robot = self.get_namespace().strip('/')
-        mode = _mode_from_overrides(self)
-        if mode not in MODES:
-            raise ConfigurationError(f"mode must be one of {', '.join(MODES)}; got {mode!r}")
+        self.params = DeclaredParameters(self, [
+            ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure', choices=tuple(MODES),
+                          read_only=True)])
+        mode = self.params['mode']
         self.kind, family, self.output = MODES[mode]
         specs = [
-            ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure', choices=tuple(MODES),
-                          read_only=True),
             ParameterSpec('wheelbase', 1.9, 'wheelbase l [m]', range=(0.1, 20.0),
                           read_only=True),
             ParameterSpec('wheel_radius', 0.4, 'rear-wheel radius [m]', range=(0.01, 5.0),
@@ -80,7 +74,7 @@ class InnerLoopNode(Node):
                                         f'{axis} axis ({self.kind}, {family}): {key}',
                                         read_only=True)
                           for key, value in defaults.items()]
-        self.params = DeclaredParameters(self, specs)
+        self.params.extend(specs)
         self.axes = {}
         if self.kind is not None:
             for axis in AXES:

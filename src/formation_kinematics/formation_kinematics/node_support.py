@@ -18,7 +18,7 @@ import rclpy
 from builtin_interfaces.msg import Time as TimeMsg
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
-from rclpy.exceptions import InvalidParameterTypeException
+from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
 from rclpy.executors import ExternalShutdownException
 from rclpy.parameter import Parameter
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -160,22 +160,28 @@ class DeclaredParameters:
                  on_change: Optional[Callable[[Dict[str, Any]], Optional[str]]] = None,
                  on_applied: Optional[Callable[[Dict[str, Any]], None]] = None):
         self._node = node
-        self.specs = {s.name: s for s in specs}
+        self.specs: Dict[str, ParameterSpec] = {}
         self._on_change = on_change
         self._on_applied = on_applied
         self.values: Dict[str, Any] = {}
-        for spec in self.specs.values():
+        self.extend(specs)
+        node.add_pre_set_parameters_callback(lambda ps: _coerce_integers(self.specs, ps))
+        node.add_on_set_parameters_callback(self._validate)
+        node.add_post_set_parameters_callback(self._applied)
+
+    def extend(self, specs: Iterable[ParameterSpec]) -> None:
+        """Declare more parameters (e.g. ones whose set depends on a declared value)."""
+        specs = list(specs)
+        for spec in specs:
+            self.specs[spec.name] = spec
             self.values[spec.name] = self._declare(spec)
-        problems = [p for p in (self.specs[n].problem(v) for n, v in self.values.items()) if p]
-        if not problems and on_change is not None:
-            reason = on_change(dict(self.values))
+        problems = [p for p in (s.problem(self.values[s.name]) for s in specs) if p]
+        if not problems and self._on_change is not None:
+            reason = self._on_change(dict(self.values))
             if reason:
                 problems.append(reason)
         if problems:
             raise ConfigurationError('; '.join(problems))
-        node.add_pre_set_parameters_callback(lambda ps: _coerce_integers(self.specs, ps))
-        node.add_on_set_parameters_callback(self._validate)
-        node.add_post_set_parameters_callback(self._applied)
 
     def __getitem__(self, name: str) -> Any:
         return self.values[name]
@@ -194,6 +200,8 @@ class DeclaredParameters:
                 self._node.declare_parameter(spec.name, value, spec.descriptor(),
                                              ignore_override=True)
                 return value
+            raise ConfigurationError(f'{spec.name}: {exc}') from exc
+        except InvalidParameterValueException as exc:
             raise ConfigurationError(f'{spec.name}: {exc}') from exc
 
     def _validate(self, params: List[Parameter]) -> SetParametersResult:

@@ -166,7 +166,7 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
     lines += [f'- event: {e}' for e in event_log]
     lines.append('')
     lines.append('| robot | role | final pos. error [m] | final angle error [deg] | '
-                 'peak pos. error after first settle [m] | samples |')
+                 'peak pos. error [m] | samples |')
     lines.append('|---|---|---|---|---|---|')
     detail = []
     for robot, role in sc.robots.items():
@@ -177,9 +177,9 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
         t, xe, ye, te = (list(c) for c in zip(*series))
         segments = summarize_formation_errors(t, xe, ye, te, switch_times=switch_times)
         last = segments[-1]
-        peak = max(s.peak_position_error for s in segments)
-        lines.append(f'| {robot} | {role} | {last.final_position_error:.4f} | '
-                     f'{math.degrees(last.final_angle_error):.3f} | {peak:.3f} | {len(t)} |')
+        peak = max(s.peak_position_error_m for s in segments)
+        lines.append(f'| {robot} | {role} | {last.final_position_error_m:.4f} | '
+                     f'{math.degrees(last.final_angle_error_rad):.3f} | {peak:.3f} | {len(t)} |')
         detail.append(f'\n## {robot} ({role}), per formation segment\n')
         detail.append(to_markdown_table(segments))
     text = '\n'.join(lines + detail) + '\n'

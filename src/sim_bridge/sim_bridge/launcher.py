@@ -26,6 +26,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional
 
+import yaml
+
 from sim_bridge.scenario import (ACTUATOR_FOR_MODE, INNER_LOOP_MODES, Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
 
@@ -62,12 +64,33 @@ def _module(module: str) -> List[str]:
     return [sys.executable, '-m', module]
 
 
+def overrides_path(opts: RunOptions) -> Path:
+    return opts.run_dir / 'launch_overrides.yaml'
+
+
+def launch_overrides(opts: RunOptions) -> dict:
+    """What the launch options change, as a params file read after the scenario's.
+
+    A node-specific entry of a params file wins over ``-p`` on the command line (which
+    applies to ``/**``), so the launch's choices go into a second params file, whose
+    node-specific entries win over the scenario's because it comes later.
+    """
+    sc = opts.scenario
+    actuator = ACTUATOR_FOR_MODE[opts.mode]
+    plant = {'use_sim_time': False, 'duration': float(opts.duration),
+             'mode': 'realtime' if opts.realtime else 'lockstep'}
+    plant.update({f'{robot}.actuator': actuator for robot in sc.robots})
+    overrides = {'/plant': {'ros__parameters': plant}}
+    for robot in sc.robots:
+        overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {'mode': opts.mode}}
+    return overrides
+
+
 def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     """Every process of the run, in start order (pure: testable without starting them)."""
     sc = opts.scenario
-    params = ['--params-file', str(sc.params_file)]
+    params = ['--params-file', str(sc.params_file), '--params-file', str(overrides_path(opts))]
     sim_time = ['-p', 'use_sim_time:=true']
-    actuator = ACTUATOR_FOR_MODE[opts.mode]
     specs: List[ProcessSpec] = []
     if opts.record_dir is not None:
         specs.append(ProcessSpec('recorder', _module('sim_bridge.recorder_node') + [
@@ -84,14 +107,9 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
                                  + ['--ros-args'] + ns + params + sim_time))
         specs.append(ProcessSpec(f'{robot}/inner_loop',
                                  _module('cm_dynamics.inner_loop_node') + ['--ros-args'] + ns
-                                 + params + sim_time + ['-p', f'mode:={opts.mode}']))
-    plant = _module('sim_bridge.plant_node') + ['--ros-args'] + params + [
-        '-p', 'use_sim_time:=false',
-        '-p', f'duration:={opts.duration!r}',
-        '-p', f"mode:={'realtime' if opts.realtime else 'lockstep'}"]
-    for robot in sc.robots:
-        plant += ['-p', f'{robot}.actuator:={actuator}']
-    specs.append(ProcessSpec('plant', plant + opts.extra_plant_args))
+                                 + params + sim_time))
+    specs.append(ProcessSpec('plant', _module('sim_bridge.plant_node') + ['--ros-args']
+                             + params + opts.extra_plant_args))
     return specs
 
 
@@ -201,6 +219,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ScenarioError as exc:
         print(f'launch_formation: {exc}', file=sys.stderr)
         return 2
+    opts.run_dir.mkdir(parents=True, exist_ok=True)
+    overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
     from sim_bridge.launch_monitor import run_supervised
     return run_supervised(opts, build_process_specs(opts), Supervisor)
 

@@ -1,0 +1,154 @@
+"""virtual_robot and kinematic_controller as real processes: stamps, outputs, switching."""
+import math
+
+import pytest
+from geometry_msgs.msg import TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+
+from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
+from formation_kinematics.formation_cli import FormationClient
+from formation_kinematics.geometry import PlanarState
+from formation_kinematics.messages import odometry_from_planar_state, planar_state_from_odometry
+from formation_kinematics.node_support import STATE_QOS, ns_to_stamp, stamp_to_ns
+from formation_kinematics.virtual_robot import paper_virtual_robot
+
+pytestmark = pytest.mark.integration
+T_NS = 25_000_000  # 0.025 s
+
+
+def _follower_nodes(start_node, variant='paper'):
+    common = ['-r', '__ns:=/r2', '-p', 'robots:=[r1, r2, r3]']
+    vr = start_node('formation_kinematics.virtual_robot_node', *common,
+                    '-p', f'variant:={variant}', '-p', 'rho:=5.0', '-p', 'phi:=0.0')
+    kc = start_node('formation_kinematics.kinematic_controller_node', *common)
+    return vr, kc
+
+
+def _collect(node, topic, kind):
+    got = []
+    node.create_subscription(kind, topic, got.append, STATE_QOS)
+    return got
+
+
+def test_one_output_per_stamp_matching_the_math(start_node, ros_node, spin_until):
+    _follower_nodes(start_node)
+    virtual_out = _collect(ros_node, '/r2/virtual_odom', Odometry)
+    cmd_out = _collect(ros_node, '/r2/cmd_vel', TwistStamped)
+    err_out = _collect(ros_node, '/r2/formation_error', Vector3Stamped)
+    leader_pub = ros_node.create_publisher(Odometry, '/r1/odom', STATE_QOS)
+    robot_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
+    assert spin_until(ros_node, lambda: leader_pub.get_subscription_count() >= 1
+                      and robot_pub.get_subscription_count() >= 1
+                      and ros_node.count_publishers('/r2/virtual_odom') >= 1, 20.0)
+
+    leader = PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1)
+    robot = PlanarState(x=25.0, y=-10.0, theta=math.pi / 2, v=0.0, omega=0.0)
+    stamps = [k * T_NS for k in range(1, 6)]
+    for k, ns in enumerate(stamps):
+        stamp = ns_to_stamp(ns)
+        leader_pub.publish(odometry_from_planar_state(leader, stamp))
+        if k == 2:   # a re-published state (same stamp) must not give a second output
+            leader_pub.publish(odometry_from_planar_state(leader, stamp))
+        robot_pub.publish(odometry_from_planar_state(robot, stamp))
+        assert spin_until(ros_node, lambda: len(cmd_out) == k + 1, 10.0), ros_node.get_name()
+    spin_until(ros_node, lambda: False, 0.5)   # nothing more may come
+
+    assert [stamp_to_ns(m.header.stamp) for m in virtual_out] == stamps
+    assert [stamp_to_ns(m.header.stamp) for m in cmd_out] == stamps
+    assert [stamp_to_ns(m.header.stamp) for m in err_out] == stamps
+    virtual = paper_virtual_robot(leader, 5.0, 0.0)
+    got_virtual = planar_state_from_odometry(virtual_out[-1])
+    assert got_virtual.x == pytest.approx(virtual.x, abs=1e-9)
+    assert got_virtual.y == pytest.approx(virtual.y, abs=1e-9)
+    error = formation_error(robot, virtual)
+    assert error == pytest.approx([5.0, 5.0, 0.0], abs=1e-9)   # sim 1's initial error
+    v, omega = kinematic_control(error, virtual.v, virtual.omega, KinematicGains(1.0, 0.5, 1.0))
+    assert cmd_out[-1].twist.linear.x == pytest.approx(min(v, 6.0))
+    assert cmd_out[-1].twist.angular.z == pytest.approx(omega)
+    e = err_out[-1].vector
+    assert (e.x, e.y, e.z) == pytest.approx(tuple(error), abs=1e-9)
+
+
+def test_formation_switch_through_parameter_service(start_node, ros_node, spin_until):
+    vr, _ = _follower_nodes(start_node)
+    client = FormationClient(ros_node, timeout=15.0)
+
+    ok = client.switch('r2', {'rho': 7.0, 'phi': -math.pi / 2})
+    assert ok.ok, ok.reason
+    assert client.get('r2') == {'leader': 'r1', 'rho': 7.0, 'phi': pytest.approx(-math.pi / 2)}
+
+    refused = {
+        'negative rho': ({'rho': -1.0}, 'rho'),
+        'NaN rho': ({'rho': float('nan')}, 'rho'),
+        'infinite phi': ({'phi': float('inf')}, 'phi'),
+        'unknown leader': ({'leader': 'r9'}, 'unknown robot'),
+        'self as leader': ({'leader': 'r2'}, 'cannot follow itself'),
+        'atomic: good rho, bad phi': ({'rho': 3.0, 'phi': float('nan')}, 'phi'),
+    }
+    for what, (changes, reason) in refused.items():
+        result = client.switch('r2', changes)
+        assert not result.ok, what
+        assert reason in result.reason, (what, result.reason)
+        assert client.get('r2') == {'leader': 'r1', 'rho': 7.0,
+                                    'phi': pytest.approx(-math.pi / 2)}, what
+
+    # What a person typing `5` sends: an INTEGER for a double parameter.
+    from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+    from rcl_interfaces.srv import SetParameters
+    cli = ros_node.create_client(SetParameters, '/r2/virtual_robot/set_parameters')
+    assert cli.wait_for_service(timeout_sec=10.0)
+    req = SetParameters.Request(parameters=[Parameter(name='rho', value=ParameterValue(
+        type=ParameterType.PARAMETER_INTEGER, integer_value=5))])
+    future = cli.call_async(req)
+    assert spin_until(ros_node, future.done, 10.0)
+    assert future.result().results[0].successful, future.result().results[0].reason
+    assert client.get('r2')['rho'] == 5.0
+    req = SetParameters.Request(parameters=[Parameter(name='rho', value=ParameterValue(
+        type=ParameterType.PARAMETER_STRING, string_value='five'))])
+    future = cli.call_async(req)
+    assert spin_until(ros_node, future.done, 10.0)
+    assert not future.result().results[0].successful
+    assert client.get('r2')['rho'] == 5.0
+    assert vr.alive()
+
+
+def test_leader_cycle_is_refused(start_node, ros_node, spin_until):
+    common = ['-p', 'robots:=[r1, r2, r3]']
+    start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r2', *common,
+               '-p', 'leader:=r3', name='vr2')
+    start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r3', *common,
+               '-p', 'leader:=r1', name='vr3')
+    client = FormationClient(ros_node, timeout=15.0)
+    client.get('r2')
+    client.get('r3')
+    # r2 follows r3; r3 following r2 would close a loop (r3 -> r2 -> r3).
+    result = None
+    for _ in range(50):   # the latched leader topics need a moment to be discovered
+        result = client.switch('r3', {'leader': 'r2'})
+        if not result.ok:
+            break
+        client.switch('r3', {'leader': 'r1'})
+        spin_until(ros_node, lambda: False, 0.1)
+    assert not result.ok
+    assert 'cycle' in result.reason and 'r3 -> r2 -> r3' in result.reason
+    assert client.get('r3')['leader'] == 'r1'
+
+
+def test_bad_start_parameter_fails_fast_with_reason(start_node):
+    proc = start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r2',
+                      '-p', 'rho:=-1.0')
+    assert proc.wait(timeout=20.0) == 2
+    assert 'rho' in proc.output() and 'invalid configuration' in proc.output()
+    proc = start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r2',
+                      '-p', 'leader:=r2')
+    assert proc.wait(timeout=20.0) == 2
+    assert 'cannot follow itself' in proc.output()
+
+
+@pytest.mark.parametrize('sig', ['SIGINT', 'SIGTERM'])
+def test_clean_exit_on_signals(start_node, ros_node, spin_until, sig):
+    import signal
+    vr, kc = _follower_nodes(start_node)
+    assert spin_until(ros_node, lambda: ros_node.count_publishers('/r2/cmd_vel') >= 1, 20.0)
+    assert vr.stop(getattr(signal, sig)) == 0
+    assert kc.stop(getattr(signal, sig)) == 0
