@@ -1,0 +1,215 @@
+"""One SISO inner-loop controller per axis (speed or steering), same interface for all kinds.
+
+``CharacteristicModelAxis`` owns an identifier (eq. 13/12) and the sliding-mode law
+(eqs. 16-18); ``PidAxis`` wraps the fixed-gain baseline. Both: ``update(reference,
+measured) -> u`` once per period, ``state`` (an AxisState) and ``reset()``.
+
+Modes:
+* torque (fig. 2): u is the actuator command ([N m]), saturated at [u_min, u_max].
+* compensation (fig. 3): u is a correction ([m/s] or [rad]) added to the reference and
+  sent as the setpoint of the robot's own drive module; [u_min, u_max] bound the
+  correction. The identifier then models the drive loop from its setpoint w = x_r + u to
+  the measurement, since that is the plant input; the law solves for w and returns
+  u = w - x_r.
+"""
+from dataclasses import dataclass
+
+from cm_dynamics import defaults, sliding_mode, validation
+from cm_dynamics.defaults import default_axis_config  # noqa: F401  (re-exported)
+from cm_dynamics.identification import (CharacteristicModelBounds,
+                                        CharacteristicModelEstimate,
+                                        CharacteristicModelIdentifier)
+from cm_dynamics.pid import PID
+
+LAWS = ('practical', 'paper')
+REFERENCE_PREDICTIONS = ('hold', 'linear')
+
+
+@dataclass(frozen=True)
+class AxisState:
+    """What one axis did in its last period (for /cm_state and plots).
+
+    e = measured - reference (eq. 14); s the sliding variable (s = e for this scalar
+    surface); u the saturated output; f1, f2, g0 the current estimate (NaN for PID).
+    """
+
+    reference: float
+    measured: float
+    e: float
+    s: float
+    u: float
+    f1: float
+    f2: float
+    g0: float
+    mode: str
+    u_eq: float = 0.0
+    u_s: float = 0.0
+    g1: float = 0.0
+    d: float = 0.0
+    saturated: bool = False
+
+
+def _limits(u_min, u_max):
+    u_min = validation.real('u_min', u_min)
+    u_max = validation.real('u_max', u_max)
+    if not u_min < u_max:
+        raise ValueError(f'u_min must be < u_max, got u_min = {u_min!r}, u_max = {u_max!r}')
+    return u_min, u_max
+
+
+class CharacteristicModelAxis:
+    """Adaptive sliding-mode controller of one axis on an identified characteristic model.
+
+    ``law='practical'`` (default) uses the model-inverting equivalent control (reference
+    and steady input included, see sliding_mode); ``law='paper'`` uses eq. 17 literally.
+    ``reference_prediction`` gives x_r(k+1) for the practical law: 'hold' (x_r(k)) or
+    'linear' (2 x_r(k) - x_r(k-1)). ``adapt=False`` freezes the estimate.
+    """
+
+    def __init__(self, identifier, period, u_min, u_max, q, epsilon, boundary_layer=None,
+                 law='practical', reference_prediction='hold', compensation=False,
+                 adapt=True):
+        if not isinstance(identifier, CharacteristicModelIdentifier):
+            raise ValueError(f'identifier must be a CharacteristicModelIdentifier, '
+                             f'got {identifier!r}')
+        self.identifier = identifier
+        self.period = validation.positive('period', period)
+        self.u_min, self.u_max = _limits(u_min, u_max)
+        self.q = validation.positive('q', q)
+        validation.in_range('q*period', self.q * self.period, 0.0, 1.0,
+                            low_open=True, high_open=True)
+        self.epsilon = validation.positive('epsilon', epsilon)
+        if boundary_layer is not None:
+            boundary_layer = validation.positive('boundary_layer', boundary_layer)
+        self.boundary_layer = boundary_layer
+        self.law = validation.choice('law', law, LAWS)
+        self.reference_prediction = validation.choice(
+            'reference_prediction', reference_prediction, REFERENCE_PREDICTIONS)
+        for name, flag in (('compensation', compensation), ('adapt', adapt)):
+            if not isinstance(flag, bool):
+                raise ValueError(f'{name} must be a bool, got {flag!r}')
+        self.compensation = compensation
+        self.adapt = adapt
+        self.mode = f"cm-{law}-{'compensation' if compensation else 'torque'}"
+        self.reset()
+
+    def reset(self):
+        """Forget the history and the identified model."""
+        self.identifier.reset()
+        self._x = [None, None]          # x(k-1), x(k-2)
+        self._w = [0.0, 0.0]            # plant input w(k-1), w(k-2)
+        self._r_prev = None
+        self._n = 0
+        self._state = None
+
+    @property
+    def state(self):
+        """AxisState of the last update (None before the first)."""
+        return self._state
+
+    def update(self, reference, measured):
+        """One period: identify with the new measurement, then compute u (saturated)."""
+        reference = validation.real('reference', reference)
+        measured = validation.real('measured', measured)
+        x_prev, x_prev2 = self._x
+        w_prev, w_prev2 = self._w
+        if self.adapt and self._n >= 2:
+            self.identifier.update(measured, x_prev, x_prev2, w_prev, w_prev2)
+        estimate = self.identifier.estimate
+        if x_prev is None:
+            x_prev = measured
+        r_prev = reference if self._r_prev is None else self._r_prev
+        e, e_prev = measured - reference, x_prev - r_prev
+        u_s = sliding_mode.switching_control(e, self.q, self.epsilon, self.period,
+                                             estimate.g0, self.boundary_layer)
+        offset = reference if self.compensation else 0.0
+        if self.law == 'paper':
+            u_eq = sliding_mode.equivalent_control(e, e_prev, estimate.f1, estimate.f2,
+                                                   estimate.g0)
+            u_raw = u_eq + u_s
+        else:
+            r_next = reference if self.reference_prediction == 'hold' else (
+                2.0 * reference - r_prev)
+            u_eq = sliding_mode.practical_equivalent_control(
+                measured, x_prev, w_prev, r_next, estimate) - offset
+            u_raw = u_eq + u_s
+        u = min(max(u_raw, self.u_min), self.u_max)
+        self._x = [measured, x_prev]
+        self._w = [u + offset, w_prev]
+        self._r_prev = reference
+        self._n += 1
+        self._state = AxisState(
+            reference=reference, measured=measured, e=e, s=e, u=u, f1=estimate.f1,
+            f2=estimate.f2, g0=estimate.g0, mode=self.mode, u_eq=u_eq, u_s=u_s,
+            g1=estimate.g1, d=estimate.d, saturated=u != u_raw)
+        return u
+
+
+class PidAxis:
+    """The fixed-gain PID baseline behind the same interface (torque mode only)."""
+
+    def __init__(self, pid):
+        if not isinstance(pid, PID):
+            raise ValueError(f'pid must be a PID, got {pid!r}')
+        self.pid = pid
+        self.mode = 'pid'
+        self._state = None
+
+    def reset(self):
+        self.pid.reset()
+        self._state = None
+
+    @property
+    def state(self):
+        return self._state
+
+    def update(self, reference, measured):
+        """PID on e = reference - measured; output saturated, integrator anti-windup."""
+        u = self.pid.update(reference, measured)
+        e = measured - reference
+        nan = float('nan')
+        self._state = AxisState(reference=float(reference), measured=float(measured), e=e,
+                                s=e, u=u, f1=nan, f2=nan, g0=nan, mode=self.mode,
+                                saturated=self.pid.saturated)
+        return u
+
+
+def make_axis_controller(kind, axis, config=None):
+    """Build a 'cm' or 'pid' controller for the 'speed' or 'steering' axis.
+
+    ``config`` overrides keys of ``default_axis_config(mode, axis, kind, law, period)``
+    (mode, law and period are read from it first; defaults 'torque', 'practical',
+    0.025 s). An unknown key raises ValueError naming it.
+    """
+    config = dict(config or {})
+    validation.choice('kind', kind, defaults.KINDS)
+    validation.choice('axis', axis, defaults.AXES)
+    mode = config.get('mode', 'torque')
+    law = config.get('law', 'practical')
+    period = config.get('period', defaults.DEFAULT_PERIOD)
+    merged = defaults.default_axis_config(mode, axis, kind, law, period)
+    unknown = sorted(set(config) - set(merged))
+    if unknown:
+        raise ValueError(f'unknown {kind} {axis} config key(s) {unknown}; '
+                         f'known: {sorted(merged)}')
+    merged.update(config)
+    if kind == 'pid':
+        return PidAxis(PID(**{key: merged[key] for key in (
+            'kp', 'ki', 'kd', 'period', 'u_min', 'u_max', 'derivative_filter_tau')}))
+    bounds = CharacteristicModelBounds(
+        f1=merged['f1_bounds'], f2=merged['f2_bounds'], g0=merged['g0_bounds'],
+        g1=merged['g1_bounds'], d=merged['d_bounds'])
+    initial = CharacteristicModelEstimate(
+        f1=merged['f1_init'], f2=merged['f2_init'], g0=merged['g0_init'],
+        g1=merged['g1_init'] if merged['order'] == 12 else 0.0)
+    identifier = CharacteristicModelIdentifier(
+        bounds, initial, order=merged['order'], forgetting_factor=merged['forgetting_factor'],
+        input_scale=merged['input_scale'], with_bias=merged['with_bias'],
+        bias_gain=merged['bias_gain'], initial_covariance=merged['initial_covariance'],
+        covariance_trace_max=merged['covariance_trace_max'],
+        covariance_trace_min=merged['covariance_trace_min'], dead_zone=merged['dead_zone'])
+    return CharacteristicModelAxis(
+        identifier, merged['period'], merged['u_min'], merged['u_max'], merged['q'],
+        merged['epsilon'], merged['boundary_layer'], law=merged['law'],
+        reference_prediction=merged['reference_prediction'],
+        compensation=merged['mode'] == 'compensation', adapt=merged['adapt'])

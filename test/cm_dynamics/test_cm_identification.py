@@ -1,0 +1,143 @@
+"""RLS identification of the characteristic model (eqs. 12, 13)."""
+import math
+
+import numpy as np
+import pytest
+
+from cm_dynamics.identification import (CharacteristicModelBounds,
+                                        CharacteristicModelEstimate,
+                                        CharacteristicModelIdentifier)
+from cm_dynamics.plants import LinearCharacteristicPlant, VelocityPlant, linear_mass_schedule
+
+T = 0.025
+RADIUS = 0.4
+
+
+def _identify(plant, identifier, n_steps, seed, u_amplitude):
+    rng = np.random.default_rng(seed)
+    x_prev, u_prev = plant.x, 0.0
+    for _ in range(n_steps):
+        u = u_amplitude * rng.uniform(-1.0, 1.0)
+        x = plant.x
+        x_next = plant.step(u)
+        identifier.update(x_next, x, x_prev, u, u_prev)
+        x_prev, u_prev = x, u
+    return identifier.estimate
+
+
+@pytest.mark.parametrize('with_bias', [False, True])
+def test_recovers_eq13_coefficients_within_2_percent(with_bias):
+    truth = dict(f1=1.6, f2=-0.65, g0=2.0e-4)  # poles 0.93, 0.70 (inside practice bounds)
+    plant = LinearCharacteristicPlant(**truth, d=0.002 if with_bias else 0.0)
+    bounds = CharacteristicModelBounds(g0=(1e-5, 1e-2))
+    identifier = CharacteristicModelIdentifier(
+        bounds, CharacteristicModelEstimate(1.5, -0.5, 1e-3), order=13,
+        forgetting_factor=0.99, input_scale=100.0, with_bias=with_bias)
+    estimate = _identify(plant, identifier, 2000, seed=1, u_amplitude=100.0)
+    for name, value in truth.items():
+        assert getattr(estimate, name) == pytest.approx(value, rel=0.02), name
+    if with_bias:
+        assert estimate.d == pytest.approx(0.002, rel=0.02)
+
+
+def test_recovers_eq12_coefficients_with_g1_within_2_percent():
+    truth = dict(f1=1.7788, f2=-0.7788, g0=7.2e-5, g1=6.6e-5)  # ZOH of the steering rack
+    plant = LinearCharacteristicPlant(**truth)
+    bounds = CharacteristicModelBounds(g0=(1e-6, 1e-3), g1=(-1e-3, 1e-3))
+    identifier = CharacteristicModelIdentifier(
+        bounds, CharacteristicModelEstimate(1.6, -0.6, 2e-4, 0.0), order=12,
+        forgetting_factor=0.995, input_scale=100.0)
+    estimate = _identify(plant, identifier, 3000, seed=2, u_amplitude=100.0)
+    for name, value in truth.items():
+        assert getattr(estimate, name) == pytest.approx(value, rel=0.02), name
+
+
+def test_g0_tracks_a_mass_drifting_from_2000_to_1400_kg():
+    """g0 = T / (r M) for x = wheel speed [m/s], u = torque [N m]; tolerance 5 % after 10 s."""
+    mass = linear_mass_schedule(2000.0, -5.0, 1400.0)
+    plant = VelocityPlant(T, mass=mass, initial_speed=4.0)
+    bounds = CharacteristicModelBounds(g0=(T / (RADIUS * 4000), T / (RADIUS * 700)),
+                                       f1=(0.5, 2.0), f2=(-1.0, 0.5), d=(-0.05, 0.05))
+    identifier = CharacteristicModelIdentifier(
+        bounds, CharacteristicModelEstimate(1.0, 0.0, T / (RADIUS * 2920)), order=13,
+        forgetting_factor=0.98, input_scale=1000.0, with_bias=True, initial_covariance=1.0,
+        covariance_trace_max=100.0)
+    rng = np.random.default_rng(3)
+    x_prev, u_prev = plant.x, 0.0
+    worst = 0.0
+    for k in range(int(120 / T)):
+        x = plant.x
+        u = 2000.0 * (4.0 - x) + 600.0 * rng.uniform(-1.0, 1.0)  # P loop + dither
+        x_next = plant.step(u)
+        estimate = identifier.update(x_next, x, x_prev, u, u_prev)
+        x_prev, u_prev = x, u
+        if k * T > 10.0:
+            true_g0 = T / (RADIUS * mass(plant.t))
+            worst = max(worst, abs(estimate.g0 / true_g0 - 1.0))
+    assert worst < 0.05
+    assert identifier.estimate.f1 + identifier.estimate.f2 == pytest.approx(1.0, abs=0.01)
+
+
+def test_projection_keeps_g0_sign_and_bounds():
+    plant = LinearCharacteristicPlant(f1=1.6, f2=-0.65, g0=-2e-4)  # true gain negative
+    bounds = CharacteristicModelBounds(g0=(1e-4, 1e-2))
+    identifier = CharacteristicModelIdentifier(bounds, order=13, input_scale=100.0)
+    estimate = _identify(plant, identifier, 500, seed=4, u_amplitude=100.0)
+    assert estimate.g0 == pytest.approx(1e-4)
+    assert bounds.f1[0] <= estimate.f1 <= bounds.f1[1]
+    assert bounds.f2[0] <= estimate.f2 <= bounds.f2[1]
+
+
+def test_g1_ratio_bound_keeps_model_zero_inside_unit_circle():
+    bounds = CharacteristicModelBounds(g0=(1e-3, 1.0), g1=(-1.0, 1.0), g1_over_g0_max=0.9)
+    projected = bounds.project(CharacteristicModelEstimate(1.6, -0.7, 0.01, 0.5))
+    assert projected.g1 == pytest.approx(0.009)
+
+
+def test_dead_zone_skips_uninformative_samples_and_trace_stays_bounded():
+    """At a steady point with a correct model nothing is learned and P does not wind up."""
+    estimate = CharacteristicModelEstimate(1.6, -0.65, 2e-4)
+    bounds = CharacteristicModelBounds(g0=(1e-5, 1e-2))
+    identifier = CharacteristicModelIdentifier(bounds, estimate, forgetting_factor=0.9,
+                                               input_scale=100.0, dead_zone=1e-9)
+    x = 2e-4 * 10.0 / (1 - 1.6 + 0.65)  # equilibrium for u = 10
+    for _ in range(500):
+        identifier.update(x, x, x, 10.0)
+    assert identifier.n_skipped == 500
+    assert np.trace(identifier.covariance) == pytest.approx(300.0)
+    windup = CharacteristicModelIdentifier(bounds, estimate, forgetting_factor=0.9,
+                                           input_scale=100.0, covariance_trace_max=1e3)
+    for _ in range(500):
+        windup.update(x + 1e-3, x, x, 10.0)  # constant regressor, no dead zone
+    assert np.trace(windup.covariance) <= 1e3 * (1 + 1e-9)
+
+
+def test_covariance_reset_when_trace_collapses():
+    bounds = CharacteristicModelBounds(g0=(1e-4, 1.0))
+    identifier = CharacteristicModelIdentifier(bounds, forgetting_factor=1.0,
+                                               input_scale=100.0, initial_covariance=1.0,
+                                               covariance_trace_min=0.5)
+    plant = LinearCharacteristicPlant(f1=1.6, f2=-0.65, g0=2e-2)
+    _identify(plant, identifier, 400, seed=5, u_amplitude=100.0)
+    assert identifier.n_covariance_resets >= 1
+    assert np.trace(identifier.covariance) >= 0.5
+
+
+def test_bad_sample_raises_and_leaves_state_unchanged():
+    bounds = CharacteristicModelBounds(g0=(1e-5, 1e-2))
+    identifier = CharacteristicModelIdentifier(bounds, input_scale=100.0)
+    identifier.update(1.0, 0.9, 0.8, 5.0)
+    before, covariance = identifier.estimate, identifier.covariance
+    for bad in (math.nan, math.inf, 'x', None):
+        with pytest.raises(ValueError, match='x_next must be'):
+            identifier.update(bad, 0.9, 0.8, 5.0)
+        with pytest.raises(ValueError, match='u must be'):
+            identifier.update(1.0, 0.9, 0.8, bad)
+    assert identifier.estimate == before
+    np.testing.assert_array_equal(identifier.covariance, covariance)
+
+
+def test_predict_is_eq12():
+    estimate = CharacteristicModelEstimate(f1=1.5, f2=-0.6, g0=0.1, g1=0.05, d=0.01)
+    assert estimate.predict(2.0, 1.0, 3.0, 4.0) == pytest.approx(
+        1.5 * 2 - 0.6 * 1 + 0.1 * 3 + 0.05 * 4 + 0.01)
