@@ -1,4 +1,7 @@
-"""Rewrite a damaged bag (e.g. recorder killed with SIGKILL) as a valid, complete bag."""
+"""Rewrite a damaged bag (e.g. recorder killed with SIGKILL) as a valid, complete bag.
+
+Command line: ``python -m sim_bridge.bag.info SOURCE --recover DESTINATION``.
+"""
 from sim_bridge.bag.reader import open_bag
 from sim_bridge.bag.writer import BagWriter
 
@@ -22,3 +25,4 @@ def recover_bag(source, destination, compression='zstd', overwrite=False):
             writer.write(message.topic, message.data, message.log_time_ns,
                          message.publish_time_ns)
     return writer.metadata()
+
