@@ -22,11 +22,12 @@ _SAMPLES = np.linspace(0.0, 1.0, 129)
 
 def _quintic_coefficients(p0, v0, a0, p1, duration):
     """Coefficients c0..c5 (in tau = t - t0) from (p0, v0, a0) to (p1, 0, 0) at duration."""
-    d, T = p1 - p0, duration
-    return np.array([p0, v0, a0 / 2.0,
-                     (20.0 * d - 12.0 * v0 * T - 3.0 * a0 * T ** 2) / (2.0 * T ** 3),
-                     (-30.0 * d + 16.0 * v0 * T + 3.0 * a0 * T ** 2) / (2.0 * T ** 4),
-                     (12.0 * d - 6.0 * v0 * T - a0 * T ** 2) / (2.0 * T ** 5)])
+    d, T = p1 - p0, np.asarray(duration, dtype=float)
+    return np.array(np.broadcast_arrays(
+        p0, v0, a0 / 2.0,
+        (20.0 * d - 12.0 * v0 * T - 3.0 * a0 * T ** 2) / (2.0 * T ** 3),
+        (-30.0 * d + 16.0 * v0 * T + 3.0 * a0 * T ** 2) / (2.0 * T ** 4),
+        (12.0 * d - 6.0 * v0 * T - a0 * T ** 2) / (2.0 * T ** 5)))
 
 
 def _peak_rate(p0, v0, a0, p1, durations):

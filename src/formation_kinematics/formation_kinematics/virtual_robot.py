@@ -58,7 +58,8 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
                         rho_rate: float = 0.0, phi_rate: float = 0.0,
                         rho_accel: float = 0.0, phi_accel: float = 0.0,
                         leader_accel: float = 0.0, leader_yaw_accel: float = 0.0,
-                        min_speed: float = 1e-3) -> PlanarState:
+                        min_speed: float = 1e-3,
+                        previous_heading: Optional[float] = None) -> PlanarState:
     """The offset point of eq. 1 with the speed, heading and yaw rate it really has.
 
     In the leader's frame the point's velocity is (a, b) with alpha' = omega_L + phi'
@@ -71,6 +72,11 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     denominator is kept >= min_speed^2 [m^2/s^2] so omega_v stays bounded where the
     point is (nearly) at rest. Rates: rho' [m/s], phi' [rad/s], rho'' [m/s^2],
     phi'' [rad/s^2], leader v_L' [m/s^2] and omega_L' [rad/s^2].
+
+    ``previous_heading`` [rad] (the last theta_v) keeps theta_v continuous: of the two
+    headings along the point's path (forward or reversing) the one nearer to it is taken.
+    Without it the sign rule above decides; with it, a point whose velocity swings through
+    sideways keeps its heading continuous instead of flipping by pi (and v_v its sign).
     """
     leader = _check_leader(leader)
     rho, phi = _check_formation(rho, phi)
@@ -94,9 +100,16 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     speed = math.hypot(a, b)
     direction = 1.0 if a >= 0.0 else -1.0
     delta = math.atan2(direction * b, direction * a) if speed > 0.0 else 0.0
+    if previous_heading is not None:
+        previous_heading = finite_float('previous_heading', previous_heading)
+        if abs(wrap_angle(leader.theta + delta - previous_heading)) > math.pi / 2:
+            direction, delta = -direction, wrap_angle(delta + math.pi)
+    theta_v = leader.theta + delta
+    if previous_heading is not None:
+        theta_v = previous_heading + wrap_angle(theta_v - previous_heading)
     delta_rate = (a * b_rate - b * a_rate) / max(speed ** 2, min_speed ** 2)
     x_v, y_v = virtual_position(leader, rho, phi)
-    return PlanarState(x_v, y_v, leader.theta + delta, direction * speed,
+    return PlanarState(x_v, y_v, theta_v, direction * speed,
                        leader.omega + delta_rate)
 
 
@@ -256,7 +269,8 @@ class ExactVirtualRobot(_VirtualRobotBase):
             leader, rho, phi, rho_rate, phi_rate, rho_accel, phi_accel,
             self._accel_estimate if leader_accel is None else leader_accel,
             self._yaw_accel_estimate if leader_yaw_accel is None else leader_yaw_accel,
-            self._min_speed)
+            self._min_speed,
+            None if self._last_output is None else self._last_output.theta)
         self._last_t, self._last_leader, self._last_output = t, leader, out
         return out
 
