@@ -100,17 +100,17 @@ def check_sliding_conditions(T, q, epsilon, e0, disturbance_bound):
     e0 = abs(validation.real('e0', e0))
     f_m = validation.non_negative('disturbance_bound', disturbance_bound)
     if not q > 0.0:
-        raise ValueError(f'eq. 19 requires q > 0, got q = {q!r}')
+        raise ValueError(f'eq. 19 requires q > 0, got q = {q:.6g}')
     if not 0.0 < q * T < 1.0:
-        raise ValueError(f'eq. 19 requires q*T in (0, 1), got q*T = {q * T!r} '
-                         f'(q = {q!r}, T = {T!r})')
+        raise ValueError(f'eq. 19 requires q*T in (0, 1), got q*T = {q * T:.6g} '
+                         f'(q = {q:.6g}, T = {T:.6g})')
     if not epsilon > f_m / T:
-        raise ValueError(f'eq. 19 requires epsilon > f_m / T, got epsilon = {epsilon!r} '
-                         f'<= {f_m / T!r} (f_m = {f_m!r}, T = {T!r})')
+        raise ValueError(f'eq. 19 requires epsilon > f_m / T, got epsilon = {epsilon:.6g} '
+                         f'<= {f_m / T:.6g} (f_m = {f_m:.6g}, T = {T:.6g})')
     limit = 2.0 * e0 / (2.0 * epsilon + q * e0)
     if not T < limit:
-        raise ValueError(f'eq. 19 requires T < 2|e0| / (2 epsilon + q|e0|), got T = {T!r} '
-                         f'>= {limit!r} (e0 = {e0!r}, epsilon = {epsilon!r}, q = {q!r})')
+        raise ValueError(f'eq. 19 requires T < 2|e0| / (2 epsilon + q|e0|), got T = {T:.6g} '
+                         f'>= {limit:.6g} (e0 = {e0:.6g}, epsilon = {epsilon:.6g}, q = {q:.6g})')
 
 
 def quasi_sliding_band(T, q, epsilon, disturbance_bound=0.0, boundary_layer=None):
