@@ -87,9 +87,11 @@ class PlantNode(Node):
             'robots', 'string_array', ['r1'], 'names of the robots (each gets /<name>/... topics)')
         names = plant_config.check_robot_names(self._declare(robots_spec))
         self._specs = plant_config.all_param_specs(names)
+        declared = dict(self._specs)
         values = {'robots': names}
-        for spec in self._specs.values():
+        for spec in declared.values():
             values[spec.name] = self._declare(spec)
+        self._specs['robots'] = robots_spec
         self.config = plant_config.build_config(values)
         self.settings = self.config.settings
         self.robots = names
@@ -105,6 +107,8 @@ class PlantNode(Node):
         self._gate = lockstep.LockstepGate(names, s.lockstep_timeout, s.missing_command_policy)
         self._watchdog = lockstep.CommandWatchdog(names, s.command_timeout)
         self._held = {name: None for name in names}     # real-time mode
+        self._refused = {name: 0 for name in names}
+        self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
         self._duration_ns = round(s.duration * 1e9)
@@ -211,19 +215,19 @@ class PlantNode(Node):
         if self._finished:
             return
         if kind != self._actuator[robot]:
-            self.get_logger().warn(
-                f'{robot} is a {self._actuator[robot]} robot: its cmd_{kind} is refused '
-                f'(publish /{robot}/cmd_{self._actuator[robot]})',
-                throttle_duration_sec=WARN_THROTTLE_S)
+            self._warn_throttled((robot, kind, 'actuator'),
+                                 f'{robot} is a {self._actuator[robot]} robot: its cmd_{kind} is '
+                                 f'refused (publish /{robot}/cmd_{self._actuator[robot]})')
             return
         parse = (conv.effort_command_from_joint_state if kind == 'effort'
                  else conv.drive_command_from_twist)
         stamp_ns = conv.time_to_ns(msg.header.stamp)
         try:
             stamp_ns, command = parse(robot, msg, self.config.bounds)
-        except ValueError as err:
-            self.get_logger().warn(f'refused command: {err}; {robot} keeps its last command',
-                                   throttle_duration_sec=WARN_THROTTLE_S)
+        except conv.CommandError as err:
+            self._refused[robot] += 1
+            self._warn_throttled(err.key, f'refused command: {err}; {robot} keeps its last '
+                                 f'command ({self._refused[robot]} refused so far)')
             command = None
         if self.settings.mode == 'realtime':
             if command is not None:
@@ -239,6 +243,13 @@ class PlantNode(Node):
             return
         if self._gate.ready():
             self._lockstep_step()
+
+    def _warn_throttled(self, key, text):
+        """At most one warning per kind of fault every WARN_THROTTLE_S of wall time."""
+        now = time.monotonic()
+        if now - self._warned_at.get(key, -math.inf) >= WARN_THROTTLE_S:
+            self._warned_at[key] = now
+            self.get_logger().warn(text)
 
     # ---- lockstep ---------------------------------------------------------------------
 

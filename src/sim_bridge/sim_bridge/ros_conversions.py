@@ -86,11 +86,22 @@ class DriveCommand:
     steering_angle: float    # [rad], bicycle-equivalent front angle setpoint
 
 
+class CommandError(ValueError):
+    """A refused command; ``key`` = (robot, field, rule) identifies the kind of fault
+    (the node throttles its warnings per key, so different faults are all reported)."""
+
+    def __init__(self, robot, field_name, rule, message):
+        super().__init__(message)
+        self.key = (robot, field_name, rule)
+
+
 def _checked(robot, field_name, value, bound):
     if not math.isfinite(value):
-        raise ValueError(f'{robot}: {field_name} = {value!r} is not finite')
+        raise CommandError(robot, field_name, 'finite',
+                           f'{robot}: {field_name} = {value!r} is not finite')
     if abs(value) > bound:
-        raise ValueError(f'{robot}: {field_name} = {value!r} is outside [-{bound}, {bound}]')
+        raise CommandError(robot, field_name, 'range',
+                           f'{robot}: {field_name} = {value!r} is outside [-{bound}, {bound}]')
     return value
 
 
@@ -104,10 +115,12 @@ def effort_command_from_joint_state(robot, msg, bounds):
     names = list(msg.name)
     efforts = [float(e) for e in msg.effort]
     if sorted(names) != sorted(JOINT_NAMES):
-        raise ValueError(f'{robot}: cmd_effort name must be {list(JOINT_NAMES)}, got {names}')
+        raise CommandError(robot, 'name', 'names',
+                           f'{robot}: cmd_effort name must be {list(JOINT_NAMES)}, got {names}')
     if len(efforts) != len(names):
-        raise ValueError(f'{robot}: cmd_effort effort must have {len(names)} entries, '
-                         f'got {len(efforts)}')
+        raise CommandError(robot, 'effort', 'length',
+                           f'{robot}: cmd_effort effort must have {len(names)} entries, '
+                           f'got {len(efforts)}')
     by_name = dict(zip(names, efforts))
     drive = _checked(robot, 'drive torque', by_name['rear_wheel'], bounds.max_drive_torque)
     steer = _checked(robot, 'steering torque', by_name['steering'], bounds.max_steering_torque)

@@ -1,0 +1,80 @@
+"""The plant node's process life: clean exit (code 0) on SIGINT, SIGTERM and when its
+duration is reached; and determinism through the node (same commands, same odom bits)."""
+import signal
+import struct
+
+import pytest
+
+from plant_fixtures import PlantClient, PlantProcess, T_NS, odom_record, run_plant_to_exit
+
+pytestmark = pytest.mark.integration
+
+QUIET = {'progress_period': 0.0, 'marker_period': 0.0, 'world': {'settle_time': 0.1}}
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.parametrize('mode', ['lockstep', 'realtime'])
+def test_signal_gives_exit_code_zero(tmp_path, sig, mode):
+    params = dict(QUIET, robots=['r1', 'r2'], mode=mode, startup_timeout=0.5,
+                  lockstep_timeout=0.05)
+    client = PlantClient({'r1': 'effort', 'r2': 'effort'})
+    try:
+        with PlantProcess(tmp_path, params) as plant:
+            assert client.wait_for_plant(), plant.log()
+            assert client.spin_until(lambda: client.last_stamp('r1') >= 4 * T_NS, 10.0)
+            assert plant.stop(sig, timeout=5.0) == 0, plant.log()
+            assert f'signal {sig.name}: shutting down' in plant.log()
+    finally:
+        client.close()
+
+
+def test_duration_reached_logs_a_summary_and_exits_zero(tmp_path):
+    params = dict(QUIET, robots=['r1'], startup_timeout=0.2, lockstep_timeout=0.01,
+                  duration=0.25)
+    code, log = run_plant_to_exit(tmp_path, params, timeout=20.0)
+    assert code == 0, log
+    assert 'duration 0.25 s reached: sim time 0.250 s, 10 steps' in log, log
+
+
+def _scripted_run(tmp_path):
+    """A 3 s scripted drive (effort r1, drive r2) in lockstep; every odom number."""
+    robots = {'r1': 'effort', 'r2': 'drive'}
+    params = dict(QUIET, robots=list(robots), lockstep_timeout=10.0, duration=3.0,
+                  r1={'actuator': 'effort', 'initial_pose': [0.0, 0.0, 0.0],
+                      'load': {'schedule': 'ramp', 'initial': 2000.0, 'rate': -100.0}},
+                  r2={'actuator': 'drive', 'initial_pose': [-6.0, -6.0, 0.3]})
+
+    def script(robot, stamp_ns, odom):
+        k = stamp_ns // T_NS
+        if robot == 'r1':
+            return (3000.0 if k < 60 else -500.0, 150.0 if 30 <= k < 90 else -100.0)
+        return (min(0.05 * k, 2.5), 0.3 if k > 40 else 0.0)
+
+    client = PlantClient(robots)
+    client.responder = script
+    try:
+        with PlantProcess(tmp_path, params) as plant:
+            assert client.wait_for_plant(), plant.log()
+            assert client.spin_until(lambda: client.last_stamp('r2') == 120 * T_NS, 30.0), \
+                plant.log()
+            assert plant.wait(10.0) == 0, plant.log()
+        return {r: [odom_record(m) for m in client.odom[r]] for r in robots}
+    finally:
+        client.close()
+
+
+def test_same_commands_give_bit_identical_odometry(tmp_path):
+    runs = []
+    for name in ('a', 'b'):
+        (tmp_path / name).mkdir()
+        runs.append(_scripted_run(tmp_path / name))
+    first, second = runs
+    for robot in ('r1', 'r2'):
+        assert [rec[0] for rec in first[robot]] == [k * T_NS for k in range(121)]
+        bits = [[struct.pack('<q13d', *rec) for rec in run[robot]] for run in runs]
+        assert bits[0] == bits[1]
+    # The script did something: both robots moved and turned.
+    for robot in ('r1', 'r2'):
+        start, end = first[robot][0], first[robot][-1]
+        assert abs(end[1] - start[1]) + abs(end[2] - start[2]) > 1.0
+        assert abs(end[6] - start[6]) > 0.01

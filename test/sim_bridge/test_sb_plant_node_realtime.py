@@ -1,0 +1,56 @@
+"""The plant node in real time: it steps on the wall clock, holds the last command, and
+its watchdog brings a robot whose commands stop to rest."""
+import math
+
+import pytest
+
+from plant_fixtures import PlantClient, PlantProcess, T_NS, speed
+
+pytestmark = pytest.mark.integration
+
+
+def test_watchdog_brakes_a_robot_whose_commands_stop(tmp_path):
+    robots = {'r1': 'effort', 'r2': 'drive'}
+    params = {'robots': list(robots), 'mode': 'realtime', 'command_timeout': 0.3,
+              'progress_period': 0.0, 'marker_period': 0.0, 'world': {'settle_time': 0.1},
+              'r1': {'actuator': 'effort', 'initial_pose': [0.0, 0.0, 0.0]},
+              'r2': {'actuator': 'drive', 'initial_pose': [0.0, -8.0, 0.0]}}
+    client = PlantClient(robots)
+    try:
+        with PlantProcess(tmp_path, params) as plant:
+            assert client.wait_for_plant(), plant.log()
+            # Real time: the plant steps without any command.
+            assert client.spin_until(lambda: client.last_stamp('r1') >= 10 * T_NS, 5.0)
+            # Drive both for ~1.5 s of wall time, one command per received state.
+            client.responder = lambda robot, stamp, odom: (
+                (3000.0, 0.0) if robot == 'r1' else (3.0, 0.0))
+            assert client.spin_until(lambda: speed(client.odom['r1'][-1]) > 1.0
+                                     and speed(client.odom['r2'][-1]) > 1.0, 10.0), plant.log()
+            assert 'watchdog: no command from' not in plant.log()
+            # r1 falls silent, r2 keeps going.
+            client.responder = lambda robot, stamp, odom: (3.0, 0.0) if robot == 'r2' else None
+            v1_before = speed(client.odom['r1'][-1])
+            assert client.spin_until(lambda: abs(speed(client.odom['r1'][-1])) < 0.05, 8.0), \
+                f'r1 still at {speed(client.odom["r1"][-1])} m/s (was {v1_before})\n{plant.log()}'
+            log = plant.log()
+            assert 'watchdog: no command from r1' in log and 'from r2' not in log, log
+            assert log.count('watchdog: no command from r1') == 1       # logged once
+            client.spin_for(0.5)
+            assert abs(speed(client.odom['r1'][-1])) < 0.05             # stays at rest
+            assert speed(client.odom['r2'][-1]) > 1.0                   # r2 unaffected
+            r1 = client.odom['r1'][-1].pose.pose.position
+            assert math.isfinite(r1.x) and 0.0 < r1.x < 30.0
+            # Commands resume: logged once, the robot drives again.
+            client.responder = lambda robot, stamp, odom: (
+                (3000.0, 0.0) if robot == 'r1' else (3.0, 0.0))
+            assert client.spin_until(lambda: speed(client.odom['r1'][-1]) > 0.3, 8.0)
+            assert plant.log().count('watchdog: commands from r1 resumed') == 1
+            # Stamps are simulation time on the T grid (the plant does not stamp wall time).
+            stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                      for m in client.odom['r2']]
+            assert all(s % T_NS == 0 for s in stamps)
+            assert all(b > a for a, b in zip(stamps, stamps[1:]))
+            assert stamps[-1] < 60 * 10**9
+            assert plant.stop() == 0
+    finally:
+        client.close()
