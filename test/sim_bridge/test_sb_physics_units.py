@@ -16,7 +16,7 @@ from sim_bridge.robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_
                                     ackermann_wheel_angles, box_inertia_diagonal,
                                     chassis_inertia_diagonal, robot_urdf)
 from sim_bridge.terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
-                                friction_at, rough_height_grid)
+                                friction_at, grid_height, rough_height_grid)
 
 
 # ------------------------------------------------------------------ load schedules
@@ -249,6 +249,16 @@ def test_rough_grid_is_bitwise_reproducible_from_its_seed_and_bounded():
                                                  resolution_m=0.5, seed=8))
     assert np.max(np.abs(a - other)) > 0.05
     assert a.std() > 0.02                        # genuinely rough, not almost flat
+
+
+def test_grid_height_interpolates_between_grid_points():
+    cfg = RoughTerrainConfig(amplitude_m=0.2, extent_m=10.0, resolution_m=0.5, seed=2, centre_xy=(3.0, -1.0))
+    grid = rough_height_grid(cfg)
+    x0, y0 = 3.0 - 5.0, -1.0 - 5.0                   # grid point [0, 0]
+    assert grid_height(cfg, grid, x0 + 0.5 * 4, y0 + 0.5 * 7) == pytest.approx(grid[4, 7], abs=1e-12)
+    mid = grid_height(cfg, grid, x0 + 0.5 * 4.5, y0 + 0.5 * 7)
+    assert mid == pytest.approx(0.5 * (grid[4, 7] + grid[5, 7]), abs=1e-12)
+    assert grid_height(cfg, grid, 100.0, 100.0) == pytest.approx(grid[-1, -1], abs=1e-12)
 
 
 def test_rough_grid_has_the_requested_wavelength():

@@ -201,6 +201,21 @@ def rough_height_grid(config: RoughTerrainConfig) -> np.ndarray:
     return heights
 
 
+def grid_height(config: RoughTerrainConfig, grid: np.ndarray, x_m: float, y_m: float) -> float:
+    """Height [m] of the rough ground at (x, y), bilinear between grid points (PyBullet
+    triangulates each cell, so this is within a few mm of the collision surface for
+    wavelengths much longer than the resolution); the edge value outside the grid."""
+    n = grid.shape[0]
+    u = (x_m - config.centre_xy[0]) / config.resolution_m + 0.5 * (n - 1)
+    v = (y_m - config.centre_xy[1]) / config.resolution_m + 0.5 * (n - 1)
+    u = min(max(u, 0.0), n - 1.0)
+    v = min(max(v, 0.0), n - 1.0)
+    i, j = min(int(u), n - 2), min(int(v), n - 2)
+    fu, fv = u - i, v - j
+    return float((1 - fu) * (1 - fv) * grid[i, j] + fu * (1 - fv) * grid[i + 1, j]
+                 + (1 - fu) * fv * grid[i, j + 1] + fu * fv * grid[i + 1, j + 1])
+
+
 @dataclass
 class WorldBodies:
     """PyBullet body ids of the world, kept by PlantSim."""
