@@ -1,0 +1,67 @@
+"""Schema text equals the installed .msg definitions, nested ones included, in rosbag2's order."""
+import pytest
+from mcap_ros2._dynamic import generate_dynamic
+
+from sim_bridge.bag import schema
+from sim_bridge.bag.errors import UnknownMessageTypeError
+
+SEP = '\n' + '=' * 80 + '\n'
+
+
+def test_odometry_schema_is_installed_msgs_depth_first_sorted():
+    text = schema.schema_text('nav_msgs/msg/Odometry')
+    order = ['geometry_msgs/PoseWithCovariance', 'geometry_msgs/Pose', 'geometry_msgs/Point',
+             'geometry_msgs/Quaternion', 'geometry_msgs/TwistWithCovariance',
+             'geometry_msgs/Twist', 'geometry_msgs/Vector3', 'std_msgs/Header',
+             'builtin_interfaces/Time']
+    expected = schema.msg_text('nav_msgs/msg/Odometry')
+    for dep in order:
+        with open(schema.msg_file_path(dep)) as handle:
+            expected += SEP + f'MSG: {dep}\n' + handle.read()
+    assert text == expected
+    assert text.count('=' * 80) == len(order)
+
+
+def test_flat_type_has_no_separator():
+    with open(schema.msg_file_path('std_msgs/msg/Float64')) as handle:
+        assert schema.schema_text('std_msgs/msg/Float64') == handle.read()
+
+
+def test_field_dependencies_handles_arrays_bounds_constants_comments():
+    text = ('# c: geometry_msgs/Point p\nuint8 A=1\nPoint[] pts\nstd_msgs/Header[<=3] hs\n'
+            'string<=5 s\nint32[4] xs  # trailing std_msgs/Empty\n')
+    assert schema.field_dependencies(text, 'geometry_msgs') == [
+        'geometry_msgs/Point', 'std_msgs/Header']
+
+
+def test_schema_is_parsed_by_independent_mcap_ros2_generator():
+    text = schema.schema_text('sensor_msgs/msg/JointState')
+    classes = generate_dynamic('sensor_msgs/msg/JointState', text)
+    assert 'sensor_msgs/msg/JointState' in classes
+    assert 'std_msgs/msg/Header' in classes or 'std_msgs/Header' in classes
+
+
+@pytest.mark.parametrize('type_name', ['std_msgs/msg/Float64', 'nav_msgs/msg/Odometry',
+                                       'sensor_msgs/msg/JointState'])
+def test_type_hash_matches_the_hash_rclpy_reports_on_the_graph(type_name):
+    import rclpy
+    from sim_bridge.bag.reader import message_class
+    context = rclpy.Context()
+    rclpy.init(context=context)
+    try:
+        node = rclpy.create_node('hash_probe', context=context)
+        node.create_publisher(message_class(type_name), '/hash_probe', 1)
+        info = node.get_publishers_info_by_topic('/hash_probe')[0]
+        assert schema.type_hash(type_name) == str(info.topic_type_hash)
+        assert schema.type_hash(type_name).startswith('RIHS01_')
+        node.destroy_node()
+    finally:
+        rclpy.shutdown(context=context)
+
+
+@pytest.mark.parametrize('bad', ['nope_msgs/msg/Thing', 'std_msgs/msg/NoSuchType', 'Float64',
+                                 '', None, 3, 'a/b/c/d'])
+def test_unknown_or_malformed_type_is_named_in_error(bad):
+    with pytest.raises(UnknownMessageTypeError) as err:
+        schema.schema_text(bad)
+    assert repr(bad) in str(err.value) or str(bad) in str(err.value)
