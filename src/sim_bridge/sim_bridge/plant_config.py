@@ -332,7 +332,12 @@ def _load_schedule(robot, values):
     try:
         return load_schedule.LoadSchedule.from_dict(config)
     except ValueError as err:
-        raise ConfigError(p + 'schedule', f'{robot}.load ({kind}): {err}') from None
+        text = str(err)
+        fields_to_keys = (('times_s', 'times'), ('masses_kg', 'masses'), ('initial_kg', 'initial'),
+                          ('rate_kg_per_s', 'rate'), ('floor_kg', 'floor'), ('start_s', 'start'),
+                          ('interpolation', 'interpolation'))
+        key = next((k for f, k in fields_to_keys if f'load.{f}' in text), 'schedule')
+        raise ConfigError(p + key, f'{p}{key} ({kind} schedule): {text}') from None
 
 
 def _settings(values, specs):
