@@ -1,0 +1,167 @@
+"""Both axes in closed loop: CM and PID on the same plants, mass drift, compensation mode.
+
+Measured numbers are in the comments; the asserted bounds leave a margin of 2-10x.
+"""
+import math
+
+import numpy as np
+import pytest
+
+from cm_dynamics.axis_controller import (AxisState, CharacteristicModelAxis, PidAxis,
+                                         default_axis_config, make_axis_controller)
+from cm_dynamics.defaults import factory_pid_config
+from cm_dynamics.pid import PID
+from cm_dynamics.plants import (FactoryLoop, SteeringRackPlant, VelocityPlant,
+                                linear_mass_schedule, run_closed_loop)
+
+T = 0.025
+
+
+def _rms(values):
+    return float(np.sqrt(np.mean(np.square(values))))
+
+
+def _steering_disturbance(t):
+    """A centring-spring-like offset torque with a slow ripple [N m]."""
+    return 20.0 + 10.0 * math.sin(t)
+
+
+@pytest.mark.parametrize('kind', ['cm', 'pid'])
+def test_steering_step_converges(kind):
+    plant = SteeringRackPlant(T, stiffness=100.0, disturbance_torque=_steering_disturbance)
+    log = run_closed_loop(make_axis_controller(kind, 'steering'), plant,
+                          lambda t: 0.3 if t > 0.5 else 0.0, int(5 / T), T)
+    after = log['t'] > 2.0
+    assert np.abs(log['error'][after]).max() < 0.005   # cm 1.9e-4, pid 3.3e-3
+    assert log['measured'].max() < 0.3 * 1.15           # overshoot: cm 0.1 %, pid 12 %
+    assert np.abs(log['u']).max() <= 400.0
+
+
+def test_steering_tracks_slow_sine():
+    plant = SteeringRackPlant(T, stiffness=100.0, disturbance_torque=_steering_disturbance)
+    log = run_closed_loop(make_axis_controller('cm', 'steering'), plant,
+                          lambda t: 0.3 * math.sin(2 * math.pi * 0.2 * t), int(20 / T), T)
+    after = log['t'] > 3.0
+    assert np.abs(log['error'][after]).max() < 0.005  # measured 7e-4 rad
+
+
+@pytest.mark.parametrize('kind', ['cm', 'pid'])
+def test_speed_step_converges_on_the_mass_varying_plant(kind):
+    plant = VelocityPlant(T, mass=linear_mass_schedule(2920.0, -5.0, 2320.0))
+    log = run_closed_loop(make_axis_controller(kind, 'speed'), plant,
+                          lambda t: 3.0 if t > 0.5 else 0.0, int(20 / T), T)
+    after = log['t'] > 8.0
+    assert np.abs(log['error'][after]).max() < 0.01
+    assert log['measured'].max() < 3.0 * 1.2
+    assert np.abs(log['u']).max() <= 4000.0
+
+
+def _sim1_speed_run(kind, reference_prediction='linear'):
+    """Simulation-1 load (2920 -> 2320 kg at 5 kg/s over 120 s) on a slope, smooth speed
+    profile with steps at 5 s and 60 s; error measured outside 2 s after each step."""
+    plant = VelocityPlant(T, mass=linear_mass_schedule(2920.0, -5.0, 2320.0),
+                          slope=lambda t: 0.05 * math.sin(0.2 * t), initial_speed=3.0)
+    config = {} if kind == 'pid' else dict(reference_prediction=reference_prediction)
+    controller = make_axis_controller(kind, 'speed', config)
+    log = run_closed_loop(controller, plant,
+                          lambda t: 3.0 + (t > 5) - (t > 60) + 0.5 * math.sin(0.3 * t),
+                          int(120 / T), T)
+    t = log['t']
+    smooth = ((t > 7) & (t < 60)) | (t > 62)
+    after_switch = t >= 60.0
+    outside = np.abs(log['error'][after_switch]) > 0.1
+    settling_time = t[after_switch][outside].max() - 60.0 + T
+    return _rms(log['error'][smooth]), settling_time
+
+
+def test_cm_tracks_better_than_fixed_gain_pid_under_mass_drift():
+    cm_smooth, cm_settling = _sim1_speed_run('cm')
+    pid_smooth, pid_settling = _sim1_speed_run('pid')
+    cm_hold_smooth, _ = _sim1_speed_run('cm', reference_prediction='hold')
+    # measured rms between steps: cm 2.6e-4, cm(hold) 0.016, pid 0.017 [m/s];
+    # settling to 0.1 m/s after the -1 m/s step at 60 s: cm 0.58 s, pid 1.48 s
+    assert cm_smooth < 0.1 * pid_smooth
+    assert cm_hold_smooth < 0.03
+    assert cm_settling < 0.7 * pid_settling
+
+
+def _compensation_speed_run(mass, correct):
+    plant = FactoryLoop(VelocityPlant(T, mass=mass, slope=lambda t: 0.05 * math.sin(0.2 * t),
+                                      initial_speed=3.0),
+                        PID(**factory_pid_config('speed')))
+    controller = make_axis_controller('cm', 'speed', dict(mode='compensation')) if correct \
+        else None
+    log = run_closed_loop(controller, plant,
+                          lambda t: 3.0 + (t > 5) - (t > 25) + 0.5 * math.sin(0.3 * t),
+                          int(40 / T), T, correction=True)
+    t = log['t']
+    smooth = ((t > 7) & (t < 25)) | (t > 27)
+    return _rms(log['error'][smooth]), np.abs(log['u']).max()
+
+
+@pytest.mark.parametrize('mass', [2920.0, 4000.0, 1500.0])
+def test_speed_compensation_reduces_tracking_error(mass):
+    without, _ = _compensation_speed_run(mass, False)
+    with_cm, largest_correction = _compensation_speed_run(mass, True)
+    # measured without: 0.076 / 0.107 / 0.036; with: 3.6e-5 / 4.1e-5 / 6.5e-5 [m/s rms]
+    assert with_cm < 0.2 * without
+    assert largest_correction <= 1.0
+
+
+@pytest.mark.parametrize('inertia, stiffness, offset', [(4.0, 0.0, 0.0), (6.0, 100.0, 20.0),
+                                                        (3.0, 50.0, -20.0)])
+def test_steering_compensation_reduces_tracking_error(inertia, stiffness, offset):
+    def run(correct):
+        plant = FactoryLoop(SteeringRackPlant(T, inertia=inertia, stiffness=stiffness,
+                                              disturbance_torque=lambda t: offset
+                                              + 10.0 * math.sin(t)),
+                            PID(**factory_pid_config('steering')))
+        controller = make_axis_controller('cm', 'steering', dict(mode='compensation')) \
+            if correct else None
+        log = run_closed_loop(controller, plant,
+                              lambda t: 0.2 * math.sin(2 * math.pi * 0.2 * t) + 0.1 * (t > 10),
+                              int(40 / T), T, correction=True)
+        return _rms(log['error'][log['t'] > 2.0]), np.abs(log['u']).max()
+
+    without, _ = run(False)
+    with_cm, largest_correction = run(True)
+    # measured without: 0.020-0.035 rad rms; with: 0.004 (the step at 10 s dominates)
+    assert with_cm < 0.3 * without
+    assert largest_correction <= 0.15
+
+
+def test_state_reports_estimate_and_saturation():
+    axis = make_axis_controller('cm', 'speed')
+    assert axis.state is None
+    u = axis.update(5.0, 0.0)
+    state = axis.state
+    assert isinstance(state, AxisState)
+    assert state.u == u == 4000.0 and state.saturated
+    assert state.e == -5.0 and state.s == state.e
+    assert state.g0 == pytest.approx(default_axis_config('torque', 'speed')['g0_init'])
+    assert state.mode == 'cm-practical-torque'
+    pid = make_axis_controller('pid', 'speed')
+    pid.update(1.0, 0.0)
+    assert pid.state.mode == 'pid' and math.isnan(pid.state.g0)
+
+
+def test_reset_restores_initial_behaviour():
+    axis = make_axis_controller('cm', 'steering')
+    plant = SteeringRackPlant(T)
+    first = [axis.update(0.2, plant.step(axis.state.u if axis.state else 0.0))
+             for _ in range(50)]
+    axis.reset()
+    plant = SteeringRackPlant(T)
+    second = [axis.update(0.2, plant.step(axis.state.u if axis.state else 0.0))
+              for _ in range(50)]
+    assert first == second
+
+
+def test_factory_builds_each_kind_and_applies_overrides():
+    assert isinstance(make_axis_controller('pid', 'steering', {'kp': 500.0}), PidAxis)
+    axis = make_axis_controller('cm', 'speed', dict(mode='compensation', q=2.0))
+    assert isinstance(axis, CharacteristicModelAxis)
+    assert axis.q == 2.0 and axis.compensation and axis.u_max == 1.0
+    paper = make_axis_controller('cm', 'steering', dict(law='paper'))
+    assert paper.boundary_layer is None and paper.law == 'paper'
+    assert paper.identifier.estimate.d == 0.0
