@@ -1,6 +1,8 @@
 """The plant node in lockstep: it waits for commands, steps exactly one period per command
 set, and reports (never hangs on) a robot that stops answering."""
 import pytest
+from rclpy.qos import qos_profile_sensor_data
+from visualization_msgs.msg import MarkerArray
 
 from plant_fixtures import PlantClient, PlantProcess, T_NS, finite_state, speed
 
@@ -31,7 +33,11 @@ def client_factory():
 def test_waits_for_commands_then_steps_exactly_one_period_per_command(tmp_path, client_factory):
     robots = {'r1': 'effort'}
     client = client_factory(robots)
-    with PlantProcess(tmp_path, base_params(robots, lockstep_timeout=60.0)) as plant:
+    markers = []
+    client.node.create_subscription(MarkerArray, '/plant/markers', markers.append,
+                                    qos_profile_sensor_data)
+    params = base_params(robots, lockstep_timeout=60.0, marker_period=0.25)
+    with PlantProcess(tmp_path, params) as plant:
         assert client.wait_for_plant(), plant.log()
         assert client.last_stamp('r1') == 0
         # No command: the plant must not advance.
@@ -60,6 +66,15 @@ def test_waits_for_commands_then_steps_exactly_one_period_per_command(tmp_path, 
         # The drive torque moved the robot forward.
         assert 0.05 < speed(client.odom['r1'][-1]) < 5.0
         assert all(finite_state(m) for m in client.odom['r1'])
+        # Markers every 0.25 s of sim time (steps 0, 10, 20; best effort: allow a loss).
+        marker_stamps = {(m.markers[0].header.stamp.sec, m.markers[0].header.stamp.nanosec)
+                         for m in markers}
+        assert {(0, 250_000_000), (0, 500_000_000)} & marker_stamps, marker_stamps
+        assert marker_stamps <= {(0, 0), (0, 250_000_000), (0, 500_000_000)}
+        body = markers[-1].markers[0]
+        assert body.type == body.CUBE and body.header.frame_id == 'world'
+        assert body.pose.position.x == pytest.approx(client.odom['r1'][-1].pose.pose.position.x
+                                                     + 0.95, abs=0.05)
         assert plant.stop() == 0
 
 

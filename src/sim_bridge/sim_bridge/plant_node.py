@@ -79,54 +79,33 @@ class PlantNode(Node):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
 
     def __init__(self, plant_factory=None, **node_kwargs):
+        """ConfigError (naming the parameter) if the configuration is unusable.
+
+        plant_factory: PlantSim or a stand-in with its API (default: sim_bridge.plant.PlantSim).
+        """
         super().__init__('plant', automatically_declare_parameters_from_overrides=False,
                          **node_kwargs)
         self._steady = Clock(clock_type=ClockType.STEADY_TIME)
         self._force_wall_time()
-        robots_spec = plant_config.ParamSpec(
-            'robots', 'string_array', ['r1'], 'names of the robots (each gets /<name>/... topics)')
-        names = plant_config.check_robot_names(self._declare(robots_spec))
-        self._specs = plant_config.all_param_specs(names)
-        declared = dict(self._specs)
-        values = {'robots': names}
-        for spec in declared.values():
-            values[spec.name] = self._declare(spec)
-        self._specs['robots'] = robots_spec
-        self.config = plant_config.build_config(values)
-        self.settings = self.config.settings
-        self.robots = names
-        self._actuator = {_spec_field(r, 'name'): _spec_field(r, 'actuator')
-                          for r in self.config.robots}
+        self.config = self._declare_all()
+        self.settings = s = self.config.settings
+        self.robots = [spec.name for spec in self.config.robots]
+        self._actuator = {spec.name: spec.actuator for spec in self.config.robots}
         self.plant = self._make_plant(plant_factory)
 
-        s = self.settings
         self._period_ns = s.period_ns
         self._step_index = 0
         self._finished = False
-        self.exit_code = 0
-        self._gate = lockstep.LockstepGate(names, s.lockstep_timeout, s.missing_command_policy)
-        self._watchdog = lockstep.CommandWatchdog(names, s.command_timeout)
-        self._held = {name: None for name in names}     # real-time mode
-        self._refused = {name: 0 for name in names}
+        self._gate = lockstep.LockstepGate(self.robots, s.lockstep_timeout,
+                                           s.missing_command_policy)
+        self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
+        self._held = {name: None for name in self.robots}     # real-time mode
+        self._refused = {name: 0 for name in self.robots}
         self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
         self._duration_ns = round(s.duration * 1e9)
-
-        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
-        for name in names:
-            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS)
-            self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
-                                                          STATE_QOS)
-            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass', STATE_QOS)
-            self.create_subscription(JointState, f'/{name}/cmd_effort',
-                                     lambda msg, n=name: self._on_command(n, 'effort', msg),
-                                     STATE_QOS)
-            self.create_subscription(TwistStamped, f'/{name}/cmd_drive',
-                                     lambda msg, n=name: self._on_command(n, 'drive', msg),
-                                     STATE_QOS)
-        self._marker_pub = self.create_publisher(MarkerArray, '/plant/markers', MARKER_QOS)
+        self._create_topics()
 
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
@@ -142,9 +121,27 @@ class PlantNode(Node):
         else:
             self._start_realtime()
         self.get_logger().info(
-            f'plant: robots {names} ({", ".join(self._actuator[n] for n in names)}), '
+            f'plant: robots {self.robots} ({", ".join(self._actuator.values())}), '
             f'mode {s.mode}, T = {s.control_period} s x {s.physics_substeps} substeps, '
             f'duration {s.duration or "unlimited"} s')
+
+    def _create_topics(self):
+        """State publishers per robot, both command subscriptions per robot (the wrong
+        actuator's topic is heard only to refuse it with a clear warning), /clock, markers."""
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
+        for name in self.robots:
+            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS)
+            self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
+                                                          STATE_QOS)
+            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass', STATE_QOS)
+            self.create_subscription(JointState, f'/{name}/cmd_effort',
+                                     lambda msg, n=name: self._on_command(n, 'effort', msg),
+                                     STATE_QOS)
+            self.create_subscription(TwistStamped, f'/{name}/cmd_drive',
+                                     lambda msg, n=name: self._on_command(n, 'drive', msg),
+                                     STATE_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, '/plant/markers', MARKER_QOS)
 
     # ---- parameters -------------------------------------------------------------------
 
@@ -154,6 +151,18 @@ class PlantNode(Node):
             self.get_logger().warn('use_sim_time:=true ignored: the plant owns /clock '
                                    'and runs on the wall clock')
             self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+
+    def _declare_all(self):
+        """`robots` first, then every parameter of the schema for those robots."""
+        robots_spec = plant_config.ParamSpec(
+            'robots', 'string_array', ['r1'], 'names of the robots (each gets /<name>/... topics)')
+        names = plant_config.check_robot_names(self._declare(robots_spec))
+        self._specs = plant_config.all_param_specs(names)
+        values = {'robots': names}
+        for spec in self._specs.values():
+            values[spec.name] = self._declare(spec)
+        self._specs['robots'] = robots_spec
+        return plant_config.build_config(values)
 
     def _declare(self, spec):
         """Declare one parameter; a bad override becomes a ConfigError naming it."""
@@ -402,11 +411,6 @@ class PlantNode(Node):
         plant, self.plant = getattr(self, 'plant', None), None
         if plant is not None:
             plant.close()
-
-
-def _spec_field(spec, key):
-    """A RobotSpec field (a plain dict stands in while sim_bridge.plant is absent)."""
-    return spec[key] if isinstance(spec, dict) else getattr(spec, key)
 
 
 def main(args=None):
