@@ -1,5 +1,4 @@
 """The sliding-mode law (eqs. 16-20), its conditions (eq. 19) and closed-loop behaviour."""
-import math
 
 import numpy as np
 import pytest
@@ -10,7 +9,6 @@ from cm_dynamics.identification import CharacteristicModelEstimate
 from cm_dynamics.plants import VelocityPlant, linear_mass_schedule
 
 T = 0.025
-
 
 def test_equivalent_and_switching_control_are_eqs_17_18():
     assert sm.equivalent_control(0.2, 0.1, 1.6, -0.7, 0.5) == pytest.approx(
@@ -23,13 +21,11 @@ def test_equivalent_and_switching_control_are_eqs_17_18():
         sm.equivalent_control(0.2, 0.1, 1.6, -0.7, 0.5)
         + sm.switching_control(0.2, 4.0, 0.5, T, 0.5))
 
-
 def test_sgn_of_zero_is_zero_and_layer_is_linear_inside():
     assert sm.sgn(0.0) == 0.0
     assert sm.switching_function(-3.0) == -1.0
     assert sm.switching_function(0.001, boundary_layer=0.004) == pytest.approx(0.25)
     assert sm.switching_function(0.01, boundary_layer=0.004) == 1.0
-
 
 def test_law_on_exact_model_gives_eq20_closed_loop():
     """Plugging eq. 16 into eq. 14 must give e(k+1) = (1 - qT) e - eps T sgn e exactly."""
@@ -37,7 +33,6 @@ def test_law_on_exact_model_gives_eq20_closed_loop():
     e, e_prev = 0.3, 0.35
     u = sm.sliding_mode_control(e, e_prev, f1, f2, g0, q, eps, T)
     assert f1 * e + f2 * e_prev + g0 * u == pytest.approx(sm.reaching_law(e, q, eps, T))
-
 
 def test_practical_equivalent_control_reaches_next_reference_and_matches_paper_when_static():
     est = CharacteristicModelEstimate(f1=1.2, f2=-0.2, g0=2e-5, g1=1e-5, d=-0.003)
@@ -47,7 +42,6 @@ def test_practical_equivalent_control_reaches_next_reference_and_matches_paper_w
     x_r = 3.0
     assert sm.practical_equivalent_control(3.2, 3.1, 0.0, x_r, static) == pytest.approx(
         sm.equivalent_control(0.2, 0.1, 1.2, -0.2, 2e-5))
-
 
 @pytest.mark.parametrize('kwargs, message', [
     (dict(q=-1.0), 'requires q > 0'),
@@ -61,15 +55,12 @@ def test_check_sliding_conditions_names_the_failing_condition(kwargs, message):
     with pytest.raises(ValueError, match=message):
         sm.check_sliding_conditions(**args)
 
-
 def test_check_sliding_conditions_rejects_zero_q():
     with pytest.raises(ValueError, match='requires q > 0, got q = 0'):
         sm.check_sliding_conditions(T, 0.0, 0.5, 0.05, 0.0)
 
-
 def test_check_sliding_conditions_accepts_a_valid_design():
     sm.check_sliding_conditions(T, 4.0, 0.5, 0.05, 0.005)
-
 
 def test_band_without_disturbance_contains_the_two_step_oscillation():
     q, eps = 4.0, 0.5
@@ -85,7 +76,6 @@ def test_band_without_disturbance_contains_the_two_step_oscillation():
         T, q, eps))
     assert with_layer == 0.0
 
-
 def test_band_bounds_eq20_with_worst_case_disturbance():
     q, eps, f_m = 4.0, 0.5, 0.01
     band = sm.quasi_sliding_band(T, q, eps, f_m)
@@ -97,7 +87,6 @@ def test_band_bounds_eq20_with_worst_case_disturbance():
             worst = max(worst, abs(e))
     assert worst <= band
     assert worst > 0.7 * band  # the bound is not loose by orders of magnitude
-
 
 def _speed_run(law, boundary_layer, steps=int(60 / T)):
     """Constant reference 3 m/s from 0, mass 2920 -> 2620 kg, rolling resistance."""
@@ -119,7 +108,6 @@ def _speed_run(law, boundary_layer, steps=int(60 / T)):
     delta = e[1:] - nominal
     return axis, e, np.array(u_s), delta
 
-
 @pytest.mark.parametrize('law', ['practical', 'paper'])
 def test_speed_loop_stays_inside_eq19_band_after_settling(law):
     axis, e, _, delta = _speed_run(law, None)
@@ -131,7 +119,6 @@ def test_speed_loop_stays_inside_eq19_band_after_settling(law):
     assert np.abs(e[settle:]).max() <= band
     # the band itself is small: a few mm/s for the practical law, ~3 cm/s for eq. 17
     assert band < (0.005 if law == 'practical' else 0.03)
-
 
 def test_boundary_layer_removes_sign_switching():
     _, e_sgn, u_s_sgn, _ = _speed_run('practical', None)
