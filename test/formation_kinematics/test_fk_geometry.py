@@ -40,6 +40,11 @@ def test_wrap_angle_rejects_non_finite(bad):
         wrap_angle(np.array([0.0, bad]))
 
 
+def test_wrap_angle_accepts_numpy_scalars():
+    assert wrap_angle(np.float32(4.0)) == pytest.approx(4.0 - 2 * math.pi, abs=1e-6)
+    assert wrap_angle(np.array(4.0)) == pytest.approx(4.0 - 2 * math.pi)
+
+
 def test_wrap_angle_rejects_wrong_type():
     with pytest.raises(TypeError, match='angle must be a real number'):
         wrap_angle('1.0')

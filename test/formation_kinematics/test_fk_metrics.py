@@ -59,6 +59,13 @@ def test_segments_at_switch_times():
     assert second.final_position_error_m == pytest.approx(0.05)
 
 
+def test_two_switches_between_samples_leave_no_empty_segment():
+    t = np.arange(0.0, 10.0, 1.0)
+    metrics = summarize_formation_errors(t, 0 * t, 0 * t, 0 * t, switch_times=[4.2, 4.5])
+    assert [m.segment for m in metrics] == [0, 2]
+    assert [(m.t_start, m.t_end) for m in metrics] == [(0.0, 4.0), (5.0, 9.0)]
+
+
 def test_not_converged_is_nan():
     t = np.linspace(0.0, 10.0, 101)
     (m,) = summarize_formation_errors(t, np.full_like(t, 0.5), np.zeros_like(t),

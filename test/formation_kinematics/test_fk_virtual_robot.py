@@ -69,6 +69,20 @@ def test_exact_reverses_when_point_moves_backwards():
     assert s.theta == pytest.approx(0.3)
 
 
+def test_exact_heading_continuity_with_previous_heading():
+    # the point moves at 45 deg to the right of the leader: forward or reversing heading
+    leader = PlanarState(0.0, 0.0, 0.0, 0.5, 0.1)
+    free = exact_virtual_robot(leader, 5.0, 0.0)
+    assert free.v > 0 and free.theta == pytest.approx(-math.atan2(0.5, 0.5))
+    # a previous heading pointing backwards keeps the reversing branch
+    kept = exact_virtual_robot(leader, 5.0, 0.0, previous_heading=free.theta + math.pi - 0.1)
+    assert kept.v == pytest.approx(-free.v)
+    assert kept.theta == pytest.approx(free.theta + math.pi)
+    assert kept.omega == pytest.approx(free.omega)
+    with pytest.raises(ValueError, match='previous_heading must be a finite number'):
+        exact_virtual_robot(leader, 5.0, 0.0, previous_heading=math.nan)
+
+
 def _leader_history(duration, h):
     """Leader with time-varying v and omega, integrated finely; analytic rates known."""
     def v(t): return 1.5 + 0.5 * math.sin(0.3 * t)
@@ -246,7 +260,7 @@ def test_formation_validation(variant, rho, phi, message):
     (dict(max_phi_rate=math.nan), 'max_phi_rate must be a finite number > 0, got nan'),
     (dict(rate_filter_time_constant=-1.0), 'rate_filter_time_constant must be a finite '
                                            r'number >= 0 \[s\], got -1.0'),
-    (dict(min_speed=0.0), 'min_speed must be a finite number > 0, got 0.0'),
+    (dict(min_point_speed=0.0), 'min_point_speed must be a finite number > 0, got 0.0'),
 ])
 def test_exact_option_validation(kwargs, message):
     with pytest.raises(ValueError, match=message):

@@ -11,11 +11,18 @@ import numbers
 import numpy as np
 
 
-def finite_float(name: str, value) -> float:
-    """``value`` as a float; it must be a real number (not bool) and finite."""
+def real_float(name: str, value) -> float:
+    """``value`` as a float; it must be a real number (not bool; 0-d arrays are fine)."""
+    if isinstance(value, np.ndarray) and value.ndim == 0:
+        value = value.item()
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
         raise TypeError(f'{name} must be a real number, got {type(value).__name__} {value!r}')
-    value = float(value)
+    return float(value)
+
+
+def finite_float(name: str, value) -> float:
+    """``value`` as a float; it must be a real number and finite."""
+    value = real_float(name, value)
     if not math.isfinite(value):
         raise ValueError(f'{name} must be a finite number, got {value!r}')
     return value
@@ -23,9 +30,7 @@ def finite_float(name: str, value) -> float:
 
 def positive_float(name: str, value) -> float:
     """``value`` as a float; it must be finite and > 0."""
-    if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
-        raise TypeError(f'{name} must be a real number, got {type(value).__name__} {value!r}')
-    value = float(value)
+    value = real_float(name, value)
     if not (math.isfinite(value) and value > 0.0):
         raise ValueError(f'{name} must be a finite number > 0, got {value!r}')
     return value

@@ -76,8 +76,10 @@ def summarize_formation_errors(t, x_e, y_e, theta_e, switch_times=(), settle_bou
 
     t [s] strictly increasing; x_e, y_e [m], theta_e [rad] of the same length.
     Segments: [t_0, s_1), [s_1, s_2), ..., [s_n, t_end]; switch times outside
-    (t_0, t_end] are ignored (the run stopped before them). "Final" values are the mean
-    over the segment's last ``final_window_s`` [s].
+    (t_0, t_end] are ignored (the run stopped before them). ``segment`` counts the
+    switches before a segment; segments without samples are left out. "Final" values
+    are the mean over the segment's last ``final_window_s`` [s]; peaks are over
+    [t_start + peak_after_s, t_end] (the last sample if the segment is shorter).
     """
     t = finite_array('t', t)
     if t.ndim != 1 or t.size == 0:
@@ -102,6 +104,8 @@ def summarize_formation_errors(t, x_e, y_e, theta_e, switch_times=(), settle_bou
     bounds = _segment_bounds(t, switch_times)
     result = []
     for index, (lo, hi) in enumerate(zip(bounds[:-1], bounds[1:])):
+        if lo == hi:  # two switches between the same two samples: nothing to measure
+            continue
         ts, pos, ang = t[lo:hi], position[lo:hi], angle[lo:hi]
         final = ts >= ts[-1] - final_window_s
         peak = ts >= ts[0] + peak_after_s

@@ -16,11 +16,10 @@ circle the same centre at the same rate), found here by Newton's method.
 from __future__ import annotations
 
 import math
-import numbers
 
 import numpy as np
 
-from formation_kinematics.checks import positive_float
+from formation_kinematics.checks import positive_float, real_float
 from formation_kinematics.controller import KinematicGains
 from formation_kinematics.geometry import sin_over_x, wrap_angle
 
@@ -58,9 +57,7 @@ def paper_virtual_robot_steady_error(R: float, v: float, rho: float, phi: float,
     the formation. Raises RuntimeError if Newton's method does not converge (no steady
     state near zero error, e.g. when the offset point is near the circle's centre).
     """
-    if isinstance(R, (bool, np.bool_)) or not isinstance(R, numbers.Real):
-        raise TypeError(f'R must be a real number, got {type(R).__name__} {R!r}')
-    R = float(R)
+    R = real_float('R', R)
     if R == 0.0 or math.isnan(R):
         raise ValueError(f'R must be a non-zero number (+-inf for a straight line), got {R!r}')
     v = positive_float('v', v)
@@ -76,7 +73,10 @@ def paper_virtual_robot_steady_error(R: float, v: float, rho: float, phi: float,
         residual = _steady_residual(e, v, omega_l, a, b, gains)
         if np.max(np.abs(residual)) < tol:
             return e
-        step = np.linalg.solve(_steady_jacobian(e, v, omega_l, a, b, gains), residual)
+        try:
+            step = np.linalg.solve(_steady_jacobian(e, v, omega_l, a, b, gains), residual)
+        except np.linalg.LinAlgError:
+            break
         e = e - step
         if not np.all(np.isfinite(e)) or abs(e[2]) > math.pi:
             break

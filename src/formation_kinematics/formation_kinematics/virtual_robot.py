@@ -58,7 +58,7 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
                         rho_rate: float = 0.0, phi_rate: float = 0.0,
                         rho_accel: float = 0.0, phi_accel: float = 0.0,
                         leader_accel: float = 0.0, leader_yaw_accel: float = 0.0,
-                        min_speed: float = 1e-3,
+                        min_point_speed: float = 1e-3,
                         previous_heading: Optional[float] = None) -> PlanarState:
     """The offset point of eq. 1 with the speed, heading and yaw rate it really has.
 
@@ -69,7 +69,7 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     leader's heading, and the virtual robot reverses), theta_v = theta_L + delta with
     delta the direction of (a, b) (or of -(a, b) when reversing), and
     omega_v = omega_L + delta' with delta' = (a b' - b a') / (a^2 + b^2); the
-    denominator is kept >= min_speed^2 [m^2/s^2] so omega_v stays bounded where the
+    denominator is kept >= min_point_speed^2 [m^2/s^2] so omega_v stays bounded where the
     point is (nearly) at rest. Rates: rho' [m/s], phi' [rad/s], rho'' [m/s^2],
     phi'' [rad/s^2], leader v_L' [m/s^2] and omega_L' [rad/s^2].
 
@@ -85,7 +85,7 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     phi_accel = finite_float('phi_accel', phi_accel)
     leader_accel = finite_float('leader_accel', leader_accel)
     leader_yaw_accel = finite_float('leader_yaw_accel', leader_yaw_accel)
-    min_speed = positive_float('min_speed', min_speed)
+    min_point_speed = positive_float('min_point_speed', min_point_speed)
 
     c, s = math.cos(phi), math.sin(phi)
     alpha_rate = leader.omega + phi_rate
@@ -107,7 +107,7 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     theta_v = leader.theta + delta
     if previous_heading is not None:
         theta_v = previous_heading + wrap_angle(theta_v - previous_heading)
-    delta_rate = (a * b_rate - b * a_rate) / max(speed ** 2, min_speed ** 2)
+    delta_rate = (a * b_rate - b * a_rate) / max(speed ** 2, min_point_speed ** 2)
     x_v, y_v = virtual_position(leader, rho, phi)
     return PlanarState(x_v, y_v, theta_v, direction * speed,
                        leader.omega + delta_rate)
@@ -170,7 +170,7 @@ class ExactVirtualRobot(_VirtualRobotBase):
 
     def __init__(self, rho: float, phi: float, max_rho_rate: float = 1.0,
                  max_phi_rate: float = 0.2, rate_filter_time_constant: float = 0.1,
-                 min_speed: float = 1e-3):
+                 min_point_speed: float = 1e-3):
         rho, phi = _check_formation(rho, phi)
         self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
         self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
@@ -179,7 +179,7 @@ class ExactVirtualRobot(_VirtualRobotBase):
             raise ValueError(f'rate_filter_time_constant must be a finite number >= 0 [s], '
                              f'got {tau!r}')
         self._tau = tau
-        self._min_speed = positive_float('min_speed', min_speed)
+        self._min_point_speed = positive_float('min_point_speed', min_point_speed)
         self._pending: Optional[tuple] = None
         self._clear_history()
 
@@ -269,7 +269,7 @@ class ExactVirtualRobot(_VirtualRobotBase):
             leader, rho, phi, rho_rate, phi_rate, rho_accel, phi_accel,
             self._accel_estimate if leader_accel is None else leader_accel,
             self._yaw_accel_estimate if leader_yaw_accel is None else leader_yaw_accel,
-            self._min_speed,
+            self._min_point_speed,
             None if self._last_output is None else self._last_output.theta)
         self._last_t, self._last_leader, self._last_output = t, leader, out
         return out
