@@ -1,0 +1,121 @@
+"""plot_bag: paper-style figures and formation-error metrics from one or more bags.
+
+usage: python -m sim_bridge.analysis.plot_cli BAG [BAG2 ...] --out DIR [--labels cm,pid]
+       [--switch-times 60] [--leader r1] [--wheelbase 1.9] [--wheel-radius 0.4]
+
+Writes DIR/paths.png, position_error.png, angle_error.png, inner_loop.png,
+cm_parameters.png, load_mass.png (each only if some bag has its data), metrics.csv and
+metrics.md (per bag, follower and formation segment: final, peak, RMS position/angle
+error and convergence time, from formation_kinematics.metrics). Exit code 2 with a
+message naming the file when a bag is missing or unreadable.
+"""
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import sys
+from pathlib import Path
+from typing import List, Optional
+
+from formation_kinematics.metrics import (FormationMetrics, summarize_formation_errors,
+                                          to_markdown_table)
+
+from sim_bridge.analysis import figures
+from sim_bridge.analysis.bagread import BagError, read_bag
+
+FIGURES = ('paths', 'position_error', 'angle_error', 'inner_loop', 'cm_parameters',
+           'load_mass')
+
+
+def _float_list(text: str) -> List[float]:
+    try:
+        return [float(v) for v in text.split(',') if v.strip()]
+    except ValueError:
+        raise argparse.ArgumentTypeError(f'must be comma-separated numbers, got {text!r}')
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(prog='plot_bag', description=__doc__.split('\n')[0])
+    parser.add_argument('bags', nargs='+', help='bag directories or .mcap files')
+    parser.add_argument('--out', required=True, help='output directory (created)')
+    parser.add_argument('--labels', help='comma-separated label per bag (default: bag names)')
+    parser.add_argument('--switch-times', type=_float_list, default=[],
+                        help='formation switch times [s], comma-separated, e.g. 60')
+    parser.add_argument('--leader', default='r1',
+                        help='the formation leader (not a follower in error plots/metrics)')
+    parser.add_argument('--wheelbase', type=float, default=1.9, help='l [m]')
+    parser.add_argument('--wheel-radius', type=float, default=0.4, help='[m]')
+    parser.add_argument('--settle-bound', type=float, default=0.2,
+                        help='position error bound for convergence [m]')
+    parser.add_argument('--settle-bound-angle', type=float, default=0.035,
+                        help='angle error bound for convergence [rad]')
+    args = parser.parse_args(argv)
+    labels = args.labels.split(',') if args.labels else [Path(b).name for b in args.bags]
+    if len(labels) != len(args.bags):
+        parser.error(f'--labels has {len(labels)} labels for {len(args.bags)} bags')
+    args.labels = labels
+    if sorted(args.switch_times) != args.switch_times:
+        parser.error(f'--switch-times must be increasing, got {args.switch_times}')
+    return args
+
+
+def metrics_rows(bags, followers, args):
+    """(csv rows, {'label robot': [FormationMetrics]}) for every follower of every bag."""
+    rows, tables = [], {}
+    for (label, bag), bag_path in zip(bags, args.bags):
+        for robot in followers:
+            if not bag.has(robot, 'formation_error'):
+                continue
+            e = bag.robots[robot]['formation_error']
+            result = summarize_formation_errors(
+                e['t'], e['x_e'], e['y_e'], e['theta_e'], switch_times=args.switch_times,
+                settle_bound_m=args.settle_bound, settle_bound_rad=args.settle_bound_angle)
+            tables[f'{label} {robot}'] = result
+            for m in result:
+                rows.append({'bag': bag_path, 'label': label, 'robot': robot,
+                             **dataclasses.asdict(m)})
+    return rows, tables
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parse_args(sys.argv[1:] if argv is None else argv)
+    try:
+        bags = [(label, read_bag(path)) for label, path in zip(args.labels, args.bags)]
+    except BagError as error:
+        print(f'plot_bag: {error}', file=sys.stderr)
+        return 2
+    out = Path(args.out)
+    out.mkdir(parents=True, exist_ok=True)
+    followers = figures._robots_with(bags, 'formation_error', exclude=[args.leader])
+    made = {
+        'paths': figures.formation_paths(bags, out / 'paths.png'),
+        'position_error': figures.position_errors(bags, followers, args.switch_times,
+                                                  out / 'position_error.png'),
+        'angle_error': figures.angle_errors(bags, followers, args.switch_times,
+                                            out / 'angle_error.png'),
+        'inner_loop': figures.inner_loop_tracking(bags, args.wheelbase, args.wheel_radius,
+                                                  out / 'inner_loop.png'),
+        'cm_parameters': figures.identified_parameters(bags, out / 'cm_parameters.png'),
+        'load_mass': figures.load_masses(bags, out / 'load_mass.png'),
+    }
+    for name in FIGURES:
+        print(f'{name}: {made[name] if made[name] else "skipped (no data in any bag)"}')
+    rows, tables = metrics_rows(bags, followers, args)
+    fields = ['bag', 'label', 'robot'] + [f.name for f in dataclasses.fields(FormationMetrics)]
+    with open(out / 'metrics.csv', 'w', newline='') as stream:
+        writer = csv.DictWriter(stream, fieldnames=fields)
+        writer.writeheader()
+        writer.writerows(rows)
+    switches = ', '.join(f'{t:g}' for t in args.switch_times) or 'none'
+    sources = ', '.join(f'{label} = {path}' for label, path in zip(args.labels, args.bags))
+    text = (f'# Formation errors\n\nBags: {sources}. Formation switches at t = {switches} s.'
+            '\n\n')
+    text += to_markdown_table(tables) if tables else 'No follower formation_error in the bags.\n'
+    (out / 'metrics.md').write_text(text)
+    print(f'metrics: {out / "metrics.csv"}, {out / "metrics.md"} ({len(rows)} rows)')
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())
