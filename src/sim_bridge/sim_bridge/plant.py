@@ -121,6 +121,8 @@ class _Robot:
         self.front = [joints[n] for n in FRONT_WHEEL_JOINTS]
         self.wheels = self.rear + self.front
         self.axle_roll = joints[FRONT_AXLE_JOINT]
+        self.wheel_index = {link: i for i, link in enumerate(self.wheels)}
+        self.knuckle_targets = None       # last POSITION_CONTROL targets sent (they persist)
         self.rack = SteeringRack(prm.steering_inertia_kg_m2, prm.steering_damping_nms_per_rad,
                                  prm.max_steering_angle_rad)
         gains = spec.drive_gains or tuned_gains(
@@ -184,6 +186,7 @@ class PlantSim:
                                         deterministicOverlappingPairs=1, physicsClientId=cid)
             p.setRealTimeSimulation(0, physicsClientId=cid)
             self._bodies = build_world(cid, world)
+            self._ground_ids = frozenset(self._bodies.ground)
             for spec in robots:
                 self._robots[spec.name] = self._spawn(spec)
             self._settle(world.settle_time_s)
@@ -322,11 +325,13 @@ class PlantSim:
             drive, steer = self._actuator_torques(robot, wheel_speed_m_s, dt)
             robot.applied = (drive, steer)
             robot.rack.advance(steer, dt)
-            left, right = ackermann_wheel_angles(robot.rack.angle_rad, prm.wheelbase_m, prm.track_m)
-            p.setJointMotorControlArray(robot.body, robot.steer, p.POSITION_CONTROL,
-                                        targetPositions=[left, right],
-                                        forces=[prm.knuckle_max_force_nm] * 2,
-                                        physicsClientId=cid)
+            targets = ackermann_wheel_angles(robot.rack.angle_rad, prm.wheelbase_m, prm.track_m)
+            if targets != robot.knuckle_targets:      # position motors persist between steps
+                p.setJointMotorControlArray(robot.body, robot.steer, p.POSITION_CONTROL,
+                                            targetPositions=list(targets),
+                                            forces=[prm.knuckle_max_force_nm] * 2,
+                                            physicsClientId=cid)
+                robot.knuckle_targets = targets
             torques = [self._rolling_resistance_torque(prm, n, w)
                        for n, w in zip(robot.normal_force_n, omegas)]
             torques[0] += 0.5 * drive
@@ -363,13 +368,12 @@ class PlantSim:
         cid = self._client
         forces = [0.0] * 4
         positions = [None] * 4
-        index = {link: i for i, link in enumerate(robot.wheels)}
-        for ground in self._bodies.ground:
-            for c in p.getContactPoints(bodyA=robot.body, bodyB=ground, physicsClientId=cid):
-                i = index.get(c[3])
-                if i is not None:
-                    forces[i] += c[9]
-                    positions[i] = c[5]
+        index, ground = robot.wheel_index, self._ground_ids
+        for c in p.getContactPoints(bodyA=robot.body, physicsClientId=cid):
+            i = index.get(c[3])
+            if i is not None and c[2] in ground:
+                forces[i] += c[9]
+                positions[i] = c[5]
         robot.normal_force_n = forces
         patches = self.world.friction_patches
         if not patches:
