@@ -129,7 +129,7 @@ def test_leader_rates_estimated_from_updates():
     h = 0.025
     states, rates = _leader_history(10.0, h)
     given = ExactVirtualRobot(5.0, 0.5)
-    estimated = ExactVirtualRobot(5.0, 0.5, rate_filter_time_constant=0.05)
+    estimated = ExactVirtualRobot(5.0, 0.5, rate_window_s=0.2)
     worst = 0.0
     for k, (leader, (dv, dw)) in enumerate(zip(states, rates)):
         a = given.update(leader, k * h, leader_accel=dv, leader_yaw_accel=dw)
@@ -145,6 +145,20 @@ def test_leader_rates_estimated_from_updates():
                     - exact_virtual_robot(leader, 5.0, 0.5).omega)
                 for leader, (dv, dw) in zip(states, rates))
     assert blind > 0.1
+
+
+def test_leader_rate_estimates_are_clipped_and_can_be_off():
+    clipped = ExactVirtualRobot(5.0, 0.0, max_leader_accel=5.0, max_leader_yaw_accel=2.0)
+    off = ExactVirtualRobot(5.0, 0.0, estimate_leader_rates=False)
+    for k in range(10):  # a jump in the leader's odometry (e.g. a glitch) at k = 5
+        leader = PlanarState(0.0, 0.0, 0.0, 1.0 if k < 5 else 3.0, 0.0 if k < 5 else 0.5)
+        clipped.update(leader, k * 0.025)
+        off.update(leader, k * 0.025)
+        assert off.leader_rate_estimates == (0.0, 0.0)
+    dv, dw = clipped.leader_rate_estimates
+    assert (dv, dw) == (5.0, 2.0)
+    with pytest.raises(TypeError, match='estimate_leader_rates must be a bool, got str'):
+        ExactVirtualRobot(5.0, 0.0, estimate_leader_rates='yes')
 
 
 def test_exact_switch_is_smooth_and_rate_limited():
@@ -258,8 +272,9 @@ def test_formation_validation(variant, rho, phi, message):
     (dict(max_rho_rate=0.0), 'max_rho_rate must be a finite number > 0, got 0.0'),
     (dict(max_phi_rate=-0.2), 'max_phi_rate must be a finite number > 0, got -0.2'),
     (dict(max_phi_rate=math.nan), 'max_phi_rate must be a finite number > 0, got nan'),
-    (dict(rate_filter_time_constant=-1.0), 'rate_filter_time_constant must be a finite '
-                                           r'number >= 0 \[s\], got -1.0'),
+    (dict(rate_window_s=0.0), 'rate_window_s must be a finite number > 0, got 0.0'),
+    (dict(max_leader_accel=-1.0), 'max_leader_accel must be a finite number > 0, got -1.0'),
+    (dict(max_leader_yaw_accel=math.inf), 'max_leader_yaw_accel must be a finite number > 0'),
     (dict(min_point_speed=0.0), 'min_point_speed must be a finite number > 0, got 0.0'),
 ])
 def test_exact_option_validation(kwargs, message):

@@ -17,7 +17,10 @@ right.
 from __future__ import annotations
 
 import math
-from typing import Optional, Union
+from collections import deque
+from typing import Deque, Optional, Tuple, Union
+
+import numpy as np
 
 from formation_kinematics.checks import finite_float, positive_float
 from formation_kinematics.geometry import PlanarState, wrap_angle
@@ -161,24 +164,29 @@ class ExactVirtualRobot(_VirtualRobotBase):
     """Offset point differentiated exactly; formation switches are smooth transitions.
 
     The leader's acceleration v_L' and yaw acceleration omega_L' enter omega_v; pass them
-    to ``update`` if known, otherwise they are estimated from successive updates by a
-    first-order filtered difference (time constant ``rate_filter_time_constant`` [s];
-    0 gives the raw difference). A switch moves rho and phi along quintics with
+    to ``update`` if known. Otherwise (``estimate_leader_rates``) they are the slopes of a
+    least-squares line through the leader's v and omega over the last ``rate_window_s``
+    [s] (robust to odometry noise, lag about half the window), clipped to
+    +-max_leader_accel [m/s^2] and +-max_leader_yaw_accel [rad/s^2]; or 0 if not
+    estimating. A switch moves rho and phi along quintics with
     |rho'| <= max_rho_rate [m/s] and |phi'| <= max_phi_rate [rad/s], phi the short way
     round, starting at the first update after ``set_formation``.
     """
 
     def __init__(self, rho: float, phi: float, max_rho_rate: float = 1.0,
-                 max_phi_rate: float = 0.2, rate_filter_time_constant: float = 0.1,
-                 min_point_speed: float = 1e-3):
+                 max_phi_rate: float = 0.2, estimate_leader_rates: bool = True,
+                 rate_window_s: float = 0.5, max_leader_accel: float = 5.0,
+                 max_leader_yaw_accel: float = 2.0, min_point_speed: float = 1e-3):
         rho, phi = _check_formation(rho, phi)
         self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
         self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
-        tau = finite_float('rate_filter_time_constant', rate_filter_time_constant)
-        if tau < 0.0:
-            raise ValueError(f'rate_filter_time_constant must be a finite number >= 0 [s], '
-                             f'got {tau!r}')
-        self._tau = tau
+        if not isinstance(estimate_leader_rates, bool):
+            raise TypeError('estimate_leader_rates must be a bool, got '
+                            f'{type(estimate_leader_rates).__name__}')
+        self._estimating = estimate_leader_rates
+        self._window = positive_float('rate_window_s', rate_window_s)
+        self._max_accel = positive_float('max_leader_accel', max_leader_accel)
+        self._max_yaw_accel = positive_float('max_leader_yaw_accel', max_leader_yaw_accel)
         self._min_point_speed = positive_float('min_point_speed', min_point_speed)
         self._pending: Optional[tuple] = None
         self._clear_history()
@@ -228,7 +236,7 @@ class ExactVirtualRobot(_VirtualRobotBase):
 
     def _clear_history(self) -> None:
         self._last_t: Optional[float] = None
-        self._last_leader: Optional[PlanarState] = None
+        self._leader_history: Deque[Tuple[float, float, float]] = deque()
         self._last_output: Optional[PlanarState] = None
         self._accel_estimate = 0.0
         self._yaw_accel_estimate = 0.0
@@ -271,18 +279,24 @@ class ExactVirtualRobot(_VirtualRobotBase):
             self._yaw_accel_estimate if leader_yaw_accel is None else leader_yaw_accel,
             self._min_point_speed,
             None if self._last_output is None else self._last_output.theta)
-        self._last_t, self._last_leader, self._last_output = t, leader, out
+        self._last_t, self._last_output = t, out
         return out
 
     def _estimate_leader_rates(self, leader: PlanarState, t: float) -> None:
-        previous = self._last_leader
-        if previous is None or t <= self._last_t:
+        if not self._estimating:
             return
-        dt = t - self._last_t
-        gain = dt / (self._tau + dt)
-        self._accel_estimate += gain * ((leader.v - previous.v) / dt - self._accel_estimate)
-        self._yaw_accel_estimate += gain * ((leader.omega - previous.omega) / dt
-                                            - self._yaw_accel_estimate)
+        history = self._leader_history
+        history.append((t, leader.v, leader.omega))
+        while history and history[0][0] < t - self._window - 1e-9:
+            history.popleft()
+        if len(history) < 2:
+            return
+        samples = np.array(history)
+        dt = samples[:, 0] - samples[:, 0].mean()
+        slopes = dt @ (samples[:, 1:] - samples[:, 1:].mean(axis=0)) / (dt @ dt)
+        self._accel_estimate = float(np.clip(slopes[0], -self._max_accel, self._max_accel))
+        self._yaw_accel_estimate = float(np.clip(slopes[1], -self._max_yaw_accel,
+                                                 self._max_yaw_accel))
 
 
 VirtualRobot = Union[PaperVirtualRobot, ExactVirtualRobot]
