@@ -3,6 +3,8 @@ import math
 
 import numpy as np
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies
 
 from leader_planner.routes import WaypointRoute, canyon_route, corner_shape
 from leader_planner.trajectories import CarLimits, ConfigError
@@ -135,3 +137,37 @@ def test_canyon_route_runs_along_the_axis():
     assert (traj.state(t_in).x, traj.state(t_in).y) == pytest.approx(tuple(pts[1]), abs=1e-6)
     mid = traj.state(0.5 * (t_in + t_out))
     assert mid.theta == pytest.approx(math.radians(30.0)) and mid.omega == 0.0
+
+
+def test_zigzag_with_right_turns_is_followable():
+    zigzag = [(0.0, 0.0), (30.0, 0.0), (45.0, -20.0), (70.0, -5.0), (70.0, 30.0)]
+    route = WaypointRoute(zigzag, 2.5, max_accel=0.5, max_decel=0.5, max_lateral_accel=0.6)
+    turns = [p.kappa1 for p in route.path.pieces if p.kappa0 == 0.0 and p.kappa1 != 0.0]
+    assert [math.copysign(1, k) for k in turns] == [-1, 1, 1]
+    t, st = sample(route, route.duration + 1.0)
+    assert_kinematic(t, st)
+    assert np.abs(st[:, 3] * st[:, 4]).max() <= 0.6 + 1e-6
+    assert st[-1, :2] == pytest.approx((70.0, 30.0), abs=1e-9)
+
+
+point = strategies.tuples(strategies.floats(-50.0, 50.0), strategies.floats(-50.0, 50.0))
+
+
+@settings(max_examples=40, deadline=None)
+@given(strategies.lists(point, min_size=2, max_size=5))
+def test_random_routes_are_followable_or_refused(waypoints):
+    try:
+        route = WaypointRoute(waypoints, 2.0)
+    except ConfigError as error:
+        assert error.field == 'waypoints'
+        return
+    path = route.path
+    limit = CarLimits().max_curvature
+    for a, b in zip(path.pieces[:-1], path.pieces[1:]):
+        end = path.pose(b.s0 - 1e-12)
+        assert (end[0], end[1]) == pytest.approx((b.x0, b.y0), abs=1e-6)   # pieces connect
+        assert a.kappa1 == pytest.approx(b.kappa0, abs=1e-12)             # curvature continuous
+        assert max(abs(a.kappa0), abs(a.kappa1)) <= limit * (1 + 1e-9)
+    x, y, _ = path.pose(path.length)
+    assert (x, y) == pytest.approx(waypoints[-1], abs=1e-6)
+    assert route.state(route.duration + 1.0).v == 0.0
