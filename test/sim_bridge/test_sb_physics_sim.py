@@ -119,6 +119,37 @@ def test_acceleration_follows_a_ramping_load():
                                          / predicted_acceleration(params, 3000.0, 1500.0), rel=0.02)
 
 
+def test_rolling_resistance_decelerates_a_coasting_robot():
+    params = RobotParams()
+    with PlantSim(WorldConfig(), [RobotSpec('r1', (0.0, 0.0, 0.0), 'effort')]) as sim:
+        sim.set_effort('r1', 3000.0, 0.0)
+        run_steps(sim, 80)
+        sim.set_effort('r1', 0.0, 0.0)
+        sim.step()
+        v0 = sim.state('r1').v
+        run_steps(sim, 80)                           # 2 s of coasting
+        decel = (v0 - sim.state('r1').v) / 2.0
+    expected = params.rolling_resistance_coeff * params.total_mass_kg(2000.0) * G \
+        / params.effective_translational_mass_kg(2000.0)
+    assert v0 > 2.0
+    assert decel == pytest.approx(expected, rel=0.02)
+
+
+def test_drive_modules_keep_their_gains_whatever_the_load():
+    specs = [RobotSpec('light', (0.0, 0.0, 0.0), 'drive', load=constant(0.0)),
+             RobotSpec('nominal', (0.0, 10.0, 0.0), 'drive'),
+             RobotSpec('heavy', (0.0, 20.0, 0.0), 'drive', load=constant(6000.0))]
+    with PlantSim(WorldConfig(), specs) as sim:
+        for spec in specs:
+            sim.set_drive(spec.name, 1.0, 0.0)
+        run_steps(sim, 20)                           # 0.5 s into a 1 m/s step
+        v = {spec.name: sim.state(spec.name).v for spec in specs}
+        run_steps(sim, 400)
+        final = {spec.name: sim.state(spec.name).v for spec in specs}
+    assert v['light'] > v['nominal'] > v['heavy']   # the same gains, a slower heavy robot
+    assert final == pytest.approx({name: 1.0 for name in final}, rel=0.01)
+
+
 def test_actuator_limits_saturate_the_applied_torques():
     with PlantSim(WorldConfig(), [RobotSpec('r1', (0.0, 0.0, 0.0), 'effort')]) as sim:
         sim.set_effort('r1', 1e6, -1e6)
