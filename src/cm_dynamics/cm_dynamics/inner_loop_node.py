@@ -41,6 +41,7 @@ MODES = {
     'passthrough': (None, 'compensation', 'drive'),
 }
 AXES = ('speed', 'steering')
+LAWS = ('practical', 'paper')
 JOINTS = ('rear_wheel', 'steering')
 
 
@@ -51,7 +52,12 @@ class InnerLoopNode(Node):
         self.robot = self.get_namespace().strip('/')
         self.params = DeclaredParameters(self, [
             ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure', choices=tuple(MODES),
-                          read_only=True)])
+                          read_only=True),
+            ParameterSpec('law', 'practical', 'characteristic-model law: "paper" is eqs. '
+                          '16-18 as printed, "practical" adds the reference and an identified '
+                          'bias to the equivalent control', choices=LAWS, read_only=True),
+            ParameterSpec('control_period', 0.025, 'control period T of the plant [s]',
+                          range=(1e-4, 1.0), read_only=True)])
         mode = self.params['mode']
         self.kind, family, self.output = MODES[mode]
         specs = [
@@ -65,24 +71,25 @@ class InnerLoopNode(Node):
                           'turned into a steering angle as if at this speed',
                           range=(0.01, 10.0), read_only=True),
         ]
-        self._axis_keys: Dict[str, list] = {}
+        defaults = {}
         if self.kind is not None:
             for axis in AXES:
-                defaults = default_axis_config(family, axis)
-                self._axis_keys[axis] = list(defaults)
+                defaults[axis] = self._axis_defaults(family, axis)
                 specs += [ParameterSpec(f'{axis}.{key}', value,
                                         f'{axis} axis ({self.kind}, {family}): {key}',
                                         read_only=True)
-                          for key, value in defaults.items()]
+                          for key, value in defaults[axis].items()]
         self.params.extend(specs)
         self.axes = {}
-        if self.kind is not None:
-            for axis in AXES:
-                config = {k: self.params[f'{axis}.{k}'] for k in self._axis_keys[axis]}
-                try:
-                    self.axes[axis] = make_axis_controller(self.kind, axis, config)
-                except ValueError as exc:
-                    raise ConfigurationError(f'{axis}.{exc}') from exc
+        for axis, keys in defaults.items():
+            config = {k: self.params[f'{axis}.{k}'] for k in keys}
+            config.update(mode=family, period=self.params['control_period'])
+            if self.kind == 'cm':
+                config['law'] = self.params['law']
+            try:
+                self.axes[axis] = make_axis_controller(self.kind, axis, config)
+            except ValueError as exc:
+                raise ConfigurationError(f'{axis} axis: {exc}') from exc
         self.pairer = StampPairer(('cmd_vel', 'joint_states'))
         if self.output == 'effort':
             self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', STATE_QOS)
@@ -93,6 +100,21 @@ class InnerLoopNode(Node):
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, STATE_QOS)
         self.get_logger().info(f'{self.robot}: inner loop in {mode} mode, publishing '
                                f'cmd_{self.output}')
+
+    def _axis_defaults(self, family: str, axis: str) -> Dict[str, object]:
+        """The axis settings a user may override, as parameter values.
+
+        mode, law and period come from the node's own parameters; settings whose default
+        is None (e.g. no boundary layer under the paper law) are not exposed.
+        """
+        config = default_axis_config(family, axis, kind=self.kind, law=self.params['law'],
+                                     period=self.params['control_period'])
+        exposed = {}
+        for key, value in config.items():
+            if key in ('mode', 'law', 'period') or value is None:
+                continue
+            exposed[key] = [float(v) for v in value] if isinstance(value, tuple) else value
+        return exposed
 
     # -- inputs ----------------------------------------------------------------------
     def _on_cmd_vel(self, msg: TwistStamped) -> None:

@@ -17,15 +17,29 @@ from typing import Dict, List
 import rclpy
 from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
-from rclpy.qos import QoSProfile, ReliabilityPolicy
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
-from formation_kinematics.node_support import STATE_QOS, stamp_to_ns
+from formation_kinematics.node_support import stamp_to_ns
 
 PROGRESS_PERIOD = 5.0  # [s wall]
+# Deep enough to hold every formation_error of a few seconds of simulation while the
+# launcher is busy (an event's service call blocks the loop): the summary misses nothing.
+ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                       reliability=ReliabilityPolicy.RELIABLE)
+
+
+def spin_pending(node, timeout: float) -> None:
+    """Wait up to ``timeout`` [s] for work, then run every callback that is ready."""
+    rclpy.spin_once(node, timeout_sec=timeout)
+    for _ in range(10_000):
+        before = node.callbacks_run
+        rclpy.spin_once(node, timeout_sec=0.0)
+        if node.callbacks_run == before:
+            return
 
 
 class LaunchMonitor(Node):
@@ -34,17 +48,20 @@ class LaunchMonitor(Node):
     def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
         self.sim_time = None            # [s] latest /clock
+        self.callbacks_run = 0
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.create_subscription(Clock, '/clock', self._on_clock,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         for robot in robots:
             self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
-                                     lambda m, r=robot: self._on_error(r, m), STATE_QOS)
+                                     lambda m, r=robot: self._on_error(r, m), ERROR_QOS)
 
     def _on_clock(self, msg: Clock) -> None:
+        self.callbacks_run += 1
         self.sim_time = stamp_to_ns(msg.clock) * 1e-9
 
     def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
+        self.callbacks_run += 1
         self.errors[robot].append((stamp_to_ns(msg.header.stamp) * 1e-9,
                                    msg.vector.x, msg.vector.y, msg.vector.z))
 
@@ -85,7 +102,7 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
         last_progress = time.monotonic()
         first_clock_wall = None
         while not stop_requested:
-            rclpy.spin_once(monitor, timeout_sec=0.05)
+            spin_pending(monitor, 0.05)
             now = time.monotonic()
             t = monitor.sim_time
             if t is not None and t > 0 and first_clock_wall is None:
@@ -97,7 +114,7 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                 outcome = 'completed'
                 end = time.monotonic() + 0.5   # let the last messages arrive
                 while time.monotonic() < end:
-                    rclpy.spin_once(monitor, timeout_sec=0.05)
+                    spin_pending(monitor, 0.05)
                 break
             if exited:
                 for name, code in exited.items():
