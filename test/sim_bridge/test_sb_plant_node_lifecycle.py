@@ -31,9 +31,12 @@ def test_signal_gives_exit_code_zero(tmp_path, sig, mode):
 def test_duration_reached_logs_a_summary_and_exits_zero(tmp_path):
     params = dict(QUIET, robots=['r1'], startup_timeout=0.2, lockstep_timeout=0.01,
                   duration=0.25)
-    code, log = run_plant_to_exit(tmp_path, params, timeout=20.0)
+    # use_sim_time:=true (as a scenario's `/**:` section may say) must not make the
+    # plant wait for a /clock that only it publishes.
+    code, log = run_plant_to_exit(tmp_path, params, ['-p', 'use_sim_time:=true'], timeout=20.0)
     assert code == 0, log
     assert 'duration 0.25 s reached: sim time 0.250 s, 10 steps' in log, log
+    assert 'use_sim_time:=true ignored' in log
 
 
 def _scripted_run(tmp_path):

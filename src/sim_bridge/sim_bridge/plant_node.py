@@ -362,36 +362,44 @@ class PlantNode(Node):
             self._marker_pub.publish(self._markers(states, stamp))
 
     def _markers(self, states, stamp):
-        """Robot bodies (chassis boxes) and name labels, in `world`."""
+        """Robot bodies (chassis boxes) with name labels, canyon walls, friction patches."""
         p = self.config.robot_params
         out = MarkerArray()
+
+        def box(mid, xyz, yaw_or_quat, scale, rgba, kind=Marker.CUBE):
+            m = Marker(ns='plant', id=mid, type=kind, action=Marker.ADD)
+            m.header.stamp = stamp
+            m.header.frame_id = conv.WORLD_FRAME
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in xyz)
+            q = (conv.quaternion_from_rpy(0.0, 0.0, yaw_or_quat)
+                 if isinstance(yaw_or_quat, float) else yaw_or_quat)
+            m.pose.orientation.x, m.pose.orientation.y = q[0], q[1]
+            m.pose.orientation.z, m.pose.orientation.w = q[2], q[3]
+            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in scale)
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            out.markers.append(m)
+            return m
+
+        ahead = 0.5 * p.wheelbase_m     # chassis centre ahead of the rear axle [m]
         for index, robot in enumerate(self.robots):
             st = states[robot]
-            qx, qy, qz, qw = conv.quaternion_from_rpy(st.roll, st.pitch, st.yaw)
-            ahead = 0.5 * p.wheelbase_m     # chassis centre ahead of the rear axle
-            for mid, kind in ((2 * index, Marker.CUBE), (2 * index + 1, Marker.TEXT_VIEW_FACING)):
-                m = Marker()
-                m.header.stamp = stamp
-                m.header.frame_id = conv.WORLD_FRAME
-                m.ns = 'plant'
-                m.id = mid
-                m.type = kind
-                m.action = Marker.ADD
-                m.pose.position.x = float(st.x + ahead * math.cos(st.yaw))
-                m.pose.position.y = float(st.y + ahead * math.sin(st.yaw))
-                m.pose.position.z = float(st.z + p.chassis_above_axle_m)
-                m.pose.orientation.x, m.pose.orientation.y = qx, qy
-                m.pose.orientation.z, m.pose.orientation.w = qz, qw
-                if kind == Marker.CUBE:
-                    m.scale.x, m.scale.y = p.chassis_length_m, p.chassis_width_m
-                    m.scale.z = p.chassis_height_m
-                    m.color.r, m.color.g, m.color.b, m.color.a = 0.8, 0.5, 0.1, 1.0
-                else:
-                    m.text = robot
-                    m.pose.position.z += p.chassis_height_m
-                    m.scale.z = 0.8
-                    m.color.r = m.color.g = m.color.b = m.color.a = 1.0
-                out.markers.append(m)
+            centre = (st.x + ahead * math.cos(st.yaw), st.y + ahead * math.sin(st.yaw),
+                      st.z + p.chassis_above_axle_m)
+            box(2 * index, centre, conv.quaternion_from_rpy(st.roll, st.pitch, st.yaw),
+                (p.chassis_length_m, p.chassis_width_m, p.chassis_height_m), (0.8, 0.5, 0.1, 1.0))
+            label = box(2 * index + 1, (centre[0], centre[1], centre[2] + p.chassis_height_m),
+                        0.0, (0.0, 0.0, 0.8), (1.0, 1.0, 1.0, 1.0), Marker.TEXT_VIEW_FACING)
+            label.text = robot
+        mid = 2 * len(self.robots)
+        world = self.config.world
+        if world.canyon is not None:
+            for centre, half, yaw in world.canyon.wall_boxes(ground_depth_m=0.0):
+                box(mid, centre, float(yaw), [2.0 * h for h in half], (0.5, 0.45, 0.4, 0.8))
+                mid += 1
+        for patch in world.friction_patches:
+            box(mid, (patch.centre_xy[0], patch.centre_xy[1], 0.01), float(patch.yaw_rad),
+                (patch.size_xy[0], patch.size_xy[1], 0.02), (0.2, 0.4, 0.9, 0.5))
+            mid += 1
         return out
 
     def _on_progress(self):
