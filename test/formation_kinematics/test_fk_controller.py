@@ -95,8 +95,9 @@ def test_error_dynamics_matches_differentiated_eq3():
         def moved(pose, speed, rate, dt):
             return pose + dt * np.array([speed * math.cos(pose[2]),
                                          speed * math.sin(pose[2]), rate])
-        numeric = (formation_error(moved(p, v, omega, h), moved(pv, v_v, omega_v, h))
-                   - formation_error(moved(p, v, omega, -h), moved(pv, v_v, omega_v, -h))) / (2 * h)
+        ahead = formation_error(moved(p, v, omega, h), moved(pv, v_v, omega_v, h))
+        behind = formation_error(moved(p, v, omega, -h), moved(pv, v_v, omega_v, -h))
+        numeric = (ahead - behind) / (2 * h)
         analytic = error_dynamics(formation_error(p, pv), v, omega, v_v, omega_v)
         np.testing.assert_allclose(numeric, analytic, atol=1e-6)
 

@@ -106,7 +106,8 @@ def test_exact_twist_is_the_derivative_of_the_offset_point():
     out = []
     for k, (leader, (dv, dw)) in enumerate(zip(states, rates)):
         t = k * h
-        rho, drho, ddrho = 5 + math.sin(0.4 * t), 0.4 * math.cos(0.4 * t), -0.16 * math.sin(0.4 * t)
+        rho = 5 + math.sin(0.4 * t)
+        drho, ddrho = 0.4 * math.cos(0.4 * t), -0.16 * math.sin(0.4 * t)
         phi, dphi, ddphi = 0.3 * t - 1.0, 0.3, 0.0
         out.append(exact_virtual_robot(leader, rho, phi, drho, dphi, ddrho, ddphi, dv, dw,
                                        previous_heading=out[-1].theta if out else None))
@@ -117,9 +118,9 @@ def test_exact_twist_is_the_derivative_of_the_offset_point():
     mid = out[1:-1]
     v_v = np.array([s.v for s in mid])
     np.testing.assert_allclose(np.hypot(*velocity.T), np.abs(v_v), atol=1e-5)
-    heading = np.array([math.cos(s.theta) for s in mid]), np.array([math.sin(s.theta) for s in mid])
-    np.testing.assert_allclose(velocity[:, 0], v_v * heading[0], atol=1e-5)
-    np.testing.assert_allclose(velocity[:, 1], v_v * heading[1], atol=1e-5)
+    theta_mid = theta[1:-1]
+    np.testing.assert_allclose(velocity[:, 0], v_v * np.cos(theta_mid), atol=1e-5)
+    np.testing.assert_allclose(velocity[:, 1], v_v * np.sin(theta_mid), atol=1e-5)
     omega_numeric = (theta[2:] - theta[:-2]) / (2 * h)
     np.testing.assert_allclose(omega_numeric, [s.omega for s in mid], atol=1e-4)
     assert np.ptp(v_v) > 0.5 and np.ptp([s.omega for s in mid]) > 0.3  # a real test
@@ -141,7 +142,8 @@ def test_leader_rates_estimated_from_updates():
             assert est_dw == pytest.approx(dw, abs=0.01)
     assert worst < 0.02
     # without the rates omega_v would be off by far more
-    blind = max(abs(exact_virtual_robot(leader, 5.0, 0.5, leader_accel=dv, leader_yaw_accel=dw).omega
+    blind = max(abs(exact_virtual_robot(leader, 5.0, 0.5, leader_accel=dv,
+                                        leader_yaw_accel=dw).omega
                     - exact_virtual_robot(leader, 5.0, 0.5).omega)
                 for leader, (dv, dw) in zip(states, rates))
     assert blind > 0.1

@@ -3,7 +3,7 @@
 Two variants with the same interface:
 
 * ``PaperVirtualRobot``: eq. 1 as printed; the virtual robot copies the leader's speed,
-  heading and yaw rate. On a curve (or while rho, phi change) the offset point does not
+  heading and yaw rate. On a curve the offset point does not
   move like that, so a steady formation error remains (see steady_state.py). A formation
   switch is a step, as in the paper.
 * ``ExactVirtualRobot``: same position (eq. 1), but speed, heading and yaw rate are those
@@ -143,6 +143,19 @@ class PaperVirtualRobot(_VirtualRobotBase):
     def phi(self) -> float:
         """Current bearing from the leader [rad], in (-pi, pi]."""
         return self._phi
+
+    @property
+    def target_rho(self) -> float:
+        return self._rho
+
+    @property
+    def target_phi(self) -> float:
+        return self._phi
+
+    @property
+    def in_transition(self) -> bool:
+        """Always False: the paper's switch is a step."""
+        return False
 
     def set_formation(self, rho: float, phi: float) -> None:
         """New formation, applied as a step from the next update on."""
