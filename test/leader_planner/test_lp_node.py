@@ -126,6 +126,9 @@ def test_one_reference_per_stamp_and_parameter_checks(planner, probe):
     assert bad_type.reason == "trajectory.speed: must be a number, got 'fast' (str)"
     (bad_pauses,) = set_params([Parameter('pauses', value=[20.0])])
     assert not bad_pauses.successful and 'pauses: flat list must have an even length' in bad_pauses.reason
+    (other_type,) = set_params([Parameter('trajectory.waypoints', value=[0.0, 0.0, 0.0, 0.0])])
+    assert not other_type.successful
+    assert other_type.reason.startswith('trajectory.waypoints: points 0 and 1 coincide')
     (ok,) = set_params([Parameter('trajectory.speed', value=3)])   # an integer, as users type
     assert ok.successful, ok.reason
 

@@ -21,7 +21,7 @@ from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 
-from leader_planner.config import TYPE_FIELDS, TYPES, rebuild_trajectory
+from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
 from leader_planner.trajectories import ConfigError, ReferenceState
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
@@ -134,6 +134,13 @@ class LeaderPlannerNode(Node):
             if p.name in values:
                 values[p.name] = p.value
         try:
+            # Fields of the other trajectory types are checked too, so a bad value is
+            # refused now rather than when that type is selected later.
+            changed = {p.name for p in params}
+            for kind in TYPES:
+                if kind != values['trajectory.type'] and \
+                        changed & {f'trajectory.{f}' for f in TYPE_FIELDS[kind]}:
+                    make_trajectory(config_from_parameters({**values, 'trajectory.type': kind}))
             config = config_from_parameters(values)
             t_now = None if self._last_stamp_ns is None else self._last_stamp_ns * 1e-9
             trajectory = rebuild_trajectory(self.trajectory, self._config, config, t_now)

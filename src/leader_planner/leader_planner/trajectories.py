@@ -347,11 +347,6 @@ class Trajectory:
         v = u * rate
         return ReferenceState(x, y, theta, v, v * self.path.curvature(s))
 
-    def acceleration(self, t: float) -> float:
-        """Tangential acceleration dv/dt [m/s^2] (numerical derivative of the warp)."""
-        h = 1e-4
-        return (self.state(t + h).v - self.state(t - h).v) / (2 * h)
-
     def time_at_arc_length(self, s_m: float) -> float:
         """Earliest time [s] at which the reference reaches arc length s (e.g. a canyon)."""
         s_m = check_number('s', s_m, 0.0)
