@@ -131,7 +131,8 @@ def test_parameter_changes_at_run_time(tmp_path):
     (['-p', 'world.terrain:=moon'], 'world.terrain'),
     (['-p', 'r1.initial_pose:=[0.0, 1.0]'], 'r1.initial_pose must have 3 elements'),
     (['-p', 'r1.load.schedule:=piecewise', '-p', 'r1.load.times:=[0.0, 0.0]',
-      '-p', 'r1.load.masses:=[1.0, 2.0]'], 'r1.load.times (piecewise schedule): load.times_s must be strictly'),
+      '-p', 'r1.load.masses:=[1.0, 2.0]'],
+     'r1.load.times (piecewise schedule): load.times_s must be strictly'),
     (['-p', 'r2.load.schedule:=ramp', '-p', 'r2.load.rate:=-5.0'], None),
     (['-p', 'world.rough.resolution:=0.0'], 'world.rough.resolution'),
 ])

@@ -139,7 +139,8 @@ def global_param_specs():
                   'wall time [s] to wait for every robot\'s command publisher at start-up',
                   0.0, 3600.0),
         ParamSpec('duration', 'double', 0.0,
-                  'simulated time [s] after which the plant logs a summary and exits; 0 = run until stopped',
+                  'simulated time [s] after which the plant logs a summary and exits; '
+                  '0 = run until stopped',
                   0.0, 1e7),
         ParamSpec('progress_period', 'double', 5.0,
                   'wall time [s] between progress log lines; 0 = off', 0.0, 3600.0),
@@ -181,11 +182,16 @@ def _dataclass_param_specs(cls, prefix, what, skip=()):
     return specs
 
 
+def _world_default(field_name):
+    return next(_field_default(f) for f in fields(terrain.WorldConfig) if f.name == field_name)
+
+
 def world_param_specs():
     """world.*: terrain, rough.*, canyon.*, friction patches (flat arrays), gravity."""
     specs = [
-        ParamSpec('world.gravity', 'double', 9.81, 'gravity [m/s^2], downwards', 0.0, 1e3),
-        ParamSpec('world.settle_time', 'double', 0.5,
+        ParamSpec('world.gravity', 'double', _world_default('gravity'),
+                  'gravity [m/s^2], downwards', 0.0, 1e3),
+        ParamSpec('world.settle_time', 'double', _world_default('settle_time_s'),
                   'time [s] the robots rest (braked) on the ground before t = 0', 0.0, 60.0),
         ParamSpec('world.canyon.enabled', 'bool', False,
                   'build the canyon (two walls forming a narrow passage, simulation 2)'),
@@ -408,16 +414,21 @@ def _world_error_param(text):
 
 def build_world(values):
     """WorldConfig from the world.* values, validated; ConfigError names the parameter."""
-    canyon = (_dataclass_from_values(terrain.CanyonConfig, 'world.canyon.', values)
-              if values.get('world.canyon.enabled', False) else None)
-    world = terrain.WorldConfig(
-        terrain=values.get('world.terrain', 'flat'),
-        rough=_dataclass_from_values(terrain.RoughTerrainConfig, 'world.rough.', values),
-        canyon=canyon, friction_patches=_friction_patches(values),
-        gravity=values.get('world.gravity', 9.81),
-        settle_time_s=values.get('world.settle_time', 0.5))
     try:
+        canyon = (_dataclass_from_values(terrain.CanyonConfig, 'world.canyon.', values)
+                  if values.get('world.canyon.enabled', False) else None)
+        kwargs = {}
+        if 'world.gravity' in values:
+            kwargs['gravity'] = values['world.gravity']
+        if 'world.settle_time' in values:
+            kwargs['settle_time_s'] = values['world.settle_time']
+        world = terrain.WorldConfig(
+            terrain=values.get('world.terrain', 'flat'),
+            rough=_dataclass_from_values(terrain.RoughTerrainConfig, 'world.rough.', values),
+            canyon=canyon, friction_patches=_friction_patches(values), **kwargs)
         world.validate()
+    except ConfigError:
+        raise
     except ValueError as err:
         param = _world_error_param(str(err))
         raise ConfigError(param, f'{param}: {err}') from None
@@ -430,10 +441,11 @@ def build_robot_specs(names, values, params):
     specs = []
     for index, name in enumerate(names):
         pose = values.get(f'{name}.initial_pose', [float(-5 * index), 0.0, 0.0])
-        spec = RobotSpec(name=name, initial_pose=tuple(pose),
-                         actuator=values.get(f'{name}.actuator', 'effort'), params=params,
-                         load=_load_schedule(name, values))
+        load = _load_schedule(name, values)
         try:
+            spec = RobotSpec(name=name, initial_pose=tuple(pose),
+                             actuator=values.get(f'{name}.actuator', 'effort'), params=params,
+                             load=load)
             spec.validate(index)
         except ValueError as err:
             param = f'{name}.initial_pose' if 'initial_pose' in str(err) else f'{name}.actuator'
