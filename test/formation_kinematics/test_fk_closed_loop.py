@@ -139,5 +139,12 @@ def test_simulation_validation():
     with pytest.raises(ValueError, match='substeps must be an integer >= 1, got 0'):
         simulate_formation(leader, PaperVirtualRobot(RHO, 0.0), PlanarState(0, 0, 0), GAINS,
                            1.0, substeps=0)
+    with pytest.raises(ValueError, match='control_period must be a finite number > 0'):
+        simulate_formation(leader, PaperVirtualRobot(RHO, 0.0), PlanarState(0, 0, 0), GAINS,
+                           1.0, control_period=-0.1)
     with pytest.raises(ValueError, match='radius must be a finite non-zero number'):
         circle_leader(0.0, V)
+    with pytest.raises(ValueError, match='radius must be a finite number, got inf'):
+        circle_leader(math.inf, V)
+    with pytest.raises(ValueError, match='speed must be a finite number, got nan'):
+        straight_leader(math.nan)

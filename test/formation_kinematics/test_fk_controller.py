@@ -165,3 +165,13 @@ def test_lyapunov_decreases_in_closed_loop(x_e, y_e, theta_e, v_v, heading, k1, 
     trapezoid = 0.5 * (rate[:-1] + rate[1:])
     # and the energy actually drains: V over 6 s falls by the integral of eq. 8
     assert V[-1] == pytest.approx(V[0] + np.sum(trapezoid) * h, abs=1e-3 * scale)
+
+
+@pytest.mark.parametrize('index, name', [(0, 'v'), (1, 'omega'), (2, 'v_v'), (3, 'omega_v')])
+def test_error_dynamics_validation(index, name):
+    args = [1.0, 0.1, 1.0, 0.1]
+    args[index] = -math.inf
+    with pytest.raises(ValueError, match=f'{name} must be a finite number, got -inf'):
+        error_dynamics([0.0, 0.0, 0.0], *args)
+    with pytest.raises(TypeError, match='gains must be a KinematicGains'):
+        lyapunov_rate([0.0, 0.0, 0.0], None)

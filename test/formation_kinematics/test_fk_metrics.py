@@ -114,3 +114,11 @@ def test_metrics_dataclass_is_frozen():
     assert isinstance(m, FormationMetrics)
     with pytest.raises(AttributeError):
         m.segment = 3
+
+
+def test_switch_time_validation():
+    args = ([0.0, 1.0, 2.0], [0.0] * 3, [0.0] * 3, [0.0] * 3)
+    with pytest.raises(ValueError, match='switch_times must be finite'):
+        summarize_formation_errors(*args, switch_times=[math.nan])
+    with pytest.raises(ValueError, match='switch_times must be a 1-D sequence'):
+        summarize_formation_errors(*args, switch_times=[[1.0]])

@@ -297,3 +297,23 @@ def test_make_virtual_robot():
 def test_wrap_consistency_of_exact_heading():
     s = exact_virtual_robot(PlanarState(0, 0, 3.1, 2.0, 0.1), 5.0, 0.0)
     assert wrap_angle(s.theta - 3.1) == pytest.approx(-math.atan2(0.5, 2.0))
+
+
+@pytest.mark.parametrize('name', ['rho_rate', 'phi_rate', 'rho_accel', 'phi_accel',
+                                  'leader_accel', 'leader_yaw_accel'])
+def test_exact_function_validation(name):
+    with pytest.raises(ValueError, match=f'{name} must be a finite number, got nan'):
+        exact_virtual_robot(LEADER, 5.0, 0.0, **{name: math.nan})
+    with pytest.raises(ValueError, match='min_point_speed must be a finite number > 0'):
+        exact_virtual_robot(LEADER, 5.0, 0.0, min_point_speed=-1.0)
+    with pytest.raises(TypeError, match='leader must be a PlanarState'):
+        paper_virtual_robot(None, 5.0, 0.0)
+
+
+@pytest.mark.parametrize('name', ['leader_accel', 'leader_yaw_accel'])
+def test_exact_update_rate_validation_keeps_state(name):
+    vr = ExactVirtualRobot(5.0, 0.0)
+    vr.update(LEADER, 0.0)
+    with pytest.raises(ValueError, match=f'{name} must be a finite number, got inf'):
+        vr.update(LEADER, 1.0, **{name: math.inf})
+    vr.update(LEADER, 0.5)  # time did not advance to 1.0
