@@ -165,15 +165,34 @@ def test_brake_stops_a_moving_robot_and_drive_resumes():
         sim.set_drive('r1', 3.0, 0.2)
         run_steps(sim, 160)
         assert sim.state('r1').v == pytest.approx(3.0, rel=0.05)
+        before = sim.state('r1')
         sim.brake('r1')
         run_steps(sim, 80)
         st = sim.state('r1')
         assert st.actuator == 'brake'
-        assert abs(st.v) < 0.05 and st.steering_angle == pytest.approx(0.2, abs=1e-3)
+        assert abs(st.v) < 0.01 and st.steering_angle == pytest.approx(0.2, abs=1e-3)
+        # 8000 N m over four wheels: about 6.8 m/s^2, under the tyres' grip (0.9 g).
+        assert math.hypot(st.x - before.x, st.y - before.y) < 1.2
         sim.set_drive('r1', 1.0, 0.0)
         run_steps(sim, 120)
         assert sim.state('r1').actuator == 'drive'
         assert sim.state('r1').v == pytest.approx(1.0, rel=0.05)
+
+
+def test_brakes_hold_a_robot_still_on_rough_ground():
+    rough = RoughTerrainConfig(amplitude_m=0.3, wavelength_m=6.0, extent_m=40.0, resolution_m=0.25, seed=5)
+    with PlantSim(WorldConfig(terrain='rough', rough=rough),
+                  [RobotSpec('r1', (4.0, 3.0, 1.0), 'effort')]) as sim:
+        sim.set_effort('r1', 2500.0, 0.0)
+        run_steps(sim, 60)
+        sim.brake('r1')
+        run_steps(sim, 40)
+        held = sim.state('r1')
+        run_steps(sim, 120)
+        st = sim.state('r1')
+        assert abs(held.pitch) + abs(held.roll) > 0.01          # it stands on a slope
+        assert math.hypot(st.x - held.x, st.y - held.y) < 0.005
+        assert abs(st.v) < 1e-3
 
 
 # ------------------------------------------------------------------ determinism

@@ -8,8 +8,7 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim_bridge.drive_modules import (DriveGains, SpeedController, SteeringServo, brake_torque,
-                                      tuned_gains)
+from sim_bridge.drive_modules import DriveGains, SpeedController, SteeringServo, tuned_gains
 from sim_bridge.load_schedule import LoadSchedule, constant, piecewise, ramp
 from sim_bridge.robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS,
                                     REAR_WHEEL_JOINTS, RobotParams, SteeringRack,
@@ -210,7 +209,7 @@ def test_tuned_gains_place_a_critically_damped_double_pole():
     assert gains.steer_kp == pytest.approx(4.0 * 144.0)
     assert 40.0 + gains.steer_kd == pytest.approx(2 * 4.0 * 12.0)
     with pytest.raises(ValueError, match='drive_gains.speed_ki'):
-        DriveGains(1.0, float('nan'), 1.0, 1.0, 1.0).validate()
+        DriveGains(1.0, float('nan'), 1.0, 1.0).validate()
 
 
 def test_speed_pi_tracks_on_a_point_mass_and_saturates_without_windup():
@@ -234,8 +233,6 @@ def test_steering_servo_clips_its_setpoint_and_torque():
     assert servo.update(2.0, 0.6, 0.0) == 0.0              # setpoint clipped to the limit
     assert servo.update(0.6, -0.6, 0.0) == 400.0
     assert servo.update(0.0, 0.1, 0.0) == pytest.approx(-60.0)
-    assert brake_torque(2.0, 12000.0, 4000.0) == -4000.0
-    assert brake_torque(-0.1, 12000.0, 4000.0) == pytest.approx(1200.0)
 
 
 # ------------------------------------------------------------------ terrain

@@ -19,11 +19,10 @@ class DriveGains:
     speed_ki: float       # [N m per m] (integral of speed error)
     steer_kp: float       # [N m / rad]
     steer_kd: float       # [N m s / rad]
-    brake_gain: float     # [N m per m/s] when braking to standstill
 
     def validate(self) -> None:
         """Raise ValueError naming the first gain that is not finite and >= 0."""
-        for name in ('speed_kp', 'speed_ki', 'steer_kp', 'steer_kd', 'brake_gain'):
+        for name in ('speed_kp', 'speed_ki', 'steer_kp', 'steer_kd'):
             value = getattr(self, name)
             if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0.0:
                 raise ValueError(f'drive_gains.{name} must be finite and >= 0, got {value!r}')
@@ -42,8 +41,7 @@ def tuned_gains(effective_mass_kg: float, wheel_radius_m: float, steering_inerti
     w, ws = speed_bandwidth_rad_s, steering_bandwidth_rad_s
     return DriveGains(speed_kp=2.0 * w * rm, speed_ki=w * w * rm,
                       steer_kp=steering_inertia_kg_m2 * ws * ws,
-                      steer_kd=max(0.0, 2.0 * steering_inertia_kg_m2 * ws - steering_damping_nms_per_rad),
-                      brake_gain=5.0 * w * rm)
+                      steer_kd=max(0.0, 2.0 * steering_inertia_kg_m2 * ws - steering_damping_nms_per_rad))
 
 
 def saturate(value: float, limit: float) -> float:
@@ -85,7 +83,3 @@ class SteeringServo:
         ref = saturate(angle_ref_rad, self.max_angle_rad)
         return saturate(self.kp * (ref - angle_rad) - self.kd * rate_rad_s, self.max_torque_nm)
 
-
-def brake_torque(speed_m_s: float, gain: float, max_torque_nm: float) -> float:
-    """Drive torque [N m] braking the rear wheels to standstill (proportional, saturated)."""
-    return saturate(-gain * speed_m_s, max_torque_nm)

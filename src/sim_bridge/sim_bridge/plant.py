@@ -20,8 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
-from .drive_modules import (DriveGains, SpeedController, SteeringServo, brake_torque,
-                            saturate, tuned_gains)
+from .drive_modules import DriveGains, SpeedController, SteeringServo, saturate, tuned_gains
 from .load_schedule import LoadSchedule, constant
 from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
                           RobotParams, SteeringRack, ackermann_wheel_angles,
@@ -103,7 +102,8 @@ class RobotState:
     wheel_speed: float       # [rad/s] mean rear-wheel angular speed
     steering_angle: float    # [rad] bicycle-equivalent rack angle phi
     steering_rate: float     # [rad/s]
-    drive_torque: float      # [N m] applied total drive torque (both rear wheels)
+    drive_torque: float      # [N m] applied total drive torque (both rear wheels; braking:
+                             # the rear brakes' torque)
     steering_torque: float   # [N m] applied steering torque
     load_mass: float         # [kg]
     total_mass: float        # [kg] robot + load
@@ -137,6 +137,7 @@ class _Robot:
         self.setpoint = (0.0, 0.0)        # commanded (speed [m/s], steering angle [rad])
         self.applied = (0.0, 0.0)         # applied in the last sub-step
         self.load_kg = None               # load currently set in PyBullet
+        self.brakes_on = False            # wheel velocity motors holding the wheels
         self.wheel_friction = [prm.tyre_friction] * 4
         self.normal_force_n = [0.0] * 4
 
@@ -293,8 +294,10 @@ class PlantSim:
         robot.mode = 'drive'
 
     def brake(self, name: str) -> None:
-        """Stop a robot (watchdog): strong proportional braking of the rear wheels to
-        standstill and the steering held where it is, until the next set_* command."""
+        """Stop a robot (watchdog): friction brakes on all four wheels (each a zero-speed
+        velocity motor limited to max_brake_torque_nm / 4, so the robot decelerates within
+        the tyres' grip and then stands still, on slopes too), steering held where it is,
+        until the next set_* command."""
         self._require_open()
         robot = self._robot(name)
         robot.mode = 'brake'
@@ -323,6 +326,7 @@ class PlantSim:
             prm = robot.params
             wheel_speed_m_s = 0.5 * (omegas[0] + omegas[1]) * prm.wheel_radius_m
             drive, steer = self._actuator_torques(robot, wheel_speed_m_s, dt)
+            self._set_brakes(robot, robot.mode == 'brake')
             robot.applied = (drive, steer)
             robot.rack.advance(steer, dt)
             targets = ackermann_wheel_angles(robot.rack.angle_rad, prm.wheelbase_m, prm.track_m)
@@ -332,6 +336,8 @@ class PlantSim:
                                             forces=[prm.knuckle_max_force_nm] * 2,
                                             physicsClientId=cid)
                 robot.knuckle_targets = targets
+            if robot.brakes_on:
+                continue
             torques = [self._rolling_resistance_torque(prm, n, w)
                        for n, w in zip(robot.normal_force_n, omegas)]
             torques[0] += 0.5 * drive
@@ -350,10 +356,20 @@ class PlantSim:
             drive = robot.speed_pi.update(speed_ref, wheel_speed_m_s, dt)
             steer = robot.servo.update(angle_ref, rack.angle_rad, rack.rate_rad_s)
             return drive, steer
-        # brake: stop the wheels, hold the steering where it is
-        drive = brake_torque(wheel_speed_m_s, robot.gains.brake_gain, robot.params.max_drive_torque_nm)
+        # brake: the wheel brakes act (see _set_brakes), the steering holds where it is
         steer = robot.servo.update(rack.angle_rad, rack.angle_rad, rack.rate_rad_s)
-        return drive, steer
+        return 0.0, steer
+
+    def _set_brakes(self, robot: _Robot, on: bool) -> None:
+        """Switch the friction brakes: zero-speed velocity motors with a torque limit on all
+        wheels, or those motors off again (force 0) for torque control."""
+        if on == robot.brakes_on:
+            return
+        limit = 0.25 * robot.params.max_brake_torque_nm if on else 0.0
+        p.setJointMotorControlArray(robot.body, robot.wheels, p.VELOCITY_CONTROL,
+                                    targetVelocities=[0.0] * 4, forces=[limit] * 4,
+                                    physicsClientId=self._client)
+        robot.brakes_on = on
 
     @staticmethod
     def _rolling_resistance_torque(prm: RobotParams, normal_n: float, omega_rad_s: float) -> float:
@@ -415,6 +431,9 @@ class PlantSim:
         body_ang = rot.T @ np.array(ang)
         roll, pitch, yaw = p.getEulerFromQuaternion(orn)
         rear = p.getJointStates(robot.body, robot.rear, physicsClientId=cid)
+        drive = robot.applied[0]
+        if robot.brakes_on:     # the brakes' torque on the rear wheels in the last step
+            drive = rear[0][3] + rear[1][3]
         return RobotState(
             x=float(axle[0]), y=float(axle[1]), z=float(axle[2]),
             roll=float(roll), pitch=float(pitch), yaw=float(yaw),
@@ -422,7 +441,7 @@ class PlantSim:
             wheel_angle=0.5 * (rear[0][0] + rear[1][0]),
             wheel_speed=0.5 * (rear[0][1] + rear[1][1]),
             steering_angle=robot.rack.angle_rad, steering_rate=robot.rack.rate_rad_s,
-            drive_torque=float(robot.applied[0]), steering_torque=float(robot.applied[1]),
+            drive_torque=float(drive), steering_torque=float(robot.applied[1]),
             load_mass=float(robot.load_kg), total_mass=float(prm.total_mass_kg(robot.load_kg)),
             actuator=robot.mode)
 

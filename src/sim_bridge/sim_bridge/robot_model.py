@@ -48,6 +48,7 @@ class RobotParams:
     front_axle_roll_limit_rad: float = 0.3   # its roll travel either way
     max_steering_angle_rad: float = 0.6      # bicycle-equivalent angle phi
     max_drive_torque_nm: float = 4000.0      # total, split over the two rear wheels
+    max_brake_torque_nm: float = 8000.0      # total friction-brake torque, all four wheels
     steering_inertia_kg_m2: float = 4.0      # rack J
     steering_damping_nms_per_rad: float = 40.0  # rack b
     max_steering_torque_nm: float = 400.0
