@@ -9,6 +9,9 @@ import pytest
 from ament_index_python.packages import get_package_share_directory
 from mcap_ros2.writer import Writer
 
+from sim_bridge.analysis.bagread import read_bag
+from sim_bridge.analysis.plot_cli import parse_args, resolve_switch_times
+
 T = np.round(np.arange(0.0, 20.0 + 1e-9, 0.1), 10)     # [s], 10 Hz, 201 samples
 PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
               'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
@@ -74,13 +77,20 @@ def errors(scale):
     return x_e, y_e, np.full_like(T, 0.01)
 
 
-def write_bag(path, scale):
+def parameter_event(t, node, name):
+    return {'stamp': header(t)['stamp'], 'node': node, 'new_parameters': [],
+            'changed_parameters': [{'name': name, 'value': {'type': 3, 'double_value': 5.0}}],
+            'deleted_parameters': []}
+
+
+def write_bag(path, scale, events=False):
     with open(path, 'wb') as stream:
         writer = Writer(stream)
         schemas = {name: writer.register_msgdef(name, msgdef(name)) for name in (
             'nav_msgs/msg/Odometry', 'geometry_msgs/msg/Vector3Stamped',
             'geometry_msgs/msg/TwistStamped', 'sensor_msgs/msg/JointState',
-            'diagnostic_msgs/msg/DiagnosticArray', 'std_msgs/msg/Float64')}
+            'diagnostic_msgs/msg/DiagnosticArray', 'std_msgs/msg/Float64',
+            'rcl_interfaces/msg/ParameterEvent')}
         x_e, y_e, th_e = errors(scale)
         for k, t in enumerate(T):
             ns = int(round(t * 1e9))
@@ -112,6 +122,14 @@ def write_bag(path, scale):
             put('/r2/cm_state', 'diagnostic_msgs/msg/DiagnosticArray',
                 {'header': header(t), 'status': statuses})
             put('/r2/load_mass', 'std_msgs/msg/Float64', {'data': 2000.0 - 5.0 * t})
+            # formation switch at 10 s (r2, and r3 20 ms later: one switch); a gain change
+            # of a controller at 5 s is not a formation switch
+            for t_event, node, name in ((5.0, '/r2/kinematic_controller', 'k1'),
+                                        (10.0, '/r2/virtual_robot', 'rho'),
+                                        (10.02, '/r3/virtual_robot', 'phi')):
+                if events and k == round(t_event * 10):
+                    put('/parameter_events', 'rcl_interfaces/msg/ParameterEvent',
+                        parameter_event(t_event, node, name))
         writer.finish()
 
 
@@ -120,7 +138,7 @@ def bags(tmp_path_factory):
     root = tmp_path_factory.mktemp('bags')
     cm_dir = root / 'cm_run'
     cm_dir.mkdir()
-    write_bag(cm_dir / 'cm_run_0.mcap', scale=1.0)
+    write_bag(cm_dir / 'cm_run_0.mcap', scale=1.0, events=True)
     (cm_dir / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
     pid_file = root / 'pid_run.mcap'
     write_bag(pid_file, scale=2.0)
@@ -134,7 +152,10 @@ def run_plot(repo_root, *args):
 
 def test_figures_and_metrics(repo_root, bags, tmp_path):
     out = tmp_path / 'figs'
-    result = run_plot(repo_root, *bags, '--out', out, '--labels', 'cm,pid', '--switch-times', '10')
+    scenario = tmp_path / 'scenario.yaml'
+    scenario.write_text('scenario:\n  events:\n    - {time: 10.0, robot: r2, set: {rho: 5.0}}\n'
+                        '    - {time: 10.0, robot: r3, set: {rho: 5.0}}\n')
+    result = run_plot(repo_root, *bags, '--out', out, '--labels', 'cm,pid', '--scenario', scenario)
     assert result.returncode == 0, result.stderr
     import matplotlib.image as mpimg
     for name in ('paths', 'position_error', 'angle_error', 'inner_loop', 'cm_parameters',
@@ -167,6 +188,16 @@ def test_figures_and_metrics(repo_root, bags, tmp_path):
         assert seg1['final_angle_error_rad'] == pytest.approx(0.01)
     md = (out / 'metrics.md').read_text()
     assert '| cm r2 | 1 | 10.0-20.0 | 0.100 |' in md and '| pid r2 | 0 |' in md
+
+
+def test_switch_times_from_parameter_events(bags):
+    cm_dir, pid_file = bags
+    assert read_bag(cm_dir).switch_times == [10.0]
+    assert read_bag(pid_file).switch_times == []
+    args = parse_args([str(cm_dir), str(pid_file), '--out', 'x'])
+    assert resolve_switch_times(args, [('cm', read_bag(cm_dir))]) == [10.0]
+    args = parse_args([str(cm_dir), '--out', 'x', '--switch-times', '3,4'])
+    assert resolve_switch_times(args, []) == [3.0, 4.0]
 
 
 def test_missing_bag_names_the_path(repo_root, tmp_path):

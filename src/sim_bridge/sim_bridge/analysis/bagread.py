@@ -2,7 +2,8 @@
 
 Reads with the ``mcap`` reader and the ``mcap_ros2`` decoder directly, only the topics
 the figures use. Times are header stamps [s] where the message has a header, else the
-log time. Every series is sorted by time.
+log time. Every series is sorted by time. Formation switches are read from
+``/parameter_events`` when the bag has it (a virtual_robot's rho/phi/leader changing).
 """
 from __future__ import annotations
 
@@ -10,7 +11,7 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import numpy as np
 from mcap.reader import make_reader
@@ -19,6 +20,9 @@ from mcap_ros2.decoder import DecoderFactory
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass)$')
 CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+PARAMETER_EVENTS = '/parameter_events'
+FORMATION_PARAMETERS = ('rho', 'phi', 'leader')
+SWITCH_MERGE_S = 0.5   # followers switched within this window count as one switch [s]
 
 
 class BagError(RuntimeError):
@@ -33,6 +37,7 @@ class BagSeries:
 
     path: Path
     robots: Dict[str, Dict[str, Dict[str, np.ndarray]]] = field(default_factory=dict)
+    switch_times: List[float] = field(default_factory=list)
 
     def has(self, robot: str, kind: str) -> bool:
         return kind in self.robots.get(robot, {}) and len(self.robots[robot][kind]['t']) > 0
@@ -100,22 +105,48 @@ def _row(kind: str, msg, log_time_ns: int, robot: str) -> Dict[str, Dict[str, fl
     return {}
 
 
+def formation_switch_time(event) -> Optional[float]:
+    """Stamp [s] of a rcl_interfaces/ParameterEvent that changed a virtual_robot's
+    formation (rho, phi or leader), else None."""
+    if not event.node.endswith('/virtual_robot'):
+        return None
+    if not any(p.name in FORMATION_PARAMETERS for p in event.changed_parameters):
+        return None
+    return int(event.stamp.sec) + int(event.stamp.nanosec) * 1e-9
+
+
+def merge_switch_times(times) -> List[float]:
+    """Sorted switch times, those within SWITCH_MERGE_S of the previous one dropped."""
+    merged: List[float] = []
+    for t in sorted(times):
+        if not merged or t - merged[-1] > SWITCH_MERGE_S:
+            merged.append(t)
+    return merged
+
+
 def read_bag(path) -> BagSeries:
     """All plotted series of a bag; BagError naming the file if it cannot be read."""
     files = mcap_files(path)
     collected: Dict[str, Dict[str, List[dict]]] = {}
+    switches: List[float] = []
     for file in files:
         try:
             with open(file, 'rb') as stream:
                 reader = make_reader(stream, decoder_factories=[DecoderFactory()])
                 summary = reader.get_summary()
                 if summary is not None:
-                    topics = [c.topic for c in summary.channels.values() if TOPIC.match(c.topic)]
+                    topics = [c.topic for c in summary.channels.values()
+                              if TOPIC.match(c.topic) or c.topic == PARAMETER_EVENTS]
                     if not topics:
                         continue
                 else:
                     topics = None
                 for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+                    if channel.topic == PARAMETER_EVENTS:
+                        switch = formation_switch_time(decoded)
+                        if switch is not None:
+                            switches.append(switch)
+                        continue
                     match = TOPIC.match(channel.topic)
                     if not match:
                         continue
@@ -125,7 +156,7 @@ def read_bag(path) -> BagSeries:
         except Exception as error:  # the mcap readers raise many types on a bad file
             raise BagError(f'{file}: not a readable MCAP bag ({type(error).__name__}: '
                            f'{error})') from error
-    series = BagSeries(Path(path))
+    series = BagSeries(Path(path), switch_times=merge_switch_times(switches))
     for robot, kinds in sorted(collected.items()):
         series.robots[robot] = {}
         for name, rows in kinds.items():

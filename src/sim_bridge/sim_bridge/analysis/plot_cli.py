@@ -1,7 +1,8 @@
 """plot_bag: paper-style figures and formation-error metrics from one or more bags.
 
 usage: python -m sim_bridge.analysis.plot_cli BAG [BAG2 ...] --out DIR [--labels cm,pid]
-       [--switch-times 60] [--leader r1] [--wheelbase 1.9] [--wheel-radius 0.4]
+       [--switch-times 60 | --scenario config/sim1_circle/scenario.yaml] [--leader r1]
+       [--wheelbase 1.9] [--wheel-radius 0.4]
 
 Writes DIR/paths.png, position_error.png, angle_error.png, inner_loop.png,
 cm_parameters.png, load_mass.png (each only if some bag has its data), metrics.csv and
@@ -18,11 +19,12 @@ import sys
 from pathlib import Path
 from typing import List, Optional
 
+import yaml
 from formation_kinematics.metrics import (FormationMetrics, summarize_formation_errors,
                                           to_markdown_table)
 
 from sim_bridge.analysis import figures
-from sim_bridge.analysis.bagread import BagError, read_bag
+from sim_bridge.analysis.bagread import BagError, merge_switch_times, read_bag
 
 FIGURES = ('paths', 'position_error', 'angle_error', 'inner_loop', 'cm_parameters',
            'load_mass')
@@ -40,8 +42,10 @@ def parse_args(argv):
     parser.add_argument('bags', nargs='+', help='bag directories or .mcap files')
     parser.add_argument('--out', required=True, help='output directory (created)')
     parser.add_argument('--labels', help='comma-separated label per bag (default: bag names)')
-    parser.add_argument('--switch-times', type=_float_list, default=[],
-                        help='formation switch times [s], comma-separated, e.g. 60')
+    parser.add_argument('--switch-times', type=_float_list, default=None,
+                        help='formation switch times [s], comma-separated, e.g. 60 (default: '
+                        'the events of --scenario, else /parameter_events in the bags)')
+    parser.add_argument('--scenario', help='scenario.yaml whose events give the switch times')
     parser.add_argument('--leader', default='r1',
                         help='the formation leader (not a follower in error plots/metrics)')
     parser.add_argument('--wheelbase', type=float, default=1.9, help='l [m]')
@@ -55,9 +59,30 @@ def parse_args(argv):
     if len(labels) != len(args.bags):
         parser.error(f'--labels has {len(labels)} labels for {len(args.bags)} bags')
     args.labels = labels
-    if sorted(args.switch_times) != args.switch_times:
+    if args.switch_times is not None and sorted(args.switch_times) != args.switch_times:
         parser.error(f'--switch-times must be increasing, got {args.switch_times}')
     return args
+
+
+def scenario_switch_times(path) -> List[float]:
+    """Times [s] of the events of a scenario file (scenario.events[*].time); events at
+    the same time (one per follower) count once."""
+    try:
+        with open(path) as stream:
+            document = yaml.safe_load(stream) or {}
+        events = (document.get('scenario') or {}).get('events') or []
+        return merge_switch_times(float(event['time']) for event in events)
+    except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError) as error:
+        raise BagError(f'{path}: cannot read the scenario events ({error})') from error
+
+
+def resolve_switch_times(args, bags) -> List[float]:
+    """--switch-times, else the scenario's events, else the bags' /parameter_events."""
+    if args.switch_times is not None:
+        return args.switch_times
+    if args.scenario:
+        return scenario_switch_times(args.scenario)
+    return merge_switch_times([t for _, bag in bags for t in bag.switch_times])
 
 
 def metrics_rows(bags, followers, args):
@@ -82,6 +107,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         bags = [(label, read_bag(path)) for label, path in zip(args.labels, args.bags)]
+        args.switch_times = resolve_switch_times(args, bags)
     except BagError as error:
         print(f'plot_bag: {error}', file=sys.stderr)
         return 2
