@@ -198,7 +198,8 @@ def test_brakes_hold_a_robot_still_on_rough_ground():
 # ------------------------------------------------------------------ determinism
 def _scripted_run(world):
     out = []
-    specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'drive'), RobotSpec('b', (0.0, 6.0, 0.3), 'effort')]
+    specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'drive'),
+             RobotSpec('b', (0.0, 6.0, 0.3), 'effort', load=ramp(2500.0, -400.0, floor_kg=300.0))]
     with PlantSim(world, specs) as sim:
         for k in range(80):
             sim.set_drive('a', 2.0, 0.4 * math.sin(k / 10.0))

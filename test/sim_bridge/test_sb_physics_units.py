@@ -201,6 +201,16 @@ def test_rack_stops_at_its_limits_with_zero_rate():
     assert (rack.angle_rad, rack.rate_rad_s) == (-0.6, 0.0)
 
 
+@settings(max_examples=40, deadline=None)
+@given(torques=st.lists(st.floats(-400.0, 400.0), min_size=1, max_size=200))
+def test_rack_never_leaves_its_limits(torques):
+    rack = SteeringRack(4.0, 40.0, 0.6)
+    for tau in torques:
+        rack.advance(tau, 1.0 / 240.0)
+        assert -0.6 <= rack.angle_rad <= 0.6
+        assert abs(rack.rate_rad_s) <= 400.0 / 40.0 + 1e-9    # never faster than tau_max / b
+
+
 # ------------------------------------------------------------------ drive modules
 def test_tuned_gains_place_a_critically_damped_double_pole():
     gains = tuned_gains(3000.0, 0.4, 4.0, 40.0, speed_bandwidth_rad_s=2.0, steering_bandwidth_rad_s=12.0)
