@@ -41,6 +41,8 @@ def _int(desc, low, high):
 class RecorderNode(Node):
     """Subscribes to selected topics as bytes and writes them to a BagWriter."""
 
+    DRAIN_BURST = 500   # messages taken per callback at most, so timers and others run
+
     def __init__(self):
         super().__init__('recorder')
         self._started = False
@@ -143,7 +145,23 @@ class RecorderNode(Node):
     def _callback_for(self, topic):
         def on_message(data, info):
             self.store(topic, data, info.get('source_timestamp', 0))
+            self._drain(topic)
         return on_message
+
+    def _drain(self, topic):
+        """Take the messages already queued on this subscription without going back
+        through the executor (one executor round trip per message loses messages above
+        ~5 kHz here). Uses the handle's take_message, as rclpy's executor does."""
+        sub = self._subscriptions_by_topic.get(topic)
+        if sub is None:
+            return
+        for _ in range(self.DRAIN_BURST):
+            with sub.handle:
+                taken = sub.handle.take_message(sub.msg_type, True)
+            if taken is None:
+                return
+            data, info = taken
+            self.store(topic, data, info.get('source_timestamp', 0))
 
     def store(self, topic, data, source_ns):
         """Write one message with the node clock's receive time.
