@@ -3,7 +3,7 @@
 # your colcon workspace's install/setup.bash instead; these scripts then use that.
 _repo_root="$(cd "$(dirname "${BASH_SOURCE[0]}")/.." && pwd)"
 export REPO_ROOT="$_repo_root"
-if [ -z "${ROS_DISTRO:-}" ] && [ -x "$REPO_ROOT/.venv/bin/python" ]; then
+if { [ -z "${ROS_DISTRO:-}" ] || [ -n "${FORMATION_USE_VENV:-}" ]; } && [ -x "$REPO_ROOT/.venv/bin/python" ]; then
     export VIRTUAL_ENV="$REPO_ROOT/.venv"
     export PATH="$VIRTUAL_ENV/bin:$PATH"
     # The wheels install .msg files and an ament index under the venv prefix.

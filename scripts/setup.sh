@@ -12,6 +12,22 @@ fingerprint() {
     cat requirements.txt src/*/setup.py src/*/setup.cfg src/*/package.xml | sha256sum | cut -d' ' -f1
 }
 
+if [ -n "${ROS_DISTRO:-}" ] && [ -z "${FORMATION_USE_VENV:-}" ]; then
+    # Inside a sourced ROS 2 install (colcon build of src/, install/setup.bash sourced):
+    # use it as it is; only the Python libraries ROS does not ship must be importable.
+    missing=""
+    for mod in numpy pybullet mcap mcap_ros2 yaml matplotlib pytest hypothesis; do
+        python3 -c "import $mod" 2>/dev/null || missing="$missing $mod"
+    done
+    if [ -n "$missing" ]; then
+        echo "setup.sh: ROS 2 $ROS_DISTRO is sourced, but these Python modules are missing:$missing" >&2
+        echo "          pip install the matching lines of requirements.txt, or set FORMATION_USE_VENV=1" >&2
+        echo "          to use the repository's own .venv instead." >&2
+        exit 1
+    fi
+    exit 0
+fi
+
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$(fingerprint)" ] && [ -x "$VENV/bin/python" ]; then
     exit 0
 fi

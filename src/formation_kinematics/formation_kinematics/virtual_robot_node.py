@@ -114,6 +114,9 @@ class VirtualRobotNode(Node):
         if 'rho' in changes or 'phi' in changes:
             self.virtual.set_formation(p['rho'], wrap_angle(p['phi']))
         if 'leader' in changes:
+            # A new leader's state is unrelated to the old one's: drop the rate history
+            # (this also completes a running rho/phi transition at once).
+            self.virtual.reset()
             self._subscribe_leader(p['leader'])
         self.get_logger().info(
             f"formation changed: {self.robot} follows {p['leader']} at rho={p['rho']:.3f} m, "

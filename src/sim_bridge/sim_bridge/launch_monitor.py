@@ -201,7 +201,17 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
         detail.append(to_markdown_table(segments))
     text = '\n'.join(lines + detail) + '\n'
     (opts.run_dir / 'summary.md').write_text(text)
+    write_error_series(opts.run_dir / 'formation_errors.csv', errors)
     return text
+
+
+def write_error_series(path: Path, errors: Dict[str, list]) -> None:
+    """Every formation_error received, exactly (repr floats): robot, t, x_e, y_e, theta_e."""
+    with open(path, 'w') as out:
+        out.write('robot,t_s,x_e_m,y_e_m,theta_e_rad\n')
+        for robot, series in errors.items():
+            for row in series:
+                out.write(robot + ',' + ','.join(repr(v) for v in row) + '\n')
 
 
 def make_figures(opts) -> None:

@@ -1,0 +1,133 @@
+"""The whole system through scripts/launch_formation.sh: every node a real process."""
+import csv
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytestmark = [pytest.mark.integration, pytest.mark.slow]
+
+LAUNCH = [sys.executable, '-m', 'sim_bridge.launcher']
+
+
+def _launch(repo_root, run_dir, *args, timeout=300):
+    return subprocess.run(LAUNCH + [*args, '--run-dir', str(run_dir), '--no-plots',
+                                    '--quiet'],
+                          cwd=repo_root, capture_output=True, text=True, timeout=timeout,
+                          env={**os.environ, 'REPO_ROOT': str(repo_root)})
+
+
+def _errors(run_dir):
+    rows = {}
+    with open(run_dir / 'formation_errors.csv') as f:
+        for row in csv.DictReader(f):
+            rows.setdefault(row['robot'], []).append(
+                (float(row['t_s']), float(row['x_e_m']), float(row['y_e_m']),
+                 float(row['theta_e_rad'])))
+    return rows
+
+
+def _final(series, window_s=3.0):
+    t_end = series[-1][0]
+    tail = [r for r in series if r[0] >= t_end - window_s]
+    pos = max(math.hypot(r[1], r[2]) for r in tail)
+    ang = max(abs(r[3]) for r in tail)
+    return pos, ang
+
+
+def _processes_with(text):
+    out = subprocess.run(['pgrep', '-f', text], capture_output=True, text=True)
+    return [int(p) for p in out.stdout.split() if int(p) != os.getpid()]
+
+
+@pytest.mark.parametrize('mode', ['cm_dynamics', 'pid'])
+def test_quick_scenario_converges(repo_root, tmp_path, mode):
+    run_dir = tmp_path / 'run'
+    result = _launch(repo_root, run_dir, 'quick', '--mode', mode, '--no-record')
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    errors = _errors(run_dir)
+    assert len(errors['r2']) == 801          # 20 s at T = 0.025 s, every step, none lost
+    pos, ang = _final(errors['r2'])
+    assert pos < 0.2 and ang < math.radians(2.0), (mode, pos, math.degrees(ang))
+    pos, ang = _final(errors['r1'])            # the leader tracks its reference
+    assert pos < 0.2 and ang < math.radians(2.0), (mode, pos, math.degrees(ang))
+    assert 'outcome: completed' in (run_dir / 'summary.md').read_text()
+
+
+def test_lockstep_runs_are_identical(repo_root, tmp_path):
+    streams = []
+    for i in range(2):
+        run_dir = tmp_path / f'run{i}'
+        result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record')
+        assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+        streams.append((run_dir / 'formation_errors.csv').read_text())
+    assert streams[0].count('\n') == 2 * 241 + 1
+    assert streams[0] == streams[1]
+
+
+def test_bad_scenario_fails_fast_naming_the_problem(repo_root, tmp_path):
+    scenario = tmp_path / 'bad' / 'scenario.yaml'
+    scenario.parent.mkdir()
+    (scenario.parent / 'params.yaml').write_text('/**:\n  ros__parameters: {}\n')
+    scenario.write_text('scenario:\n  duration: 10\n  params: params.yaml\n  robots:\n'
+                        '    r1: {role: leader}\n    r2: {role: follower}\n  events:\n'
+                        '    - {time: 5, robot: r7, set: {rho: 3}}\n')
+    start = time.monotonic()
+    result = _launch(repo_root, tmp_path / 'run', str(scenario), '--no-record')
+    assert result.returncode == 2
+    assert "'r7' is not a follower" in result.stderr and 'events[0]' in result.stderr
+    assert time.monotonic() - start < 20
+    result = _launch(repo_root, tmp_path / 'run', 'no_such_scenario', '--no-record')
+    assert result.returncode == 2 and 'no such scenario' in result.stderr
+
+
+def _cmdline(pid):
+    try:
+        return Path(f'/proc/{pid}/cmdline').read_bytes().replace(b'\0', b' ').decode()
+    except OSError:
+        return ''
+
+
+def _start_launch(repo_root, run_dir, *args):
+    proc = subprocess.Popen(LAUNCH + ['quick', '--run-dir', str(run_dir), '--no-plots',
+                                      '--no-record', *args],
+                            cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env={**os.environ, 'REPO_ROOT': str(repo_root)})
+    lines = []
+    deadline = time.monotonic() + 90
+    while time.monotonic() < deadline:
+        line = proc.stdout.readline()
+        lines.append(line)
+        if 'simulating' in line or not line:
+            break
+    assert 'simulating' in ''.join(lines), ''.join(lines)
+    return proc, lines
+
+
+def test_ctrl_c_stops_every_process(repo_root, tmp_path):
+    run_dir = tmp_path / 'run'
+    proc, _ = _start_launch(repo_root, run_dir, '--duration', '600')
+    assert len(_processes_with(str(run_dir))) >= 7
+    proc.send_signal(signal.SIGINT)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 130, out
+    assert 'interrupted' in out
+    assert _processes_with(str(run_dir)) == []
+
+
+def test_a_dying_node_is_reported_and_everything_cleaned_up(repo_root, tmp_path):
+    run_dir = tmp_path / 'run'
+    proc, _ = _start_launch(repo_root, run_dir, '--duration', '600')
+    victims = [p for p in _processes_with(str(run_dir))
+               if _cmdline(p).count('kinematic_controller_node') and '__ns:=/r2' in _cmdline(p)]
+    assert len(victims) == 1
+    os.kill(victims[0], signal.SIGKILL)
+    out, _ = proc.communicate(timeout=60)
+    assert proc.returncode == 1, out
+    assert 'r2/kinematic_controller exited with code -9' in out
+    assert _processes_with(str(run_dir)) == []
