@@ -117,15 +117,18 @@ def test_one_reference_per_stamp_and_parameter_checks(planner, probe):
     assert bad.reason.startswith('trajectory.radius: must be >= 3.4')
     (moving,) = set_params([Parameter('trajectory.radius', value=30.0)])
     assert not moving.successful
-    assert moving.reason.startswith('trajectory.radius: cannot change while the reference is moving')
+    assert moving.reason.startswith(
+        'trajectory.radius: cannot change while the reference is moving')
     (bad_speed,) = set_params([Parameter('trajectory.speed', value=float('nan'))])
     assert not bad_speed.successful   # rclpy's range check answers first, naming the range
-    assert bad_speed.reason.startswith('Parameter trajectory.speed out of range Min: 0.0, Max: 20.0')
+    assert bad_speed.reason.startswith(
+        'Parameter trajectory.speed out of range Min: 0.0, Max: 20.0')
     (bad_type,) = set_params([Parameter('trajectory.speed', value='fast')])
     assert not bad_type.successful
     assert bad_type.reason == "trajectory.speed: must be a number, got 'fast' (str)"
     (bad_pauses,) = set_params([Parameter('pauses', value=[20.0])])
-    assert not bad_pauses.successful and 'pauses: flat list must have an even length' in bad_pauses.reason
+    assert not bad_pauses.successful
+    assert 'pauses: flat list must have an even length' in bad_pauses.reason
     (other_type,) = set_params([Parameter('trajectory.waypoints', value=[0.0, 0.0, 0.0, 0.0])])
     assert not other_type.successful
     assert other_type.reason.startswith('trajectory.waypoints: points 0 and 1 coincide')

@@ -85,7 +85,8 @@ def test_pause_stops_smoothly_and_keeps_arc_length():
     assert np.ptp(st[still, 0]) == 0.0 and np.ptp(st[still, 1]) == 0.0
     # The paused reference is the plain one delayed by duration + ramp (ramps lose r/2 each).
     for t_late in (40.0, 47.3):
-        assert paused.arc_length(t_late) == pytest.approx(plain.arc_length(t_late - 13.0), abs=1e-9)
+        assert paused.arc_length(t_late) == \
+            pytest.approx(plain.arc_length(t_late - 13.0), abs=1e-9)
         assert paused.state(t_late)[:3] == pytest.approx(plain.state(t_late - 13.0)[:3], abs=1e-9)
     assert np.all(np.diff([paused.arc_length(ti) for ti in t]) >= -1e-12)
 
@@ -128,7 +129,8 @@ def test_curvature_limit_uses_car_geometry():
     (dict(max_accel=0.0), r'max_accel: must be in \(0, 50\]'),
     (dict(pauses=[(10.0, -1.0)]), 'pauses: pause 0 duration must be > 0 s'),
     (dict(pauses=[(10.0, 1.0), (11.0, 1.0)]), 'pauses: pause 1 starts at 11 s'),
-    (dict(start_time=5.0, pauses=[(1.0, 1.0)]), 'pauses: pause 0 starts at 1 s, before start_time'),
+    (dict(start_time=5.0, pauses=[(1.0, 1.0)]),
+     'pauses: pause 0 starts at 1 s, before start_time'),
     (dict(start_time=-1.0), r'start_time: must be in \[0, inf\]'),
 ])
 def test_bad_values_are_named(kwargs, message):

@@ -172,8 +172,8 @@ def test_figures_and_metrics(repo_root, bags, tmp_path):
         rows = list(csv.DictReader(stream))
     assert [(r['label'], r['robot'], r['segment']) for r in rows] == [
         ('cm', 'r2', '0'), ('cm', 'r2', '1'), ('pid', 'r2', '0'), ('pid', 'r2', '1')]
-    cm0, cm1, pid0, pid1 = ({k: float(v) for k, v in r.items() if k not in ('bag', 'label', 'robot')}
-                            for r in rows)
+    cm0, cm1, pid0, pid1 = ({k: float(v) for k, v in r.items()
+                             if k not in ('bag', 'label', 'robot')} for r in rows)
     assert cm0['peak_position_error_m'] == pytest.approx(5 * math.sqrt(2), rel=1e-9)
     assert pid0['peak_position_error_m'] == pytest.approx(10 * math.sqrt(2), rel=1e-9)
     assert cm0['t_start'] == 0.0 and cm0['t_end'] == pytest.approx(9.9)

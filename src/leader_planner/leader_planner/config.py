@@ -74,7 +74,8 @@ def normalized(config: dict) -> dict:
         out['segment_speeds'] = tuple(out.get('segment_speeds', ()))
     if kind == 'circle':
         if 'start_pose' in out and ('center' in out or 'start_angle' in out):
-            raise ConfigError('start_pose', 'give either start_pose or center/start_angle, not both')
+            raise ConfigError('start_pose',
+                              'give either start_pose or center/start_angle, not both')
         if 'start_pose' not in out and 'center' not in out:
             raise ConfigError('center', 'is required for a circle (or give start_pose)')
     return out
@@ -89,8 +90,6 @@ def make_trajectory(config: dict) -> Trajectory:
     kind = cfg['type']
     if kind == 'circle':
         direction = cfg.get('direction', 1)
-        if isinstance(direction, float) and direction in (1.0, -1.0):
-            direction = int(direction)
         if 'start_pose' in cfg:
             return CircleTrajectory.from_start_pose(cfg['start_pose'], cfg['radius'],
                                                     cfg['speed'], direction, **common)

@@ -218,21 +218,33 @@ class WaypointRoute(Trajectory):
     def __init__(self, waypoints, cruise_speed: float, *, max_accel: float = DEFAULT_MAX_ACCEL,
                  max_decel: float = DEFAULT_MAX_DECEL,
                  max_lateral_accel: float = DEFAULT_MAX_LATERAL_ACCEL,
-                 segment_speeds: Sequence[float] = (), corner_radius: float = DEFAULT_CORNER_RADIUS_M,
-                 transition_length: float = DEFAULT_TRANSITION_LENGTH_M, start_time: float = 0.0,
-                 pauses=(), limits: CarLimits = CarLimits()):
+                 segment_speeds: Sequence[float] = (),
+                 corner_radius: float = DEFAULT_CORNER_RADIUS_M,
+                 transition_length: float = DEFAULT_TRANSITION_LENGTH_M,
+                 start_time: float = 0.0, pauses=(), limits: CarLimits = CarLimits()):
         pts = check_waypoints(waypoints)
-        self.cruise_speed = check_number('cruise_speed', cruise_speed, 0.0, MAX_SPEED, low_open=True)
-        self.max_accel = check_number('max_accel', max_accel, 0.0, 50.0, low_open=True)
-        decel = check_number('max_decel', max_decel, 0.0, 50.0, low_open=True)
-        self.max_lateral_accel = check_number('max_lateral_accel', max_lateral_accel, 0.0, 50.0,
-                                              low_open=True)
+        decel = self._set_speeds(cruise_speed, max_accel, max_decel, max_lateral_accel,
+                                 segment_speeds, len(pts) - 1)
         corner_radius = check_number('corner_radius', corner_radius, 0.0, 1e4, low_open=True)
         if corner_radius < limits.min_radius_m:
             raise ConfigError('corner_radius', f'must be >= {limits.min_radius_m:.3f} m (min '
-                              f'turning radius over margin {limits.margin:g}), got {corner_radius:g}')
+                              f'turning radius over margin {limits.margin:g}), '
+                              f'got {corner_radius:g}')
         transition = check_number('transition_length', transition_length, 0.0, 1e3, low_open=True)
-        n_seg = len(pts) - 1
+        path = RoutePath(pts, corner_radius, transition, limits)
+        profile = self._profile(path, 0.0, 0.0, 0.0, decel, None)
+        base = Trajectory(path, profile, TimeWarp(), decel).with_warp(start_time, pauses)
+        super().__init__(path, profile, base.warp, decel)
+
+    def _set_speeds(self, cruise_speed, max_accel, max_decel, max_lateral_accel,
+                    segment_speeds, n_seg) -> float:
+        """Check and keep the speed settings; returns max_decel [m/s^2]."""
+        self.cruise_speed = check_number('cruise_speed', cruise_speed, 0.0, MAX_SPEED,
+                                         low_open=True)
+        self.max_accel = check_number('max_accel', max_accel, 0.0, 50.0, low_open=True)
+        decel = check_number('max_decel', max_decel, 0.0, 50.0, low_open=True)
+        self.max_lateral_accel = check_number('max_lateral_accel', max_lateral_accel, 0.0,
+                                              50.0, low_open=True)
         speeds = tuple(segment_speeds)
         if speeds and len(speeds) != n_seg:
             raise ConfigError('segment_speeds', f'needs one speed per segment ({n_seg}), '
@@ -241,10 +253,7 @@ class WaypointRoute(Trajectory):
                        for i, v in enumerate(speeds))
         self.segment_speeds = tuple(min(v, self.cruise_speed) for v in speeds) or \
             (self.cruise_speed,) * n_seg
-        path = RoutePath(pts, corner_radius, transition, limits)
-        profile = self._profile(path, 0.0, 0.0, 0.0, decel, None)
-        base = Trajectory(path, profile, TimeWarp(), decel).with_warp(start_time, pauses)
-        super().__init__(path, profile, base.warp, decel)
+        return decel
 
     def _profile(self, path, s_start, u_start, tau0, decel, previous):
         nodes = path.profile_grid(s_start)
@@ -258,20 +267,8 @@ class WaypointRoute(Trajectory):
         """Same path and past; from t_now a new speed profile from the current point and
         base speed (braking at max_decel if the new limits are lower)."""
         new = object.__new__(WaypointRoute)
-        new.cruise_speed = check_number('cruise_speed', cruise_speed, 0.0, MAX_SPEED, low_open=True)
-        new.max_accel = check_number('max_accel', max_accel, 0.0, 50.0, low_open=True)
-        decel = check_number('max_decel', max_decel, 0.0, 50.0, low_open=True)
-        new.max_lateral_accel = check_number('max_lateral_accel', max_lateral_accel, 0.0, 50.0,
-                                             low_open=True)
-        n_seg = len(self.path.waypoints) - 1
-        speeds = tuple(segment_speeds)
-        if speeds and len(speeds) != n_seg:
-            raise ConfigError('segment_speeds', f'needs one speed per segment ({n_seg}), '
-                              f'got {len(speeds)}')
-        speeds = tuple(check_number(f'segment_speeds[{i}]', v, 0.0, MAX_SPEED, low_open=True)
-                       for i, v in enumerate(speeds))
-        new.segment_speeds = tuple(min(v, new.cruise_speed) for v in speeds) or \
-            (new.cruise_speed,) * n_seg
+        decel = new._set_speeds(cruise_speed, max_accel, max_decel, max_lateral_accel,
+                                segment_speeds, len(self.path.waypoints) - 1)
         tau, _ = self.warp.tau_and_rate(t_now)
         s, u, _ = self.profile.state(tau)
         if s >= self.path.length - 1e-9:

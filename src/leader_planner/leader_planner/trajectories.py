@@ -76,6 +76,14 @@ def check_vector(name: str, value, length: int) -> tuple:
     return tuple(check_number(f'{name}[{i}]', v) for i, v in enumerate(value))
 
 
+def check_direction(direction) -> int:
+    """+1 (counter-clockwise) or -1 (clockwise); 1.0 and -1.0 are accepted."""
+    if isinstance(direction, bool) or not isinstance(direction, (int, float)) \
+            or direction not in (1, -1):
+        raise ConfigError('direction', f'must be +1 (counter-clockwise) or -1, got {direction!r}')
+    return int(direction)
+
+
 def wrap_angle(angle_rad):
     """Wrap to (-pi, pi]."""
     wrapped = np.mod(np.asarray(angle_rad, dtype=float) + math.pi, 2 * math.pi) - math.pi
@@ -404,11 +412,10 @@ class CircleTrajectory(Trajectory):
             raise ConfigError('radius', f'must be >= {limits.min_radius_m:.3f} m (the car\'s min '
                               f'turning radius l/tan(phi_max) over margin {limits.margin:g}), '
                               f'got {radius:g}')
-        if isinstance(direction, bool) or direction not in (1, -1):
-            raise ConfigError('direction', f'must be +1 (counter-clockwise) or -1, got {direction!r}')
+        direction = check_direction(direction)
         start_angle = check_number('start_angle', start_angle)
         speed, max_accel, max_decel = _common_kinematics(speed, max_accel, max_decel)
-        path = CirclePath(center, radius, int(direction), start_angle)
+        path = CirclePath(center, radius, direction, start_angle)
         profile = RampToCruiseProfile(speed, max_accel, max_decel)
         base = Trajectory(path, profile, TimeWarp(), max_decel).with_warp(start_time, pauses)
         super().__init__(path, profile, base.warp, max_decel)
@@ -419,9 +426,9 @@ class CircleTrajectory(Trajectory):
         """The circle that starts at pose (x, y, theta) turning towards ``direction``."""
         x, y, theta = check_vector('start_pose', start_pose, 3)
         radius = check_number('radius', radius, 0.0, 1e5, low_open=True)
-        if isinstance(direction, bool) or direction not in (1, -1):
-            raise ConfigError('direction', f'must be +1 (counter-clockwise) or -1, got {direction!r}')
-        center = (x - direction * radius * math.sin(theta), y + direction * radius * math.cos(theta))
+        direction = check_direction(direction)
+        center = (x - direction * radius * math.sin(theta),
+                  y + direction * radius * math.cos(theta))
         start_angle = theta - direction * math.pi / 2
         return cls(center, radius, speed, direction, start_angle, **kwargs)
 
