@@ -131,14 +131,13 @@ def test_bad_robot_lists_are_refused(robots, rule):
 
 def test_watchdog_trips_once_and_resumes():
     w = ls.CommandWatchdog(['r1', 'r2'], 0.3)
-    w.start(10.0)
     assert w.braked('r1') and w.braked('r2')       # never heard from: braked
     assert w.note_command('r1', 10.1) is False
     assert not w.braked('r1')
-    assert w.check(10.29) == []
-    assert w.check(10.31) == ['r2']                # r2 silent since start
+    assert w.check(10.39) == []
     assert w.check(10.41) == ['r1']                # r1 silent since 10.1
     assert w.check(11.0) == []                     # reported once per episode
+    assert w.braked('r2')                          # never heard: braked, never "tripped"
     assert w.braked('r1')
     assert w.note_command('r1', 11.0) is True      # resumed
     assert not w.braked('r1')

@@ -191,8 +191,8 @@ class LockstepGate:
 class CommandWatchdog:
     """Real-time mode: brake a robot whose commands stop for longer than timeout_s.
 
-    A robot that has never sent a command counts from start(); it is braked from the
-    start, and reported as tripped once its first command is overdue.
+    A robot that has never sent a command is braked, but not reported as tripped: its
+    commands have not stopped, they have not started (the node says so once at start).
     """
 
     def __init__(self, robots, timeout_s):
@@ -210,11 +210,6 @@ class CommandWatchdog:
     def timeout_s(self, value):
         self._timeout_s = _check_timeout('command_timeout', value)
 
-    def start(self, wall_now):
-        for name in self._robots:
-            if self._last[name] is None:
-                self._last[name] = float(wall_now)
-
     def note_command(self, robot, wall_now):
         """A valid command arrived; returns True if this ends a tripped episode."""
         if robot not in self._last:
@@ -230,7 +225,7 @@ class CommandWatchdog:
         tripped = []
         for name in self._robots:
             last = self._last[name]
-            if last is None or self._tripped[name]:
+            if not self._heard[name] or self._tripped[name]:
                 continue
             if wall_now - last > self._timeout_s:
                 self._tripped[name] = True

@@ -313,8 +313,8 @@ class PlantNode(Node):
     # ---- real time --------------------------------------------------------------------
 
     def _start_realtime(self):
+        self.get_logger().info('realtime: every robot is braked until its first command')
         self._publish_state()
-        self._watchdog.start(time.monotonic())
         self._step_timer = self.create_timer(self.settings.control_period,
                                              self._on_realtime_tick, clock=self._steady)
 
