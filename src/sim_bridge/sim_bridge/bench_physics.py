@@ -24,9 +24,30 @@ def _specs(count: int) -> list:
             for i in range(count)]
 
 
-def measure(terrain: str, count: int, steps: int) -> dict:
+def _time_plant(sim: PlantSim, steps: int) -> float:
+    """Wall seconds for ``steps`` periods, each with a set_drive and a state() per robot."""
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for name in sim.robot_names:
+            sim.set_drive(name, 2.0, 0.2)
+        sim.step()
+        for name in sim.robot_names:
+            sim.state(name)
+    return time.perf_counter() - t0
+
+
+def _time_raw(sim: PlantSim, substeps: int) -> float:
+    """Wall seconds for ``substeps`` bare p.stepSimulation calls on the same world."""
+    t0 = time.perf_counter()
+    for _ in range(substeps):
+        p.stepSimulation(physicsClientId=sim.client_id)
+    return time.perf_counter() - t0
+
+
+def measure(terrain: str, count: int, steps: int, repeats: int = 2) -> dict:
     """One row: setup time, raw stepSimulation rate, PlantSim.step rate with a command and
-    a state read per robot per period (what the plant node does)."""
+    a state read per robot per period (what the plant node does). The two are timed in
+    turn ``repeats`` times and the best of each kept (the machine is shared)."""
     world = WorldConfig(terrain=terrain, rough=RoughTerrainConfig())
     t0 = time.perf_counter()
     with PlantSim(world, _specs(count)) as sim:
@@ -35,19 +56,11 @@ def measure(terrain: str, count: int, steps: int) -> dict:
             sim.set_drive(name, 2.0, 0.2)
         for _ in range(20):                       # warm up, get moving
             sim.step()
-        t0 = time.perf_counter()
-        for _ in range(steps):
-            for name in sim.robot_names:
-                sim.set_drive(name, 2.0, 0.2)
-            sim.step()
-            for name in sim.robot_names:
-                sim.state(name)
-        plant_s = time.perf_counter() - t0
         raw_steps = steps * sim.physics_substeps
-        t0 = time.perf_counter()
-        for _ in range(raw_steps):
-            p.stepSimulation(physicsClientId=sim.client_id)
-        raw_s = time.perf_counter() - t0
+        plant_s, raw_s = math.inf, math.inf
+        for _ in range(repeats):
+            plant_s = min(plant_s, _time_plant(sim, steps))
+            raw_s = min(raw_s, _time_raw(sim, raw_steps))
         period = sim.control_period
     return {'terrain': terrain, 'robots': count, 'setup_s': setup,
             'raw_hz': raw_steps / raw_s, 'steps_per_s': steps / plant_s,
@@ -80,7 +93,8 @@ def main(argv=None) -> int:
               f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()}, '
               f'{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} '
               f'(the machine is shared: figures vary with other users\' load).\n'
-              f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row, '
+              f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row '
+              f'(best of 2, PlantSim and raw timed in turn), '
               f'each robot gets a set_drive and a state() read every period; rough ground: default '
               f'RoughTerrainConfig (120 m square, 0.25 m grid, amplitude 0.15 m). Raw physics = '
               f'p.stepSimulation alone on the same world.\n\n')
