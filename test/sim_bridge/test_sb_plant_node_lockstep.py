@@ -81,7 +81,7 @@ def test_waits_for_commands_then_steps_exactly_one_period_per_command(tmp_path, 
 def test_late_robot_is_named_and_the_plant_keeps_stepping(tmp_path, client_factory):
     robots = {'r1': 'effort', 'r2': 'drive'}
     client = client_factory(robots)
-    params = base_params(robots, lockstep_timeout=0.3, missing_command_policy='stop')
+    params = base_params(robots, lockstep_timeout=0.5, missing_command_policy='stop')
     answering = {'r1', 'r2'}
     client.responder = lambda robot, stamp, odom: (0.0, 0.0) if robot in answering else None
     with PlantProcess(tmp_path, params) as plant:
