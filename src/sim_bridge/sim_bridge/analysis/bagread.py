@@ -141,7 +141,8 @@ def read_bag(path) -> BagSeries:
                         continue
                 else:
                     topics = None
-                for _, channel, message, decoded in reader.iter_decoded_messages(topics=topics):
+                for _, channel, message, decoded in reader.iter_decoded_messages(
+                        topics=topics, log_time_order=False):   # sorted below by stamp
                     if channel.topic == PARAMETER_EVENTS:
                         switch = formation_switch_time(decoded)
                         if switch is not None:
