@@ -334,6 +334,10 @@ def test_bad_commands_raise_and_change_nothing():
     ({'robots': [RobotSpec('a', (0, 0))]}, 'initial_pose'),
     ({'robots': [RobotSpec('a/b', (0, 0, 0))]}, r'robots\[0\].name'),
     ({'robots': [RobotSpec('a', (0, 0, 0), load=2000.0)]}, 'load'),
+    ({'robots': [RobotSpec('a', (0, 0, 0)), RobotSpec('b', (2.5, 1.0, 0.5))]},
+     "robots 'a' and 'b' overlap"),
+    ({'world': WorldConfig(canyon=CanyonConfig(centre_xy=(0.0, 0.0), width_m=3.0)),
+      'robots': [RobotSpec('a', (0, 0, 1.0))]}, "robot 'a' overlaps a canyon wall"),
     ({'world': 'flat'}, 'world'),
     ({'world': WorldConfig(terrain='ice')}, 'world.terrain'),
 ])

@@ -26,7 +26,7 @@ from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOIN
                           RobotParams, SteeringRack, ackermann_wheel_angles,
                           chassis_inertia_diagonal, robot_urdf)
 from .terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
-                      build_world, friction_at, surface_heights)
+                      build_world, friction_at, grid_height)
 
 __all__ = ['PlantSim', 'RobotSpec', 'RobotState', 'WorldConfig', 'RoughTerrainConfig',
            'CanyonConfig', 'FrictionPatch', 'RobotParams', 'LoadSchedule', 'DriveGains']
@@ -176,7 +176,6 @@ class PlantSim:
         self.physics_dt = period / self.physics_substeps
         self.robot_names = names
         self._steps = 0
-        self._settling = False
         self._robots = {}
         self._client = p.connect(p.DIRECT)
         try:
@@ -190,6 +189,7 @@ class PlantSim:
             self._ground_ids = frozenset(self._bodies.ground)
             for spec in robots:
                 self._robots[spec.name] = self._spawn(spec)
+            self._check_spawn_overlaps()
             self._settle(world.settle_time_s)
         except BaseException:
             self.close()
@@ -211,7 +211,7 @@ class PlantSim:
                 for side in (-0.5 * prm.track_m, 0.5 * prm.track_m):
                     u = along + dx
                     probes.append((x + c * u - s * side, y + s * u + c * side))
-        ground = max(surface_heights(cid, probes))
+        ground = max(self._ground_height(px, py) for px, py in probes)
         axle_z = ground + prm.wheel_radius_m + SPAWN_CLEARANCE_M
         com = (x - c * ax, y - s * ax, axle_z - az)
         body = p.loadURDF(path, com, p.getQuaternionFromEuler([0.0, 0.0, yaw]),
@@ -229,7 +229,6 @@ class PlantSim:
         for link in robot.wheels:
             p.changeDynamics(body, link, lateralFriction=prm.tyre_friction, rollingFriction=0.0,
                              spinningFriction=0.0, physicsClientId=cid)
-        # Wheels are torque driven: switch their default velocity motors off (NOTES).
         # Wheels are torque driven and the front axle pivots freely: switch their default
         # velocity motors off (NOTES).
         free = robot.wheels + [robot.axle_roll]
@@ -238,6 +237,27 @@ class PlantSim:
                                     physicsClientId=cid)
         self._apply_load(robot, 0.0)
         return robot
+
+    def _ground_height(self, x_m: float, y_m: float) -> float:
+        """Ground height [m] at (x, y) from the terrain itself (walls and robots ignored)."""
+        grid = self._bodies.height_grid
+        if grid is None:
+            return 0.0
+        return grid_height(self.world.rough, grid, x_m, y_m)
+
+    def _check_spawn_overlaps(self) -> None:
+        """ValueError naming the robots (or the wall) a spawned robot overlaps."""
+        cid = self._client
+        robots = list(self._robots.values())
+        for i, a in enumerate(robots):
+            for b in robots[i + 1:]:
+                if p.getClosestPoints(a.body, b.body, 0.0, physicsClientId=cid):
+                    raise ValueError(f'robots {a.spec.name!r} and {b.spec.name!r} overlap at their '
+                                     f'initial poses {a.spec.initial_pose} and {b.spec.initial_pose}')
+            for wall in self._bodies.walls:
+                if p.getClosestPoints(a.body, wall, 0.0, physicsClientId=cid):
+                    raise ValueError(f'robot {a.spec.name!r} overlaps a canyon wall at its initial '
+                                     f'pose {a.spec.initial_pose}')
 
     def _settle(self, duration_s: float) -> None:
         """Let the dropped robots come to rest (braked) before t = 0."""
