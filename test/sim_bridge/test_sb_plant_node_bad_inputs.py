@@ -73,6 +73,7 @@ def test_bad_commands_are_refused_and_the_robots_stay_sane(tmp_path):
                 assert text in log, f'{text!r} not in log:\n{log}'
             assert 'r9' not in log
             assert plant.stop() == 0
+            assert 'r1: 0 late, 8 refused' in plant.log() and 'r2: 0 late, 8 refused' in plant.log()
     finally:
         client.close()
 

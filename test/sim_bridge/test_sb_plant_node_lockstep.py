@@ -102,3 +102,5 @@ def test_late_robot_is_named_and_the_plant_keeps_stepping(tmp_path, client_facto
         assert client.spin_until(lambda: client.last_stamp('r1') >= (k + 20) * T_NS, 10.0)
         assert "commands from ['r2'] back on time" in plant.log()
         assert plant.stop() == 0
+        summary = [line for line in plant.log().splitlines() if 'shutting down' in line]
+        assert 'r1: 0 late, 0 refused' in summary[0] and 'r2: 0 late' not in summary[0]

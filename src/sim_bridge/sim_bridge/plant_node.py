@@ -100,7 +100,8 @@ class PlantNode(Node):
                                            s.missing_command_policy)
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
         self._held = {name: None for name in self.robots}     # real-time mode
-        self._refused = {name: 0 for name in self.robots}
+        self._refused = {name: 0 for name in self.robots}   # commands refused
+        self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
         self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
@@ -293,6 +294,8 @@ class PlantNode(Node):
 
     def _lockstep_step(self):
         decision = self._gate.decide()
+        for robot in decision.late:
+            self._late[robot] += 1
         if decision.newly_late:
             self.get_logger().warn(
                 f'lockstep: no command stamped {decision.stamp_ns * 1e-9:.3f} s from '
@@ -405,10 +408,15 @@ class PlantNode(Node):
     def _on_progress(self):
         self.get_logger().info(f'progress: {self._stats.format(time.monotonic())}')
 
+    def summary(self):
+        """Run figures for the log: stats, and per robot late steps / refused commands."""
+        faults = ', '.join(f'{r}: {self._late[r]} late, {self._refused[r]} refused'
+                           for r in self.robots)
+        return f'{self._stats.format(time.monotonic())} ({faults})'
+
     def _finish(self):
         self._finished = True
-        self.get_logger().info(f'duration {self.settings.duration} s reached: '
-                               f'{self._stats.format(time.monotonic())}')
+        self.get_logger().info(f'duration {self.settings.duration} s reached: {self.summary()}')
 
     @property
     def finished(self):
@@ -438,7 +446,7 @@ def main(args=None):
         while not stop and not node.finished and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         if stop:
-            logger.info(f'signal {signal.Signals(stop[0]).name}: shutting down')
+            logger.info(f'signal {signal.Signals(stop[0]).name}: shutting down; {node.summary()}')
     except plant_config.ConfigError as err:
         logger.error(f'invalid configuration: {err}')
         code = 2
