@@ -21,7 +21,7 @@ import numpy as np
 import pybullet as p
 
 from .drive_modules import DriveGains, SpeedController, SteeringServo, saturate, tuned_gains
-from .load_schedule import LoadSchedule, constant
+from .load_schedule import LoadSchedule, constant, piecewise, ramp
 from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
                           RobotParams, SteeringRack, ackermann_wheel_angles,
                           chassis_inertia_diagonal, robot_urdf)
@@ -29,7 +29,8 @@ from .terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConf
                       build_world, friction_at, grid_height)
 
 __all__ = ['PlantSim', 'RobotSpec', 'RobotState', 'WorldConfig', 'RoughTerrainConfig',
-           'CanyonConfig', 'FrictionPatch', 'RobotParams', 'LoadSchedule', 'DriveGains']
+           'CanyonConfig', 'FrictionPatch', 'RobotParams', 'LoadSchedule', 'DriveGains',
+           'constant', 'ramp', 'piecewise']
 
 ACTUATORS = ('effort', 'drive')
 SPAWN_CLEARANCE_M = 0.02   # robots are dropped from this height above the surface
@@ -271,6 +272,7 @@ class PlantSim:
             r.mode = saved[name]
             r.speed_pi.reset()
             r.applied = (0.0, 0.0)
+            self._set_brakes(r, False)
 
     # ----------------------------------------------------------------- commands
     def _robot(self, name) -> _Robot:
