@@ -103,7 +103,7 @@ def test_non_ros2_profile_and_encodings(tmp_path):
         return buf.getvalue()
     cases = [('', 'ros2msg', 'cdr', "profile is ''"),
              ('ros1', 'ros1msg', 'ros1', "profile is 'ros1'"),
-             ('ros2', 'jsonschema', 'cdr', "encoding 'jsonschema'"),
+             ('ros2', 'jsonschema', 'cdr', "encoding 'jsonschema', not one of"),
              ('ros2', 'ros2msg', 'json', "message encoding 'json'")]
     for i, (profile, se, me, text) in enumerate(cases):
         path = tmp_path / f'p{i}.mcap'
@@ -135,3 +135,21 @@ def test_recover_refuses_existing_destination(tmp_path):
     with pytest.raises(FileExistsError, match='already exists'):
         recover_bag(src, tmp_path / 'c')
     assert open_bag(tmp_path / 'c').message_count == N
+
+
+def test_unchunked_file_like_rosbag2_fastwrite_reads_and_recovers(tmp_path):
+    buf = io.BytesIO()
+    w = Writer(buf, use_chunking=False)
+    w.start(profile='ros2')
+    sid = w.register_schema('std_msgs/msg/Float64', 'ros2msg', b'float64 data\n')
+    cid = w.register_channel('/f', 'cdr', sid)
+    for i, data in enumerate(float_msgs(50)):
+        w.add_message(cid, 100 + i, data, 100 + i)
+    w.finish()
+    whole = tmp_path / 'fast.mcap'
+    whole.write_bytes(buf.getvalue())
+    assert values(open_bag(whole)) == [float(i) for i in range(50)]
+    cut = tmp_path / 'cut.mcap'
+    cut.write_bytes(buf.getvalue()[:len(buf.getvalue()) // 2])
+    got = values(open_bag(cut, allow_truncated=True))
+    assert 10 < len(got) < 50 and got == [float(i) for i in range(len(got))]

@@ -15,6 +15,7 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
+from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
 from rclpy.parameter import Parameter
 from rclpy.signals import SignalHandlerOptions
@@ -89,8 +90,11 @@ class RecorderNode(Node):
         self._skipped = set()
         self._pending = []
         self._started = True
-        self.create_timer(p('discovery_period').value, self.discover)
-        self.create_timer(p('flush_period').value, self.writer.flush)
+        # Wall-clock timers: under use_sim_time a sim-time timer would not fire before
+        # the first /clock, and nothing would be discovered.
+        steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self.create_timer(p('discovery_period').value, self.discover, clock=steady)
+        self.create_timer(p('flush_period').value, self.writer.flush, clock=steady)
         self.get_logger().info(f'recording into {self.writer.path}')
         self.discover()
 

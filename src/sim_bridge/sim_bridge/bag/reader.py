@@ -27,6 +27,8 @@ from sim_bridge.bag.errors import (BagFormatError, BagNotFoundError, BagProfileE
 from sim_bridge.bag.writer import METADATA_FILE
 
 MAGIC = b'\x89MCAP0\r\n'
+# rosbag2 writes ros2idl for types that only have an .idl definition.
+SCHEMA_ENCODINGS = ('ros2msg', 'ros2idl')
 _RECORD_PREFIX = struct.Struct('<BQ')
 _READERS = {
     Opcode.HEADER: Header.read, Opcode.FOOTER: Footer.read, Opcode.SCHEMA: Schema.read,
@@ -182,10 +184,10 @@ class McapFile:
 
     def _note(self, record):
         if isinstance(record, Schema):
-            if record.id != 0 and record.encoding != 'ros2msg':
+            if record.id != 0 and record.encoding not in SCHEMA_ENCODINGS:
                 raise BagProfileError(
                     f'{self.path}: schema {record.name!r} has encoding {record.encoding!r}, '
-                    f'not \'ros2msg\'')
+                    f'not one of the ros2 profile\'s {SCHEMA_ENCODINGS}')
             self.schemas[record.id] = record
         elif isinstance(record, Channel):
             if record.message_encoding != 'cdr':
