@@ -34,13 +34,13 @@ def test_law_on_exact_model_gives_eq20_closed_loop():
     u = sm.sliding_mode_control(e, e_prev, f1, f2, g0, q, eps, T)
     assert f1 * e + f2 * e_prev + g0 * u == pytest.approx(sm.reaching_law(e, q, eps, T))
 
-def test_practical_equivalent_control_reaches_next_reference_and_matches_paper_when_static():
+def test_bias_equivalent_control_reaches_next_reference_and_matches_paper_when_static():
     est = CharacteristicModelEstimate(f1=1.2, f2=-0.2, g0=2e-5, g1=1e-5, d=-0.003)
-    u = sm.practical_equivalent_control(3.0, 2.9, 100.0, 3.1, est)
+    u = sm.bias_equivalent_control(3.0, 2.9, 100.0, 3.1, est)
     assert est.predict(3.0, 2.9, u, 100.0) == pytest.approx(3.1)
     static = CharacteristicModelEstimate(f1=1.2, f2=-0.2, g0=2e-5)
     x_r = 3.0
-    assert sm.practical_equivalent_control(3.2, 3.1, 0.0, x_r, static) == pytest.approx(
+    assert sm.bias_equivalent_control(3.2, 3.1, 0.0, x_r, static) == pytest.approx(
         sm.equivalent_control(0.2, 0.1, 1.2, -0.2, 2e-5))
 
 @pytest.mark.parametrize('kwargs, message', [
@@ -108,7 +108,7 @@ def _speed_run(law, boundary_layer, steps=int(60 / T)):
     delta = e[1:] - nominal
     return axis, e, np.array(u_s), delta
 
-@pytest.mark.parametrize('law', ['practical', 'paper'])
+@pytest.mark.parametrize('law', ['practical', 'practical-bias', 'paper'])
 def test_speed_loop_stays_inside_eq19_band_after_settling(law):
     axis, e, _, delta = _speed_run(law, None)
     settle = int(5 / T)
@@ -117,8 +117,8 @@ def test_speed_loop_stays_inside_eq19_band_after_settling(law):
     sm.check_sliding_conditions(T, axis.q, axis.epsilon, 2 * (axis.epsilon * T + f_m), f_m)
     band = sm.quasi_sliding_band(T, axis.q, axis.epsilon, f_m)
     assert np.abs(e[settle:]).max() <= band
-    # the band itself is small: a few mm/s for the practical law, ~3 cm/s for eq. 17
-    assert band < (0.005 if law == 'practical' else 0.03)
+    # the band itself is small: ~1 mm/s for the practical laws, ~3 cm/s for eq. 17
+    assert band < (0.03 if law == 'paper' else 0.005)
 
 def test_boundary_layer_removes_sign_switching():
     _, e_sgn, u_s_sgn, _ = _speed_run('practical', None)

@@ -21,7 +21,7 @@ from cm_dynamics.identification import (CharacteristicModelBounds,
                                         CharacteristicModelIdentifier)
 from cm_dynamics.pid import PID
 
-LAWS = ('practical', 'paper')
+LAWS = ('practical', 'practical-bias', 'paper')
 REFERENCE_PREDICTIONS = ('hold', 'linear')
 
 
@@ -60,15 +60,17 @@ def _limits(u_min, u_max):
 class CharacteristicModelAxis:
     """Adaptive sliding-mode controller of one axis on an identified characteristic model.
 
-    ``law='practical'`` (default) uses the model-inverting equivalent control (reference
-    and steady input included, see sliding_mode); ``law='paper'`` uses eq. 17 literally.
+    ``law='practical'`` (default) inverts the identified model in increments for the next
+    reference (steady input implicit), ``'practical-bias'`` inverts it in levels with the
+    identified bias d, ``'paper'`` uses eq. 17 literally (see sliding_mode).
+    ``freeze_when_saturated`` skips identification on samples whose input was clipped.
     ``reference_prediction`` gives x_r(k+1) for the practical law: 'hold' (x_r(k)) or
     'linear' (2 x_r(k) - x_r(k-1)). ``adapt=False`` freezes the estimate.
     """
 
     def __init__(self, identifier, period, u_min, u_max, q, epsilon, boundary_layer=None,
                  law='practical', reference_prediction='hold', compensation=False,
-                 adapt=True):
+                 adapt=True, freeze_when_saturated=False):
         if not isinstance(identifier, CharacteristicModelIdentifier):
             raise ValueError(f'identifier must be a CharacteristicModelIdentifier, '
                              f'got {identifier!r}')
@@ -85,11 +87,13 @@ class CharacteristicModelAxis:
         self.law = validation.choice('law', law, LAWS)
         self.reference_prediction = validation.choice(
             'reference_prediction', reference_prediction, REFERENCE_PREDICTIONS)
-        for name, flag in (('compensation', compensation), ('adapt', adapt)):
+        for name, flag in (('compensation', compensation), ('adapt', adapt),
+                           ('freeze_when_saturated', freeze_when_saturated)):
             if not isinstance(flag, bool):
                 raise ValueError(f'{name} must be a bool, got {flag!r}')
         self.compensation = compensation
         self.adapt = adapt
+        self.freeze_when_saturated = freeze_when_saturated
         self.mode = f"cm-{law}-{'compensation' if compensation else 'torque'}"
         self.reset()
 
@@ -98,6 +102,7 @@ class CharacteristicModelAxis:
         self.identifier.reset()
         self._x = [None, None]          # x(k-1), x(k-2)
         self._w = [0.0, 0.0]            # plant input w(k-1), w(k-2)
+        self._saturated = [False, False]  # whether u(k-1), u(k-2) were clipped
         self._r_prev = None
         self._n = 0
         self._state = None
@@ -113,11 +118,14 @@ class CharacteristicModelAxis:
         measured = validation.real('measured', measured)
         x_prev, x_prev2 = self._x
         w_prev, w_prev2 = self._w
-        if self.adapt and self._n >= 2:
+        if self.adapt and self._n >= 2 and not (self.freeze_when_saturated
+                                                and any(self._saturated)):
             self.identifier.update(measured, x_prev, x_prev2, w_prev, w_prev2)
         estimate = self.identifier.estimate
         if x_prev is None:
             x_prev = measured
+        if x_prev2 is None:
+            x_prev2 = x_prev
         r_prev = reference if self._r_prev is None else self._r_prev
         e, e_prev = measured - reference, x_prev - r_prev
         u_s = sliding_mode.switching_control(e, self.q, self.epsilon, self.period,
@@ -130,12 +138,17 @@ class CharacteristicModelAxis:
         else:
             r_next = reference if self.reference_prediction == 'hold' else (
                 2.0 * reference - r_prev)
-            u_eq = sliding_mode.practical_equivalent_control(
-                measured, x_prev, w_prev, r_next, estimate) - offset
+            if self.law == 'practical':
+                u_eq = sliding_mode.incremental_equivalent_control(
+                    measured, x_prev, x_prev2, w_prev, w_prev2, r_next, estimate) - offset
+            else:
+                u_eq = sliding_mode.bias_equivalent_control(
+                    measured, x_prev, w_prev, r_next, estimate) - offset
             u_raw = u_eq + u_s
         u = min(max(u_raw, self.u_min), self.u_max)
         self._x = [measured, x_prev]
         self._w = [u + offset, w_prev]
+        self._saturated = [u != u_raw, self._saturated[0]]
         self._r_prev = reference
         self._n += 1
         self._state = AxisState(
@@ -198,18 +211,21 @@ def make_axis_controller(kind, axis, config=None):
             'kp', 'ki', 'kd', 'period', 'u_min', 'u_max', 'derivative_filter_tau')}))
     bounds = CharacteristicModelBounds(
         f1=merged['f1_bounds'], f2=merged['f2_bounds'], g0=merged['g0_bounds'],
-        g1=merged['g1_bounds'], d=merged['d_bounds'])
+        g1=merged['g1_bounds'], d=merged['d_bounds'],
+        g1_over_g0_max=merged['g1_over_g0_max'])
     initial = CharacteristicModelEstimate(
         f1=merged['f1_init'], f2=merged['f2_init'], g0=merged['g0_init'],
         g1=merged['g1_init'] if merged['order'] == 12 else 0.0)
     identifier = CharacteristicModelIdentifier(
         bounds, initial, order=merged['order'], forgetting_factor=merged['forgetting_factor'],
         input_scale=merged['input_scale'], with_bias=merged['with_bias'],
-        bias_gain=merged['bias_gain'], initial_covariance=merged['initial_covariance'],
+        bias_gain=merged['bias_gain'], increment_scale=merged['increment_scale'],
+        initial_covariance=merged['initial_covariance'],
         covariance_trace_max=merged['covariance_trace_max'],
         covariance_trace_min=merged['covariance_trace_min'], dead_zone=merged['dead_zone'])
     return CharacteristicModelAxis(
         identifier, merged['period'], merged['u_min'], merged['u_max'], merged['q'],
         merged['epsilon'], merged['boundary_layer'], law=merged['law'],
         reference_prediction=merged['reference_prediction'],
-        compensation=merged['mode'] == 'compensation', adapt=merged['adapt'])
+        compensation=merged['mode'] == 'compensation', adapt=merged['adapt'],
+        freeze_when_saturated=merged['freeze_when_saturated'])

@@ -3,16 +3,22 @@
 Nominal plant (see docs and plants.py): speed axis M = 920..2920 kg (+ margin), wheel
 radius 0.4 m, drive torque +-4000 N m; steering rack J = 4 kg m^2, b = 40 N m s/rad,
 torque +-400 N m, angle +-0.6 rad. The factory drive modules (compensation mode) are a
-PI speed loop and a PD steering servo tuned for the nominal 2920 kg (``factory_pid_config``).
+PI speed loop and a PD steering servo tuned for the nominal 2920 kg (``factory_pid_config``,
+the rule of sim_bridge.drive_modules.tuned_gains).
 
 Choices, each measured on plants.py (numbers in the test suite):
 * speed, torque mode: eq. 13 (first-order plant: f1 + f2 = 1, f2 ~ 0, so f1, f2 are
   bounded around (1, 0) rather than by the practice ranges of a second-order plant).
 * steering, torque mode, and both axes in compensation mode: eq. 12. The rack's ZOH model
   has g1 ~ 0.9 g0; eq. 13 lumps both into g0 and the inversion then overshoots by ~30 %.
-* practical law with bias, reference extrapolated linearly, boundary layer 2 x the
-  minimum epsilon T / (1 - qT). The paper law (eq. 17) gets epsilon above the steady
-  disturbance acceleration and the sgn switching, as in the paper.
+* practical law (incremental model inversion), reference extrapolated linearly,
+  boundary layer 2 x the minimum epsilon T / (1 - qT). The paper law (eq. 17) gets
+  epsilon above the steady disturbance acceleration and the sgn switching, as in the
+  paper.
+* compensation mode: initial estimates are the exact 40 Hz models of the nominal drive
+  modules (least squares on simulated data). The speed drive loop is the hard case (a
+  slow zero near its double pole, light loads double g0): it gets slow forgetting
+  (0.999) and a small initial covariance; faster adaptation was measured to burst.
 """
 from cm_dynamics import validation
 from cm_dynamics.sliding_mode import minimum_boundary_layer
@@ -37,19 +43,20 @@ def speed_g0(period, mass):
 def factory_pid_config(axis, period=DEFAULT_PERIOD):
     """Gains of the robot's own drive module, tuned for the nominal load (PID kwargs).
 
-    speed: PI with crossover 2 rad/s at 2920 kg (kp = 2 r M, ki = kp / 2);
-    steering: PD servo, natural frequency 15 rad/s, damping ratio 0.8 on J, b.
+    The same rule as sim_bridge's drive modules (a critically damped double pole):
+    speed PI kp = 2 w r M, ki = w^2 r M with w = 2 rad/s at 2920 kg; steering PD servo
+    kp = J ws^2, kd = 2 J ws - b with ws = 12 rad/s. ``period`` is the rate the module
+    runs at (sim_bridge runs it every physics step, T / 6).
     """
     validation.choice('axis', axis, AXES)
     period = validation.positive('period', period)
     if axis == 'speed':
-        kp = 2.0 * WHEEL_RADIUS * NOMINAL_MASS
-        return dict(kp=kp, ki=kp / 2.0, kd=0.0, period=period, u_min=-4000.0,
+        w, rm = 2.0, WHEEL_RADIUS * NOMINAL_MASS
+        return dict(kp=2.0 * w * rm, ki=w * w * rm, kd=0.0, period=period, u_min=-4000.0,
                     u_max=4000.0, derivative_filter_tau=0.0)
-    natural_frequency, damping_ratio = 15.0, 0.8
-    return dict(kp=RACK_INERTIA * natural_frequency ** 2, ki=0.0,
-                kd=2.0 * damping_ratio * natural_frequency * RACK_INERTIA - RACK_DAMPING,
-                period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.01)
+    ws = 12.0
+    return dict(kp=RACK_INERTIA * ws ** 2, ki=0.0, kd=2.0 * RACK_INERTIA * ws - RACK_DAMPING,
+                period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.0)
 
 
 def _pid_defaults(axis, period):
@@ -58,15 +65,16 @@ def _pid_defaults(axis, period):
         kp = 4.0 * WHEEL_RADIUS * NOMINAL_MASS  # crossover 4 rad/s at 2920 kg
         return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-4000.0, u_max=4000.0,
                     derivative_filter_tau=0.0)
-    config = factory_pid_config('steering', period)
-    config['ki'] = 3000.0
-    return config
+    natural_frequency, damping_ratio = 15.0, 0.8
+    return dict(kp=RACK_INERTIA * natural_frequency ** 2, ki=3000.0,
+                kd=2.0 * damping_ratio * natural_frequency * RACK_INERTIA - RACK_DAMPING,
+                period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.01)
 
 
 def _cm_defaults(mode, axis, law, period):
     if mode == 'torque' and axis == 'speed':
         config = dict(order=13, u_min=-4000.0, u_max=4000.0, input_scale=1000.0,
-                      q=4.0, epsilon=0.05 if law == 'practical' else 1.0,
+                      q=4.0, epsilon=0.05 if law != 'paper' else 1.0,
                       f1_bounds=(0.5, 2.0), f2_bounds=(-1.0, 0.5),
                       g0_bounds=(speed_g0(period, MASS_RANGE[1]),
                                  speed_g0(period, MASS_RANGE[0])),
@@ -75,33 +83,38 @@ def _cm_defaults(mode, axis, law, period):
                       g1_init=0.0, dead_zone=1e-5)
     elif mode == 'torque':
         config = dict(order=12, u_min=-400.0, u_max=400.0, input_scale=100.0,
-                      q=10.0, epsilon=0.05 if law == 'practical' else 0.5,
+                      q=10.0, epsilon=0.05 if law != 'paper' else 0.5,
                       f1_bounds=(1.4331, 2.0), f2_bounds=(-1.0, -0.4331),
                       g0_bounds=(2e-5, 1e-3), g1_bounds=(-1e-3, 1e-3), d_bounds=(-0.05, 0.05),
                       f1_init=1.75, f2_init=-0.75, g0_init=7e-5, g1_init=6e-5,
                       dead_zone=1e-6)
     elif axis == 'speed':
         config = dict(order=12, u_min=-1.0, u_max=1.0, input_scale=1.0,
-                      q=4.0, epsilon=0.02 if law == 'practical' else 0.5,
+                      q=4.0, epsilon=0.02 if law != 'paper' else 0.5,
                       f1_bounds=(1.4331, 2.0), f2_bounds=(-1.0, -0.4331),
                       g0_bounds=(1e-3, 0.5), g1_bounds=(-0.5, 0.5), d_bounds=(-0.05, 0.05),
-                      f1_init=1.95, f2_init=-0.951, g0_init=0.05, g1_init=-0.049,
-                      dead_zone=1e-5, initial_covariance=0.01)
+                      f1_init=1.9017, f2_init=-0.9041, g0_init=0.0973, g1_init=-0.0949,
+                      dead_zone=1e-5, initial_covariance=0.01, g1_over_g0_max=0.995,
+                      forgetting_factor=0.999)
     else:
         config = dict(order=12, u_min=-0.15, u_max=0.15, input_scale=1.0,
-                      q=10.0, epsilon=0.02 if law == 'practical' else 0.5,
+                      q=10.0, epsilon=0.02 if law != 'paper' else 0.5,
                       f1_bounds=(1.4331, 2.0), f2_bounds=(-1.0, -0.4331),
                       g0_bounds=(1e-3, 1.0), g1_bounds=(-1.0, 1.0), d_bounds=(-0.05, 0.05),
-                      f1_init=1.6, f2_init=-0.7, g0_init=0.05, g1_init=0.04,
+                      f1_init=1.4617, f2_init=-0.5319, g0_init=0.0414, g1_init=0.0287,
                       dead_zone=1e-6)
     config.setdefault('initial_covariance', 1.0)
-    config.update(period=period, law=law, forgetting_factor=0.98, with_bias=law == 'practical',
+    config.setdefault('g1_over_g0_max', 0.98)
+    config.setdefault('freeze_when_saturated', False)
+    config.setdefault('increment_scale', 1.0)
+    config.setdefault('forgetting_factor', 0.98)
+    config.update(period=period, law=law, with_bias=law != 'paper',
                   bias_gain=0.3, covariance_trace_max=100.0,
                   covariance_trace_min=1e-6,
                   reference_prediction='linear', adapt=True)
     config['boundary_layer'] = (2.0 * minimum_boundary_layer(period, config['q'],
                                                              config['epsilon'])
-                                if law == 'practical' else None)
+                                if law != 'paper' else None)
     return config
 
 
@@ -109,12 +122,13 @@ def default_axis_config(mode, axis, kind='cm', law='practical', period=DEFAULT_P
     """A complete flat config dict for ``make_axis_controller`` (override keys as needed).
 
     mode 'torque' (fig. 2) or 'compensation' (fig. 3); axis 'speed' or 'steering';
-    kind 'cm' or 'pid' (PID only in torque mode); law 'practical' or 'paper'.
+    kind 'cm' or 'pid' (PID only in torque mode); law 'practical', 'practical-bias' or
+    'paper' (see axis_controller.CharacteristicModelAxis).
     """
     validation.choice('mode', mode, MODES)
     validation.choice('axis', axis, AXES)
     validation.choice('kind', kind, KINDS)
-    validation.choice('law', law, ('practical', 'paper'))
+    validation.choice('law', law, ('practical', 'practical-bias', 'paper'))
     period = validation.positive('period', period)
     if kind == 'pid':
         if mode != 'torque':

@@ -6,10 +6,13 @@ The model, with slowly time-varying coefficients,
 
 is identified on line. ``d`` is an optional bias per step (not in the paper): it absorbs
 the steady input a real axis needs (rolling resistance, slope, a steering spring), which
-eq. 13 cannot represent; see ``sliding_mode.practical_equivalent_control``. With a bias,
+eq. 13 cannot represent; see ``sliding_mode.bias_equivalent_control``. With a bias,
 f1, f2, g0 (g1) are identified from increments, dx(k+1) = f1 dx(k) + f2 dx(k-1) +
 g0 du(k) [+ g1 du(k-1)], where a slowly varying d cancels; d itself is then the residual
-of the model, low-pass filtered (gain ``bias_gain`` per step). Identifying d inside the
+of the model, low-pass filtered (gain ``bias_gain`` per step). Increments are much
+smaller than levels, so they are multiplied by ``increment_scale`` (e.g. 1 / T, giving
+rates) before the RLS step; with the trace bound this sets the adaptation speed.
+Identifying d inside the
 same RLS instead fails in closed loop: the controller makes u ~ -d / g0, so a varying
 disturbance is attributed to g0 (g0 ended on its bound at 0.58 of the truth under a
 slope in a measured run).
@@ -119,7 +122,8 @@ class CharacteristicModelIdentifier:
     """
 
     def __init__(self, bounds, initial_estimate=None, order=13, forgetting_factor=0.98,
-                 input_scale=1.0, with_bias=False, bias_gain=0.3, initial_covariance=100.0,
+                 input_scale=1.0, with_bias=False, bias_gain=0.3, increment_scale=1.0,
+                 initial_covariance=100.0,
                  covariance_trace_max=1.0e4, covariance_trace_min=1.0e-6, dead_zone=0.0):
         if not isinstance(bounds, CharacteristicModelBounds):
             raise ValueError(f'bounds must be a CharacteristicModelBounds, got {bounds!r}')
@@ -130,6 +134,7 @@ class CharacteristicModelIdentifier:
         self._input_scale = validation.positive('input_scale', input_scale)
         self._bias_gain = validation.in_range('bias_gain', bias_gain, 0.0, 1.0,
                                               low_open=True)
+        self._increment_scale = validation.positive('increment_scale', increment_scale)
         self._p0 = validation.positive('initial_covariance', initial_covariance)
         self._trace_max = validation.positive('covariance_trace_max', covariance_trace_max)
         self._trace_min = validation.non_negative('covariance_trace_min', covariance_trace_min)
@@ -228,7 +233,8 @@ class CharacteristicModelIdentifier:
         if self._with_bias:
             previous, self._previous = self._previous, sample
             if previous is not None:
-                self._rls_step(*(now - before for now, before in zip(sample, previous)))
+                self._rls_step(*(self._increment_scale * (now - before)
+                                 for now, before in zip(sample, previous)))
             estimate = self._estimate
             residual = sample[0] - replace(estimate, d=0.0).predict(*sample[1:])
             d = estimate.d + self._bias_gain * (residual - estimate.d)

@@ -128,12 +128,15 @@ class FactoryLoop:
     """A robot's own fixed-gain drive module around a plant (compensation mode, fig. 3).
 
     ``step(setpoint)`` runs the factory controller (anything with ``update(reference,
-    measured) -> u``) once on the plant's measurement and applies its output for one period.
+    measured) -> u``) on the plant's measurement ``substeps`` times per control period,
+    each time applying its output for one plant period (build the plant and the
+    controller with period T / substeps; sim_bridge runs its modules every physics step).
     """
 
-    def __init__(self, plant, controller):
+    def __init__(self, plant, controller, substeps=1):
         self.plant = plant
         self.controller = controller
+        self.substeps = int(validation.positive('substeps', substeps))
 
     @property
     def x(self):
@@ -144,8 +147,10 @@ class FactoryLoop:
         return self.plant.t
 
     def step(self, setpoint):
-        """Returns the plant's measurement after one period."""
-        return self.plant.step(self.controller.update(setpoint, self.plant.x))
+        """Returns the plant's measurement after one control period."""
+        for _ in range(self.substeps):
+            self.plant.step(self.controller.update(setpoint, self.plant.x))
+        return self.plant.x
 
 
 def run_closed_loop(controller, plant, reference, n_steps, period, correction=False):

@@ -6,7 +6,7 @@ Units: e and x in the axis' units ([m/s] or [rad]); T [s]; q [1/s]; epsilon [axi
 
 sgn follows numpy: sgn(0) = 0, so an exact zero error gets no switching term.
 
-Two forms of the equivalent control are provided:
+Three forms of the equivalent control are provided:
 
 * ``equivalent_control`` is eq. 17 literally. It presumes the error system eq. 14, which
   holds only if x_r obeys the plant's homogeneous dynamics (x_r constant and f1 + f2 = 1
@@ -14,10 +14,15 @@ Two forms of the equivalent control are provided:
   (rolling resistance, slope, a steering spring), so with eq. 17 the steady input must
   come out of the switching term: epsilon must exceed the steady disturbance acceleration
   and the input chatters by about +-epsilon T / g0.
-* ``practical_equivalent_control`` (deviation from the paper) inverts the identified model
-  eq. 12/13 with its bias d for the next reference x_r(k+1), so that with eq. 18 the
-  closed loop is exactly eq. 20 for a moving reference and a steady load. It equals
-  eq. 17 when x_r is constant, d = 0, g1 = 0 and f1 + f2 = 1.
+* ``incremental_equivalent_control`` (deviation from the paper; the 'practical' law)
+  inverts the identified model written in increments for the next reference x_r(k+1),
+  so that with eq. 18 the closed loop is eq. 20 for a moving reference and any slowly
+  varying load: the steady input is carried by u(k-1), not by epsilon.
+* ``bias_equivalent_control`` (deviation; the 'practical-bias' law) inverts eq. 12/13
+  in levels with an identified bias d. It equals eq. 17 when x_r is constant, d = 0,
+  g1 = 0 and f1 + f2 = 1, but d is ill-conditioned when the model is near an integrator
+  with a DC gain that is not exactly right (measured: a drive loop in compensation mode
+  with d on its bound and the correction saturated for seconds).
 """
 import numpy as np
 
@@ -53,7 +58,7 @@ def equivalent_control(e, e_prev, f1, f2, g0):
     return -(f1 * e + f2 * e_prev) / _g0(g0)
 
 
-def practical_equivalent_control(x, x_prev, u_prev, x_r_next, estimate):
+def bias_equivalent_control(x, x_prev, u_prev, x_r_next, estimate):
     """Model inversion replacing eq. 17: the input that brings eq. 12 (+ bias d) to x_r(k+1).
 
     u_eq(k) = [x_r(k+1) - f1 x(k) - f2 x(k-1) - g1 u(k-1) - d] / g0.
@@ -61,6 +66,19 @@ def practical_equivalent_control(x, x_prev, u_prev, x_r_next, estimate):
     """
     return (x_r_next - estimate.f1 * x - estimate.f2 * x_prev - estimate.g1 * u_prev
             - estimate.d) / _g0(estimate.g0)
+
+
+def incremental_equivalent_control(x, x_prev, x_prev2, u_prev, u_prev2, x_r_next, estimate):
+    """Model inversion of eq. 12 in increments (deviation from the paper).
+
+    From dx(k+1) = f1 dx(k) + f2 dx(k-1) + g0 du(k) + g1 du(k-1), solved for x(k+1) =
+    x_r(k+1): u_eq(k) = u(k-1) + [x_r(k+1) - x(k) - f1 dx(k) - f2 dx(k-1) - g1 du(k-1)] / g0.
+    A constant load cancels in the increments, so no bias estimate is needed, and the
+    form integrates by itself (use the applied u(k-1): no wind-up under saturation).
+    """
+    dx, dx_prev, du_prev = x - x_prev, x_prev - x_prev2, u_prev - u_prev2
+    return u_prev + (x_r_next - x - estimate.f1 * dx - estimate.f2 * dx_prev
+                     - estimate.g1 * du_prev) / _g0(estimate.g0)
 
 
 def reaching_law(e, q, epsilon, T, boundary_layer=None):
