@@ -31,7 +31,8 @@ def circle_demo(radius_m: float, speed_m_s: float) -> None:
         for _ in range(steps):
             sim.set_drive('r1', speed_m_s, phi)
             st = sim.state('r2')
-            drive = 3000.0 * (speed_m_s - st.v) + 500.0
+            rolling = 0.015 * st.total_mass * 9.81 * 0.4    # feed-forward of rolling resistance [N m]
+            drive = 3000.0 * (speed_m_s - st.v) + rolling
             steer = 600.0 * (phi - st.steering_angle) - 60.0 * st.steering_rate
             sim.set_effort('r2', drive, steer)
             sim.step()
