@@ -216,11 +216,13 @@ def write_error_series(path: Path, errors: Dict[str, list]) -> None:
 
 def make_figures(opts) -> None:
     out = opts.run_dir / 'figures'
-    cmd = [sys.executable, '-m', 'sim_bridge.plotting', str(opts.record_dir), '--out', str(out)]
+    cmd = [sys.executable, '-m', 'sim_bridge.analysis.plot_cli', str(opts.record_dir),
+           '--out', str(out), '--leader', opts.scenario.leader]
     switch_times = [f'{e.time:g}' for e in opts.scenario.events]
     if switch_times:
         cmd += ['--switch-times', ','.join(switch_times)]
-    result = subprocess.run(cmd, capture_output=True, text=True)
+    result = subprocess.run(cmd, capture_output=True, text=True,
+                            env={**os.environ, 'MPLBACKEND': 'Agg'})
     if result.returncode == 0:
         _say(opts, f'figures in {out}')
     else:
