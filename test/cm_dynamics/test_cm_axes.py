@@ -171,3 +171,21 @@ def test_factory_builds_each_kind_and_applies_overrides():
     paper = make_axis_controller('cm', 'steering', dict(law='paper'))
     assert paper.boundary_layer is None and paper.law == 'paper'
     assert paper.identifier.estimate.d == 0.0
+
+
+def test_compensation_starts_without_a_kick():
+    """At rest on the reference, the first correction is zero (no history yet)."""
+    axis = make_axis_controller('cm', 'speed', dict(mode='compensation'))
+    assert axis.update(3.0, 3.0) == pytest.approx(0.0, abs=1e-9)
+
+
+def test_freeze_when_saturated_skips_identification_on_clipped_samples():
+    frozen = make_axis_controller('cm', 'speed', dict(freeze_when_saturated=True))
+    free = make_axis_controller('cm', 'speed')
+    for axis in (frozen, free):
+        plant = VelocityPlant(T, mass=2920.0)
+        for _ in range(40):  # a 5 m/s step: saturated for the whole second
+            axis.update(5.0, plant.x)
+            plant.step(axis.state.u)
+    assert frozen.identifier.n_updates + frozen.identifier.n_skipped == 0
+    assert free.identifier.n_updates + free.identifier.n_skipped > 30

@@ -135,3 +135,16 @@ def test_boundary_layer_removes_sign_switching():
     assert sign_changes(u_s_sgn) > 0.8 * n_steady
     assert sign_changes(e_layer) <= 2
     assert np.abs(e_layer[steady]).max() < layer
+
+
+def test_incremental_equivalent_control_reaches_next_reference_on_the_incremental_model():
+    est = CharacteristicModelEstimate(f1=1.7, f2=-0.75, g0=3e-4, g1=1e-4)
+    x, x_prev, x_prev2, u_prev, u_prev2 = 0.31, 0.30, 0.28, 50.0, 40.0
+    u = sm.incremental_equivalent_control(x, x_prev, x_prev2, u_prev, u_prev2, 0.35, est)
+    x_next = x + est.f1 * (x - x_prev) + est.f2 * (x_prev - x_prev2) + est.g0 * (
+        u - u_prev) + est.g1 * (u_prev - u_prev2)
+    assert x_next == pytest.approx(0.35)
+    # a constant load (any d) does not change the increments, hence not the answer
+    loaded = CharacteristicModelEstimate(f1=1.7, f2=-0.75, g0=3e-4, g1=1e-4, d=0.02)
+    assert sm.incremental_equivalent_control(
+        x, x_prev, x_prev2, u_prev, u_prev2, 0.35, loaded) == pytest.approx(u)

@@ -131,6 +131,10 @@ class CharacteristicModelAxis:
         u_s = sliding_mode.switching_control(e, self.q, self.epsilon, self.period,
                                              estimate.g0, self.boundary_layer)
         offset = reference if self.compensation else 0.0
+        if self._n == 0:
+            # no input applied yet: the drive module's setpoint was the reference itself
+            # (compensation), the torque is taken as zero (torque mode)
+            w_prev = w_prev2 = offset
         if self.law == 'paper':
             u_eq = sliding_mode.equivalent_control(e, e_prev, estimate.f1, estimate.f2,
                                                    estimate.g0)
