@@ -30,10 +30,13 @@ def predicted_acceleration(params, load_kg, drive_torque_nm):
 
 
 # ------------------------------------------------------------------ kinematics
-def test_yaw_rate_matches_the_bicycle_model_under_the_drive_modules():
+@pytest.mark.parametrize('terrain, tolerance', [('flat', 0.03), ('rough', 0.10)])
+def test_yaw_rate_matches_the_bicycle_model_under_the_drive_modules(terrain, tolerance):
     angles = (0.1, 0.3, 0.5, -0.1, -0.3, -0.5)
-    specs = [RobotSpec(f'r{i}', (0.0, 60.0 * i, 0.0), 'drive') for i in range(len(angles))]
-    with PlantSim(WorldConfig(), specs) as sim:
+    # Side by side, 10 m apart: in 4 s at 1.5 m/s no two paths come close.
+    specs = [RobotSpec(f'r{i}', (10.0 * i - 25.0, 0.0, 0.0), 'drive') for i in range(len(angles))]
+    rough = RoughTerrainConfig(amplitude_m=0.15, wavelength_m=4.0, extent_m=70.0, seed=2)
+    with PlantSim(WorldConfig(terrain=terrain, rough=rough), specs) as sim:
         for spec, phi in zip(specs, angles):
             sim.set_drive(spec.name, 1.5, phi)
         run_steps(sim, 120)                       # 3 s: speed and steering settle
@@ -48,12 +51,14 @@ def test_yaw_rate_matches_the_bicycle_model_under_the_drive_modules():
         for spec, phi in zip(specs, angles):
             st = sim.state(spec.name)
             assert st.steering_angle == pytest.approx(phi, abs=1e-6)
-            assert st.v == pytest.approx(1.5, rel=0.05)
-            # The brief asks for 10 %; flat ground gives well under 1 %, so hold it to 3 %.
-            assert np.mean(yaw_rates[spec.name]) == pytest.approx(np.mean(expected[spec.name]), rel=0.03)
-            # The reported point is the rear-axle centre: it has no sideways velocity
-            # (the chassis COM, 0.95 m ahead, would slide at 0.95 * yaw rate).
-            assert abs(st.lateral_speed) < 0.02 * abs(st.v)
+            assert np.mean(expected[spec.name]) * 1.9 / math.tan(phi) == pytest.approx(1.5, rel=0.05)
+            # 10 % as asked; flat ground gives well under 1 %, so there it is held to 3 %.
+            assert np.mean(yaw_rates[spec.name]) == pytest.approx(np.mean(expected[spec.name]),
+                                                                  rel=tolerance)
+            if terrain == 'flat':
+                # The reported point is the rear-axle centre: it has no sideways velocity
+                # (the chassis COM, 0.95 m ahead, would slide at 0.95 * yaw rate).
+                assert abs(st.lateral_speed) < 0.02 * abs(st.v)
 
 
 def test_pose_is_the_rear_axle_centre_at_the_requested_spawn_pose():
