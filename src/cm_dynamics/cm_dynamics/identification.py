@@ -12,10 +12,11 @@ g0 du(k) [+ g1 du(k-1)], where a slowly varying d cancels; d itself is then the 
 of the model, low-pass filtered (gain ``bias_gain`` per step). Increments are much
 smaller than levels, so they are multiplied by ``increment_scale`` (e.g. 1 / T, giving
 rates) before the RLS step; with the trace bound this sets the adaptation speed.
-Identifying d inside the
-same RLS instead fails in closed loop: the controller makes u ~ -d / g0, so a varying
-disturbance is attributed to g0 (g0 ended on its bound at 0.58 of the truth under a
-slope in a measured run).
+Identifying d inside the same RLS instead fails in closed loop: the controller makes
+u ~ -d / g0, so a varying disturbance is attributed to g0 (g0 ended on its bound at 0.58
+of the truth under a slope in a measured run). The price of increments: the f1/f2 split
+is excited about ten times less (differencing is a high-pass), so identification of f1,
+f2 is slower than in levels.
 
 Conditioning: a heavy vehicle has g0 ~ T/(r M) ~ 1e-5 per N m, so the regressor uses
 ``u / input_scale`` (choose input_scale near the typical |u|, e.g. the actuator limit) and
