@@ -10,7 +10,7 @@ from cm_dynamics.identification import (CharacteristicModelBounds,
                                         CharacteristicModelEstimate,
                                         CharacteristicModelIdentifier)
 from cm_dynamics.pid import PID
-from cm_dynamics.plants import SteeringRackPlant, VelocityPlant
+from cm_dynamics.plants import LinearCharacteristicPlant, SteeringRackPlant, VelocityPlant
 
 T = 0.025
 BOUNDS = CharacteristicModelBounds(g0=(1e-5, 1e-2))
@@ -120,6 +120,8 @@ CASES = [
     (lambda: VelocityPlant(T, mass=math.nan), r'mass must be finite'),
     (lambda: VelocityPlant(T).step(math.nan), r'u must be finite'),
     (lambda: SteeringRackPlant(T, inertia=0.0), r'inertia must be > 0'),
+    (lambda: LinearCharacteristicPlant(1.6, -0.7, 1e-3, noise_std=-1.0),
+     r'noise_std must be >= 0'),
     (lambda: SteeringRackPlant(T, initial_angle=1.0), r'initial_angle must be in \[-0.6, 0.6\]'),
 ]
 

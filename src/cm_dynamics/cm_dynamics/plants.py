@@ -105,12 +105,17 @@ class SteeringRackPlant:
 
 
 class LinearCharacteristicPlant:
-    """A known discrete system of the form of eq. 12, for identification tests."""
+    """A known discrete system of the form of eq. 12, for identification tests.
 
-    def __init__(self, f1, f2, g0, g1=0.0, d=0.0, x0=0.0):
+    ``noise_std`` adds white equation noise (per step, x units) from a seeded generator.
+    """
+
+    def __init__(self, f1, f2, g0, g1=0.0, d=0.0, x0=0.0, noise_std=0.0, seed=0):
         self.f1, self.f2, self.g0, self.g1, self.d = (
             validation.real(name, value) for name, value in
             (('f1', f1), ('f2', f2), ('g0', g0), ('g1', g1), ('d', d)))
+        self.noise_std = validation.non_negative('noise_std', noise_std)
+        self._rng = np.random.default_rng(seed)
         self.x = validation.real('x0', x0)
         self.x_prev = self.x
         self.u_prev = 0.0
@@ -120,6 +125,8 @@ class LinearCharacteristicPlant:
         u = validation.real('u', u)
         x_next = (self.f1 * self.x + self.f2 * self.x_prev + self.g0 * u
                   + self.g1 * self.u_prev + self.d)
+        if self.noise_std:
+            x_next += self.noise_std * self._rng.standard_normal()
         self.x_prev, self.x, self.u_prev = self.x, x_next, u
         return x_next
 
