@@ -177,3 +177,23 @@ def test_player_unknown_type_exits_1_naming_it(procs, tmp_path):
     play = procs('player', player_argv(tmp_path / 'u.mcap'))
     assert play.wait(timeout=20) == 1
     assert "unknown message type 'nope_msgs/msg/Thing'" in log_text(play)
+
+
+def test_kill_9_mid_stream_leaves_a_recoverable_exact_prefix(procs, tmp_path):
+    import time
+    rec = procs('recorder', recorder_argv(tmp_path / 'bag', "topics:=['/a']",
+                                          'flush_period:=0.1', 'chunk_size:=2048'))
+    pub = procs('publisher', publisher_argv(3000, 500, '/a:float64'))
+    deadline = time.monotonic() + 30
+    while 'recording /a' not in log_text(rec) and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(2.0)                     # about 1000 of the 3000 messages published
+    rec.send_signal(signal.SIGKILL)
+    rec.wait(timeout=10)
+    pub.kill()
+    partial = open_bag(tmp_path / 'bag', allow_truncated=True)
+    got = [decode(m.type_name, m.data).data for m in partial.messages()]
+    assert 0 < len(got) < 3000
+    assert got == [float(i) for i in range(len(got))]      # nothing lost before the cut
+    recover_bag(tmp_path / 'bag', tmp_path / 'fixed')
+    assert open_bag(tmp_path / 'fixed').topics['/a'].count == len(got)

@@ -77,8 +77,10 @@ def test_mcap_records_as_rosbag2_writes_them(tmp_path):
             assert bag_qos.profiles_from_yaml(channel.metadata['offered_qos_profiles'])[0] \
                 == bag_qos.normalize(RELIABLE)
         records = {m.name: m.metadata for m in reader.iter_metadata()}
-        serialized = yaml.safe_load(records['rosbag2']['serialized_metadata'])
+        serialized = yaml.safe_load(records['rosbag2']['serialized_metadata'])[
+            'rosbag2_bagfile_information']
         assert serialized['message_count'] == N + N // 3
+        assert serialized['files'][0]['path'] == 'run_0.mcap'
         assert serialized['version'] == 9
 
 
@@ -106,6 +108,7 @@ def test_our_reader_round_trip(tmp_path):
     assert [decode(m.type_name, m.data).pose.pose.position.x for m in msgs] == [
         float(i) for i in range(0, N, 3)]
     single = open_bag(w.files[0])
+    assert single.metadata_yaml is None and single.rosbag2_metadata['ros_distro'] == 'jazzy'
     assert [m.data for m in single.messages()] == [m.data for m in bag.messages()]
     with pytest.raises(KeyError, match='/nope'):
         list(bag.messages('/nope'))
@@ -177,3 +180,16 @@ def test_bad_write_arguments_leave_bag_valid(tmp_path):
     w.close()
     bag = open_bag(tmp_path / 'x')
     assert bag.message_count == 1 and bag.start_ns == 7
+
+
+def test_info_text_lists_topics_counts_and_duration(tmp_path, capsys):
+    from sim_bridge.bag.info import main
+    w = write_bag(tmp_path / 'run')
+    assert main([w.path]) == 0
+    out = capsys.readouterr().out
+    assert 'Messages:          400' in out
+    assert f'Duration:          {(N - 1) * 0.01:.9f}s' in out
+    assert 'Topic: /r1/odom | Type: nav_msgs/msg/Odometry | Count: 100' in out
+    assert 'ROS Distro:        jazzy' in out
+    assert main([str(tmp_path / 'missing')]) == 1
+    assert 'no such bag' in capsys.readouterr().err

@@ -30,7 +30,7 @@ def _stamp(ns):
 
 def format_info(reader):
     """The info text of an open BagReader."""
-    distro = (reader.metadata_yaml or {}).get('ros_distro', '')
+    distro = (reader.rosbag2_metadata or {}).get('ros_distro', '')
     lines = [
         f'Files:             {", ".join(os.path.basename(f.path) for f in reader.files)}',
         f'Bag size:          {human_size(reader.size_bytes)}',

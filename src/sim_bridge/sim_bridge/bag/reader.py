@@ -308,6 +308,23 @@ class BagReader:
         return sum(t.count for t in self.topics.values())
 
     @property
+    def rosbag2_metadata(self):
+        """The bag's metadata mapping: metadata.yaml, else the last file's 'rosbag2'
+        record (with or without the rosbag2_bagfile_information key), else None."""
+        if self.metadata_yaml is not None:
+            return self.metadata_yaml
+        for f in reversed(self.files):
+            text = f.metadata_records.get('rosbag2', {}).get('serialized_metadata')
+            if text:
+                try:
+                    loaded = yaml.safe_load(text)
+                except yaml.YAMLError:
+                    return None
+                if isinstance(loaded, dict):
+                    return loaded.get('rosbag2_bagfile_information', loaded)
+        return None
+
+    @property
     def start_ns(self):
         return min((f.start_ns for f in self.files if f.start_ns is not None), default=0)
 

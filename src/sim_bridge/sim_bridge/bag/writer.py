@@ -253,8 +253,9 @@ class BagWriter:
                       'topic_type_hash': topic.type_hash})
 
     def _finish_file(self):
-        serialized = yaml.safe_dump(self.metadata(), sort_keys=False)
-        self._writer.add_metadata('rosbag2', {'serialized_metadata': serialized})
+        # rosbag2's MetadataIo::serialize_metadata: the same YAML as metadata.yaml.
+        self._writer.add_metadata('rosbag2',
+                                  {'serialized_metadata': dump_metadata_yaml(self.metadata())})
         self._writer.finish()
         self._stream.flush()
         os.fsync(self._stream.fileno())
