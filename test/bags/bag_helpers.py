@@ -26,7 +26,8 @@ def odom_msg(i):
 
 
 def recorder_argv(output, *params):
-    argv = [sys.executable, '-m', 'sim_bridge.recorder_node', '--ros-args', '-p', f'output:={output}']
+    argv = [sys.executable, '-m', 'sim_bridge.recorder_node', '--ros-args',
+            '-p', f'output:={output}']
     for p in params:
         argv += ['-p', p]
     return argv

@@ -128,7 +128,8 @@ class McapFile:
                     f'{self.path}: not an MCAP file: bad magic {magic!r} (expected {MAGIC!r})')
             crc = zlib.crc32(magic)
             try:
-                for offset, opcode, record, raw in _top_level_records(self.path, handle, self.size):
+                records = _top_level_records(self.path, handle, self.size)
+                for offset, opcode, record, raw in records:
                     if opcode == Opcode.HEADER:
                         self._check_header(record)
                     elif opcode == Opcode.DATA_END:

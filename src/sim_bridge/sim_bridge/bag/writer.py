@@ -50,8 +50,10 @@ def bag_metadata(topics, files, ros_distro='jazzy'):
         'relative_file_paths': [f['path'] for f in files],
         'files': [{
             'path': f['path'],
-            'starting_time': {'nanoseconds_since_epoch': f['start_ns'] if f['message_count'] else 0},
-            'duration': {'nanoseconds': (f['end_ns'] - f['start_ns']) if f['message_count'] else 0},
+            'starting_time': {
+                'nanoseconds_since_epoch': f['start_ns'] if f['message_count'] else 0},
+            'duration': {
+                'nanoseconds': (f['end_ns'] - f['start_ns']) if f['message_count'] else 0},
             'message_count': f['message_count']} for f in files],
         'custom_data': {},
         'ros_distro': ros_distro,
@@ -195,7 +197,7 @@ class BagWriter:
         self._writer.flush()
 
     def close(self):
-        """Finalize the current .mcap (summary, statistics, rosbag2 record), write metadata.yaml."""
+        """Finalize the current .mcap (summary, statistics, rosbag2 record) and metadata.yaml."""
         if self._closed:
             return
         self._finish_file()
