@@ -189,3 +189,29 @@ def test_freeze_when_saturated_skips_identification_on_clipped_samples():
             plant.step(axis.state.u)
     assert frozen.identifier.n_updates + frozen.identifier.n_skipped == 0
     assert free.identifier.n_updates + free.identifier.n_skipped > 30
+
+
+@pytest.mark.parametrize('noise', [0.001, 0.02])
+def test_speed_loop_with_measurement_noise_stays_better_than_pid(noise):
+    """White noise [m/s] on the measured speed; the plant's true speed is scored."""
+    def run(kind):
+        rng = np.random.default_rng(0)
+        plant = VelocityPlant(T, mass=linear_mass_schedule(2920.0, -5.0, 2320.0),
+                              slope=lambda t: 0.05 * math.sin(0.2 * t), initial_speed=3.0)
+        controller = make_axis_controller(kind, 'speed')
+        errors, torques = [], []
+        for k in range(int(60 / T)):
+            reference = 3.0 + (k * T > 5) + 0.5 * math.sin(0.3 * k * T)
+            u = controller.update(reference, plant.x + noise * rng.standard_normal())
+            errors.append(plant.x - reference)
+            torques.append(u)
+            plant.step(u)
+        steady = slice(int(7 / T), None)
+        return _rms(errors[steady]), _rms(np.diff(torques[steady]))
+
+    cm_error, cm_jitter = run('cm')
+    pid_error, pid_jitter = run('pid')
+    # measured (1 mm/s): cm 0.0011 m/s, 95 N m/step; pid 0.018, 7
+    #          (20 mm/s): cm 0.011, 490;            pid 0.020, 142
+    assert cm_error < 0.8 * pid_error
+    assert cm_jitter < 1000.0  # the price: one-step inversion amplifies noise ~3 / g0

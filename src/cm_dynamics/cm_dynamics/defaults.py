@@ -8,7 +8,9 @@ the rule of sim_bridge.drive_modules.tuned_gains).
 
 Choices, each measured on plants.py (numbers in the test suite):
 * speed, torque mode: eq. 13 (first-order plant: f1 + f2 = 1, f2 ~ 0, so f1, f2 are
-  bounded around (1, 0) rather than by the practice ranges of a second-order plant).
+  bounded tightly around (1, 0) rather than by the practice ranges of a second-order
+  plant; with measurement noise the increment regression drifts to its bounds, and wider
+  ones (0.5..2, -1..0.5) made 20 mm/s of noise cost 5x more tracking error).
 * steering, torque mode, and both axes in compensation mode: eq. 12. The rack's ZOH model
   has g1 ~ 0.9 g0; eq. 13 lumps both into g0 and the inversion then overshoots by ~30 %.
 * practical law (incremental model inversion), reference extrapolated linearly,
@@ -75,7 +77,7 @@ def _cm_defaults(mode, axis, law, period):
     if mode == 'torque' and axis == 'speed':
         config = dict(order=13, u_min=-4000.0, u_max=4000.0, input_scale=1000.0,
                       q=4.0, epsilon=0.05 if law != 'paper' else 1.0,
-                      f1_bounds=(0.5, 2.0), f2_bounds=(-1.0, 0.5),
+                      f1_bounds=(0.8, 1.2), f2_bounds=(-0.2, 0.2),
                       g0_bounds=(speed_g0(period, MASS_RANGE[1]),
                                  speed_g0(period, MASS_RANGE[0])),
                       g1_bounds=(-1.0, 1.0), d_bounds=(-0.05, 0.05),

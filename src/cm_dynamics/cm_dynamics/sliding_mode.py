@@ -22,7 +22,9 @@ Three forms of the equivalent control are provided:
   in levels with an identified bias d. It equals eq. 17 when x_r is constant, d = 0,
   g1 = 0 and f1 + f2 = 1, but d is ill-conditioned when the model is near an integrator
   with a DC gain that is not exactly right (measured: a drive loop in compensation mode
-  with d on its bound and the correction saturated for seconds).
+  with d on its bound and the correction saturated for seconds), and with 1 mm/s of
+  speed-measurement noise it lost the speed loop (0.45 m/s rms). Kept for comparison
+  only.
 """
 import numpy as np
 
