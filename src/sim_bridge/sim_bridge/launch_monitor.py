@@ -19,7 +19,10 @@ from geometry_msgs.msg import Vector3Stamped
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy
 from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
@@ -30,6 +33,39 @@ PROGRESS_PERIOD = 5.0  # [s wall]
 # launcher is busy (an event's service call blocks the loop): the summary misses nothing.
 ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
                        reliability=ReliabilityPolicy.RELIABLE)
+
+
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LISTENER_TIMEOUT = 30.0  # [s wall] for the monitor and the recorder to connect
+DISCOVERY_GRACE = 0.5    # [s wall]
+
+
+def wait_for_listeners(monitor, opts, scenario) -> None:
+    """Before t = 0 is published: the monitor hears every formation_error publisher, and
+    the recorder (if any) subscribes to every published topic, so nothing is missed."""
+    deadline = time.monotonic() + LISTENER_TIMEOUT
+    missing = ['?']
+    while time.monotonic() < deadline:
+        spin_pending(monitor, 0.05)
+        missing = [f'/{r}/formation_error' for r in scenario.robots
+                   if monitor.count_publishers(f'/{r}/formation_error') == 0]
+        if opts.record_dir is not None:
+            for topic, _types in monitor.get_topic_names_and_types():
+                if not monitor.get_publishers_info_by_topic(topic):
+                    continue
+                readers = {i.node_name for i in monitor.get_subscriptions_info_by_topic(topic)}
+                if 'recorder' not in readers:
+                    missing.append(f'recorder on {topic}')
+        if not missing:
+            # Seeing a publisher's endpoint does not prove it has matched our reader yet:
+            # give discovery a moment to finish on the other side too.
+            end = time.monotonic() + DISCOVERY_GRACE
+            while time.monotonic() < end:
+                spin_pending(monitor, 0.05)
+            return
+    _say(opts, f'warning: still not connected after {LISTENER_TIMEOUT:g} s: {missing}; '
+               'starting anyway')
 
 
 def spin_pending(node, timeout: float) -> None:
@@ -48,7 +84,10 @@ class LaunchMonitor(Node):
     def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
         self.sim_time = None            # [s] latest /clock
+        self.paused_at = None           # [s] state the plant holds back, -1 = running
         self.callbacks_run = 0
+        self.create_subscription(Float64, '/plant/paused_at', self._on_paused, LATCHED_QOS)
+        self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.create_subscription(Clock, '/clock', self._on_clock,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
@@ -59,6 +98,17 @@ class LaunchMonitor(Node):
     def _on_clock(self, msg: Clock) -> None:
         self.callbacks_run += 1
         self.sim_time = stamp_to_ns(msg.clock) * 1e-9
+
+    def _on_paused(self, msg: Float64) -> None:
+        self.callbacks_run += 1
+        self.paused_at = msg.data
+
+    def resume_plant(self, timeout: float = 10.0) -> bool:
+        if not self._resume.wait_for_service(timeout_sec=timeout):
+            return False
+        future = self._resume.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
+        return future.done() and future.result().success
 
     def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
         self.callbacks_run += 1
@@ -95,6 +145,21 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     outcome = 'interrupted'
     event_log: List[str] = []
     wall_start = time.monotonic()
+    handled_pause = None
+    started = False
+
+    def apply_due_events(t):
+        while pending and t is not None and t >= pending[0].time - 1e-9:
+            event = pending.pop(0)
+            for robot, changes in event.changes.items():
+                try:
+                    result = client.switch(robot, changes)
+                    line = f't={t:.3f} s (event at {event.time:g} s): {result.describe()}'
+                except TimeoutError as exc:
+                    line = f't={t:.3f} s: event {event.label}: {robot}: {exc}'
+                event_log.append(line)
+                _say(opts, line)
+
     try:
         for spec in specs:
             supervisor.start(spec, env)
@@ -130,16 +195,20 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                 outcome = 'failed'
                 failures.append('startup')
                 break
-            while pending and t is not None and t >= pending[0].time:
-                event = pending.pop(0)
-                for robot, changes in event.changes.items():
-                    try:
-                        result = client.switch(robot, changes)
-                        line = f't={t:.2f} s (event at {event.time:g} s): {result.describe()}'
-                    except TimeoutError as exc:
-                        line = f't={t:.2f} s: event {event.label}: {robot}: {exc}'
-                    event_log.append(line)
-                    _say(opts, line)
+            paused = monitor.paused_at
+            if paused is not None and paused >= 0.0 and paused != handled_pause:
+                # The plant holds the state of `paused` back (lockstep): apply what is
+                # due, make sure every listener is connected, then let it go on. This
+                # makes events land on the same step in every run.
+                handled_pause = paused
+                if paused == 0.0 and not started:
+                    wait_for_listeners(monitor, opts, sc)
+                    started = True
+                apply_due_events(paused)
+                if not monitor.resume_plant():
+                    _say(opts, 'warning: /plant/resume did not answer')
+            elif opts.realtime:
+                apply_due_events(t)
             if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
                 last_progress = now
                 wall = now - (first_clock_wall or now)

@@ -80,6 +80,11 @@ def launch_overrides(opts: RunOptions) -> dict:
     plant = {'use_sim_time': False, 'duration': float(opts.duration),
              'mode': 'realtime' if opts.realtime else 'lockstep'}
     plant.update({f'{robot}.actuator': actuator for robot in sc.robots})
+    if not opts.realtime:
+        # Lockstep: the plant waits for the launcher before t = 0 (listeners connected)
+        # and before each event, so events land on the same step in every run.
+        plant['start_paused'] = True
+        plant['pause_at'] = [float(e.time) for e in sc.events]
     overrides = {'/plant': {'ros__parameters': plant}}
     for robot in sc.robots:
         overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {'mode': opts.mode}}

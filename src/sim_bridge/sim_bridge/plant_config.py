@@ -78,6 +78,9 @@ class NodeSettings:
     duration: float              # [s sim], 0 = until stopped
     progress_period: float       # [s wall], 0 = off
     marker_period: float         # [s sim], 0 = off
+    start_paused: bool = False   # lockstep: hold t_0 until /plant/resume
+    pause_at: tuple = ()         # [s sim] lockstep: hold before publishing these states
+    pause_timeout: float = 60.0  # [s wall] a pause nobody resumes ends by itself
 
 
 @dataclass(frozen=True)
@@ -151,6 +154,15 @@ def global_param_specs():
                   '(smaller ones are saturated by the plant)', 1.0, 1e6),
         ParamSpec('command_max_speed', 'double', 50.0,
                   'cmd_drive speeds beyond this [m/s] are refused', 0.1, 1e4),
+        ParamSpec('start_paused', 'bool', False,
+                  'lockstep: hold the state of t = 0 until /plant/resume is called '
+                  '(lets recorders and monitors connect first)'),
+        ParamSpec('pause_at', 'double_array', [],
+                  'lockstep: simulation times [s] before which the plant holds until '
+                  '/plant/resume (deterministic scenario events)', 0.0, 1e7),
+        ParamSpec('pause_timeout', 'double', 60.0,
+                  'wall time [s] after which a pause nobody resumes ends by itself',
+                  0.1, 1e6),
         ParamSpec('world.terrain', 'string', 'flat', 'ground: flat or rough',
                   choices=('flat', 'rough')),
     ]
@@ -359,7 +371,8 @@ def _settings(values, specs):
         missing_command_policy=v['missing_command_policy'],
         command_timeout=v['command_timeout'], startup_timeout=v['startup_timeout'],
         duration=v['duration'], progress_period=v['progress_period'],
-        marker_period=v['marker_period'])
+        marker_period=v['marker_period'], start_paused=v['start_paused'],
+        pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'])
 
 
 def _bounds(values, params):

@@ -30,6 +30,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from sim_bridge import lockstep, plant_config
@@ -39,6 +40,9 @@ STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPo
                        depth=10, durability=DurabilityPolicy.VOLATILE)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                        depth=1, durability=DurabilityPolicy.VOLATILE)
+LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
+                         history=HistoryPolicy.KEEP_LAST, depth=1,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 MARKER_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                         history=HistoryPolicy.KEEP_LAST, depth=1)
 WARN_THROTTLE_S = 2.0
@@ -106,6 +110,8 @@ class PlantNode(Node):
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
         self._duration_ns = round(s.duration * 1e9)
+        self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
+        self._paused_since = None     # wall time [s] of the current pause, or None
         self._create_topics()
 
         self._wall_start = time.monotonic()
@@ -143,6 +149,11 @@ class PlantNode(Node):
                                      lambda msg, n=name: self._on_command(n, 'drive', msg),
                                      STATE_QOS)
         self._marker_pub = self.create_publisher(MarkerArray, '/plant/markers', MARKER_QOS)
+        # Pausing (lockstep): /plant/paused_at carries the simulation time [s] of the state
+        # held back (-1 while running); /plant/resume publishes it and carries on.
+        self._paused_pub = self.create_publisher(Float64, '/plant/paused_at', LATCHED_QOS)
+        self._paused_pub.publish(Float64(data=-1.0))
+        self.create_service(Trigger, '/plant/resume', self._on_resume)
 
     # ---- parameters -------------------------------------------------------------------
 
@@ -282,12 +293,53 @@ class PlantNode(Node):
         self._startup_timer = None
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
-        self._publish_state()
-        self._gate.open(0, time.monotonic())
         self._timeout_timer = self.create_timer(self.settings.lockstep_timeout,
                                                 self._on_lockstep_timeout, clock=self._steady)
+        if self.settings.start_paused:
+            self._pause()
+        else:
+            self._release_state()
+
+    # ---- pausing (lockstep) -------------------------------------------------------------
+
+    def _pause(self):
+        """Hold the state of the current step back until /plant/resume (or pause_timeout)."""
+        self._paused_since = time.monotonic()
+        t = self._step_index * self._period_ns * 1e-9
+        self._paused_pub.publish(Float64(data=t))
+        self.get_logger().info(f'paused before publishing t = {t:.3f} s; waiting for '
+                               '/plant/resume')
+
+    def _on_resume(self, _request, response):
+        if self._paused_since is None:
+            response.success = False
+            response.message = 'not paused'
+            return response
+        t = self._step_index * self._period_ns * 1e-9
+        self._resume()
+        response.success = True
+        response.message = f'resumed at t = {t:.3f} s'
+        return response
+
+    def _resume(self):
+        self._paused_since = None
+        self._paused_pub.publish(Float64(data=-1.0))
+        self._release_state()
+
+    def _release_state(self):
+        """Publish the state of the current step and wait for its commands."""
+        self._publish_state()
+        if not self._finished:
+            self._gate.open(self._step_index * self._period_ns, time.monotonic())
+            self._timeout_timer.reset()
 
     def _on_lockstep_timeout(self):
+        if self._paused_since is not None:
+            if time.monotonic() - self._paused_since >= self.settings.pause_timeout:
+                self.get_logger().warn(f'nobody called /plant/resume within '
+                                       f'{self.settings.pause_timeout} s; resuming')
+                self._resume()
+            return
         if self._finished or self._gate.ready():
             return
         self._lockstep_step()
@@ -308,10 +360,15 @@ class PlantNode(Node):
         if decision.resumed:
             self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
         self._apply(decision.commands)
-        self._advance()
-        if not self._finished:
-            self._gate.open(self._step_index * self._period_ns, time.monotonic())
-            self._timeout_timer.reset()
+        self._step()
+        if self._finished:
+            return
+        if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
+            while self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
+                self._pauses_ns.pop(0)
+            self._pause()
+        else:
+            self._release_state()
 
     # ---- real time --------------------------------------------------------------------
 
@@ -342,13 +399,19 @@ class PlantNode(Node):
             else:
                 self.plant.set_drive(robot, command.speed, command.steering_angle)
 
-    def _advance(self):
+    def _step(self):
+        """One control period of physics; finishes the run once `duration` is reached."""
         self.plant.step()
         self._step_index += 1
         self._stats.count_step()
-        self._publish_state()
         if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
+            self._publish_state()
             self._finish()
+
+    def _advance(self):
+        self._step()
+        if not self._finished:
+            self._publish_state()
 
     def _publish_state(self):
         stamp_ns = self._step_index * self._period_ns
