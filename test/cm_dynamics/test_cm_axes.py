@@ -61,7 +61,12 @@ def _sim1_speed_run(kind, reference_prediction='linear'):
     profile with steps at 5 s and 60 s; error measured outside 2 s after each step."""
     plant = VelocityPlant(T, mass=linear_mass_schedule(2920.0, -5.0, 2320.0),
                           slope=lambda t: 0.05 * math.sin(0.2 * t), initial_speed=3.0)
-    config = {} if kind == 'pid' else dict(reference_prediction=reference_prediction)
+    # A 4000 N m actuator, so the 1 m/s steps are not limited by saturation (with the
+    # project's traction-safe 2500 N m both loops saturate after the step at 60 s and
+    # settling is set by the torque limit: measured cm 0.60 s, pid 0.475 s).
+    config = dict(u_min=-4000.0, u_max=4000.0)
+    if kind != 'pid':
+        config['reference_prediction'] = reference_prediction
     controller = make_axis_controller(kind, 'speed', config)
     log = run_closed_loop(controller, plant,
                           lambda t: 3.0 + (t > 5) - (t > 60) + 0.5 * math.sin(0.3 * t),
@@ -142,7 +147,7 @@ def test_state_reports_estimate_and_saturation():
     u = axis.update(5.0, 0.0)
     state = axis.state
     assert isinstance(state, AxisState)
-    assert state.u == u == 4000.0 and state.saturated
+    assert state.u == u == default_axis_config('torque', 'speed')['u_max'] and state.saturated
     assert state.e == -5.0 and state.s == state.e
     assert state.g0 == pytest.approx(default_axis_config('torque', 'speed')['g0_init'])
     assert state.mode == 'cm-practical-torque'

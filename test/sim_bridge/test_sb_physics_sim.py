@@ -160,7 +160,9 @@ def test_actuator_limits_saturate_the_applied_torques():
         sim.set_effort('r1', 1e6, -1e6)
         sim.step()
         st = sim.state('r1')
-        assert (st.drive_torque, st.steering_torque) == (4000.0, -400.0)
+        limits = RobotParams()
+        assert (st.drive_torque, st.steering_torque) == (limits.max_drive_torque_nm,
+                                                         -limits.max_steering_torque_nm)
         run_steps(sim, 40)
         assert sim.state('r1').steering_angle == -0.6          # rack at its end stop
 
@@ -264,7 +266,7 @@ def test_canyon_wall_stops_a_robot_driven_into_it():
     with PlantSim(WorldConfig(), specs) as free:      # without the canyon it would be far away
         free.set_effort('r1', 4000.0, 0.0)
         run_steps(free, 120)
-        assert free.state('r1').x > 8.0
+        assert free.state("r1").x > 6.0          # well past the wall face at x = 3 m
 
 
 def test_a_robot_drives_through_the_canyon_without_touching_the_walls():

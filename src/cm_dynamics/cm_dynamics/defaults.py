@@ -1,7 +1,7 @@
 """Default configurations of both axes, for the plants of the project at T = 0.025 s.
 
 Nominal plant (see docs and plants.py): speed axis M = 920..2920 kg (+ margin), wheel
-radius 0.4 m, drive torque +-4000 N m; steering rack J = 4 kg m^2, b = 40 N m s/rad,
+radius 0.4 m, drive torque +-2500 N m (the plant's traction-safe limit); steering rack J = 4 kg m^2, b = 40 N m s/rad,
 torque +-400 N m, angle +-0.6 rad. The factory drive modules (compensation mode) are a
 PI speed loop and a PD steering servo tuned for the nominal 2920 kg (``factory_pid_config``,
 the rule of sim_bridge.drive_modules.tuned_gains).
@@ -29,6 +29,7 @@ DEFAULT_PERIOD = 0.025  # [s]
 WHEEL_RADIUS = 0.4  # [m]
 MASS_RANGE = (700.0, 4000.0)  # [kg], 920..2920 kg plus margin
 NOMINAL_MASS = 2920.0  # [kg]
+MAX_DRIVE_TORQUE = 2500.0  # [N m] total, as sim_bridge's RobotParams
 RACK_INERTIA = 4.0  # [kg m^2]
 RACK_DAMPING = 40.0  # [N m s/rad]
 
@@ -54,8 +55,8 @@ def factory_pid_config(axis, period=DEFAULT_PERIOD):
     period = validation.positive('period', period)
     if axis == 'speed':
         w, rm = 2.0, WHEEL_RADIUS * NOMINAL_MASS
-        return dict(kp=2.0 * w * rm, ki=w * w * rm, kd=0.0, period=period, u_min=-4000.0,
-                    u_max=4000.0, derivative_filter_tau=0.0)
+        return dict(kp=2.0 * w * rm, ki=w * w * rm, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE,
+                    u_max=MAX_DRIVE_TORQUE, derivative_filter_tau=0.0)
     ws = 12.0
     return dict(kp=RACK_INERTIA * ws ** 2, ki=0.0, kd=2.0 * RACK_INERTIA * ws - RACK_DAMPING,
                 period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.0)
@@ -65,7 +66,7 @@ def _pid_defaults(axis, period):
     """Baseline PID of simulation 1 (torque mode), tuned for 2920 kg / the nominal rack."""
     if axis == 'speed':
         kp = 4.0 * WHEEL_RADIUS * NOMINAL_MASS  # crossover 4 rad/s at 2920 kg
-        return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-4000.0, u_max=4000.0,
+        return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE, u_max=MAX_DRIVE_TORQUE,
                     derivative_filter_tau=0.0)
     natural_frequency, damping_ratio = 15.0, 0.8
     return dict(kp=RACK_INERTIA * natural_frequency ** 2, ki=3000.0,
@@ -75,7 +76,7 @@ def _pid_defaults(axis, period):
 
 def _cm_defaults(mode, axis, law, period):
     if mode == 'torque' and axis == 'speed':
-        config = dict(order=13, u_min=-4000.0, u_max=4000.0, input_scale=1000.0,
+        config = dict(order=13, u_min=-MAX_DRIVE_TORQUE, u_max=MAX_DRIVE_TORQUE, input_scale=1000.0,
                       q=4.0, epsilon=0.05 if law != 'paper' else 1.0,
                       f1_bounds=(0.8, 1.2), f2_bounds=(-0.2, 0.2),
                       g0_bounds=(speed_g0(period, MASS_RANGE[1]),

@@ -47,7 +47,9 @@ class RobotParams:
     front_axle_mass_kg: float = 20.0         # the pivoting front axle beam
     front_axle_roll_limit_rad: float = 0.3   # its roll travel either way
     max_steering_angle_rad: float = 0.6      # bicycle-equivalent angle phi
-    max_drive_torque_nm: float = 4000.0      # total, split over the two rear wheels
+    # total, split over the two rear wheels; 2500 N m (6.25 kN at the rear contacts) leaves
+    # the tyres margin for cornering: at 4000 N m the rear wheels spun up in turns
+    max_drive_torque_nm: float = 2500.0
     max_brake_torque_nm: float = 8000.0      # total friction-brake torque, all four wheels
     steering_inertia_kg_m2: float = 4.0      # rack J
     steering_damping_nms_per_rad: float = 40.0  # rack b
