@@ -35,6 +35,10 @@
     rho: 5.0                  # [m]
     phi: 0.0                  # [rad]
     variant: exact            # "paper" = eq. 1 as printed (keeps a steady error on curves)
+    # The paper switches the formation as a step; the exact virtual robot moves its point
+    # smoothly instead, here fast (-90 deg in about 1 s) so the switch is a real transient.
+    max_phi_rate: 3.0         # [rad/s]
+    max_rho_rate: 5.0         # [m/s]
 
 /**/kinematic_controller:
   ros__parameters: {k1: 1.0, k2: 0.5, k3: 1.0}
