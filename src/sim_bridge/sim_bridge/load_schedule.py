@@ -11,18 +11,11 @@ import numbers
 from dataclasses import dataclass
 from typing import Mapping, Sequence
 
+from .checks import finite_real
+
 KINDS = ('constant', 'ramp', 'piecewise')
 INTERPOLATIONS = ('linear', 'step')
 
-
-def _real(value, what: str) -> float:
-    """A finite float from ``value``, or ValueError naming ``what`` and the rule."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{what} must be a real number, got {value!r}')
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f'{what} must be finite, got {value!r}')
-    return result
 
 
 @dataclass(frozen=True)
@@ -54,12 +47,12 @@ class LoadSchedule:
         if self.kind not in KINDS:
             raise ValueError(f'load.kind must be one of {KINDS}, got {self.kind!r}')
         if self.kind in ('constant', 'ramp'):
-            if _real(self.initial_kg, 'load.initial_kg') < 0.0:
+            if finite_real(self.initial_kg, 'load.initial_kg') < 0.0:
                 raise ValueError(f'load.initial_kg must be >= 0 kg, got {self.initial_kg!r}')
         if self.kind == 'ramp':
-            _real(self.rate_kg_per_s, 'load.rate_kg_per_s')
-            _real(self.start_s, 'load.start_s')
-            if _real(self.floor_kg, 'load.floor_kg') < 0.0:
+            finite_real(self.rate_kg_per_s, 'load.rate_kg_per_s')
+            finite_real(self.start_s, 'load.start_s')
+            if finite_real(self.floor_kg, 'load.floor_kg') < 0.0:
                 raise ValueError(f'load.floor_kg must be >= 0 kg, got {self.floor_kg!r}')
             if isinstance(self.ceiling_kg, bool) or not isinstance(self.ceiling_kg, numbers.Real) \
                     or math.isnan(self.ceiling_kg):
@@ -74,9 +67,9 @@ class LoadSchedule:
             if len(self.times_s) == 0 or len(self.times_s) != len(self.masses_kg):
                 raise ValueError('load.times_s and load.masses_kg must be non-empty and of equal '
                                  f'length, got {len(self.times_s)} and {len(self.masses_kg)}')
-            times = [_real(t, f'load.times_s[{i}]') for i, t in enumerate(self.times_s)]
+            times = [finite_real(t, f'load.times_s[{i}]') for i, t in enumerate(self.times_s)]
             for i, m in enumerate(self.masses_kg):
-                if _real(m, f'load.masses_kg[{i}]') < 0.0:
+                if finite_real(m, f'load.masses_kg[{i}]') < 0.0:
                     raise ValueError(f'load.masses_kg[{i}] must be >= 0 kg, got {m!r}')
             for i in range(1, len(times)):
                 if times[i] <= times[i - 1]:
@@ -85,7 +78,7 @@ class LoadSchedule:
 
     def mass_at(self, t_s: float) -> float:
         """Load mass [kg] at simulation time ``t_s`` [s]."""
-        t = _real(t_s, 'time t_s')
+        t = finite_real(t_s, 'time t_s')
         if self.kind == 'constant':
             return float(self.initial_kg)
         if self.kind == 'ramp':

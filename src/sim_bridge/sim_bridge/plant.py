@@ -20,6 +20,7 @@ from dataclasses import dataclass, field
 import numpy as np
 import pybullet as p
 
+from .checks import finite_real
 from .drive_modules import DriveGains, SpeedController, SteeringServo, saturate, tuned_gains
 from .load_schedule import LoadSchedule, constant, piecewise, ramp
 from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
@@ -35,15 +36,6 @@ __all__ = ['PlantSim', 'RobotSpec', 'RobotState', 'WorldConfig', 'RoughTerrainCo
 ACTUATORS = ('effort', 'drive')
 SPAWN_CLEARANCE_M = 0.02   # robots are dropped from this height above the surface
 
-
-def _finite(value, what: str) -> float:
-    """A finite float from ``value``, or ValueError naming ``what`` and the rule."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{what} must be a real number, got {value!r}')
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f'{what} must be finite, got {value!r}')
-    return result
 
 
 @dataclass(frozen=True)
@@ -71,7 +63,7 @@ class RobotSpec:
         if len(pose) != 3:
             raise ValueError(f'{where}: initial_pose must be (x, y, yaw), got {self.initial_pose!r}')
         for label, value in zip(('x', 'y', 'yaw'), pose):
-            _finite(value, f'{where}: initial_pose.{label}')
+            finite_real(value, f'{where}: initial_pose.{label}')
         if self.actuator not in ACTUATORS:
             raise ValueError(f'{where}: actuator must be one of {ACTUATORS}, got {self.actuator!r}')
         if not isinstance(self.params, RobotParams):
@@ -153,7 +145,7 @@ class PlantSim:
         if not isinstance(world, WorldConfig):
             raise ValueError(f'world must be a WorldConfig, got {world!r}')
         world.validate()
-        period = _finite(control_period, 'control_period')
+        period = finite_real(control_period, 'control_period')
         if period <= 0.0 or period > 1.0:
             raise ValueError(f'control_period must be in (0, 1] s, got {control_period!r}')
         if isinstance(physics_substeps, bool) or not isinstance(physics_substeps, numbers.Integral) \
@@ -290,8 +282,8 @@ class PlantSim:
         and steering [N m]; saturated at the robot's limits, held until replaced."""
         self._require_open()
         robot = self._robot(name)
-        drive = _finite(drive_torque, f'{name}: drive_torque [N m]')
-        steer = _finite(steering_torque, f'{name}: steering_torque [N m]')
+        drive = finite_real(drive_torque, f'{name}: drive_torque [N m]')
+        steer = finite_real(steering_torque, f'{name}: steering_torque [N m]')
         if robot.spec.actuator != 'effort':
             raise ValueError(f'robot {name!r} has actuator {robot.spec.actuator!r}; '
                              "set_effort needs actuator 'effort'")
@@ -305,8 +297,8 @@ class PlantSim:
         angle [rad] (clipped to the steering limit); held until replaced."""
         self._require_open()
         robot = self._robot(name)
-        v = _finite(speed, f'{name}: speed [m/s]')
-        phi = _finite(steering_angle, f'{name}: steering_angle [rad]')
+        v = finite_real(speed, f'{name}: speed [m/s]')
+        phi = finite_real(steering_angle, f'{name}: steering_angle [rad]')
         if robot.spec.actuator != 'drive':
             raise ValueError(f'robot {name!r} has actuator {robot.spec.actuator!r}; '
                              "set_drive needs actuator 'drive'")

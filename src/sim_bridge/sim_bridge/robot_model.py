@@ -9,8 +9,9 @@ also its centre of mass (the load is spread through the box), so PyBullet's base
 from __future__ import annotations
 
 import math
-import numbers
 from dataclasses import dataclass, fields
+
+from .checks import finite_real
 
 # Joint names in the URDF; PlantSim looks indices up by these names.
 REAR_WHEEL_JOINTS = ('rear_left_wheel_joint', 'rear_right_wheel_joint')
@@ -18,15 +19,6 @@ FRONT_STEER_JOINTS = ('front_left_steer_joint', 'front_right_steer_joint')
 FRONT_WHEEL_JOINTS = ('front_left_wheel_joint', 'front_right_wheel_joint')
 FRONT_AXLE_JOINT = 'front_axle_roll_joint'
 
-
-def _finite(value, what: str) -> float:
-    """A finite float from ``value``, or ValueError naming ``what`` and the rule."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{what} must be a real number, got {value!r}')
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f'{what} must be finite, got {value!r}')
-    return result
 
 
 @dataclass(frozen=True)
@@ -67,7 +59,7 @@ class RobotParams:
     def validate(self) -> None:
         """Raise ValueError naming the first field that breaks its rule."""
         for f in fields(self):
-            _finite(getattr(self, f.name), f'params.{f.name}')
+            finite_real(getattr(self, f.name), f'params.{f.name}')
         non_negative = {'rolling_resistance_coeff', 'steering_damping_nms_per_rad', 'nominal_load_kg'}
         for f in fields(self):
             value = float(getattr(self, f.name))

@@ -13,21 +13,15 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from .checks import finite_real
+
 TERRAINS = ('flat', 'rough')
 GROUND_FRICTION = 1.0   # the contact's friction is the wheel's (tyre or patch) value times this
 
 
-def _finite(value, what: str) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise ValueError(f'{what} must be a real number, got {value!r}')
-    result = float(value)
-    if not math.isfinite(result):
-        raise ValueError(f'{what} must be finite, got {value!r}')
-    return result
-
 
 def _positive(value, what: str) -> float:
-    result = _finite(value, what)
+    result = finite_real(value, what)
     if result <= 0.0:
         raise ValueError(f'{what} must be > 0, got {value!r}')
     return result
@@ -40,7 +34,7 @@ def _pair(value, what: str) -> tuple:
         raise ValueError(f'{what} must be a pair of numbers [m], got {value!r}') from None
     if len(items) != 2:
         raise ValueError(f'{what} must be a pair of numbers [m], got {value!r}')
-    return tuple(_finite(v, f'{what}[{i}]') for i, v in enumerate(items))
+    return tuple(finite_real(v, f'{what}[{i}]') for i, v in enumerate(items))
 
 
 @dataclass(frozen=True)
@@ -57,7 +51,7 @@ class RoughTerrainConfig:
     centre_xy: tuple = (0.0, 0.0)
 
     def validate(self) -> None:
-        if _finite(self.amplitude_m, 'rough.amplitude_m') < 0.0:
+        if finite_real(self.amplitude_m, 'rough.amplitude_m') < 0.0:
             raise ValueError(f'rough.amplitude_m must be >= 0, got {self.amplitude_m!r}')
         _positive(self.wavelength_m, 'rough.wavelength_m')
         extent = _positive(self.extent_m, 'rough.extent_m')
@@ -92,7 +86,7 @@ class CanyonConfig:
 
     def validate(self) -> None:
         _pair(self.centre_xy, 'canyon.centre_xy')
-        _finite(self.heading_rad, 'canyon.heading_rad')
+        finite_real(self.heading_rad, 'canyon.heading_rad')
         for name in ('length_m', 'width_m', 'wall_height_m', 'wall_thickness_m', 'friction'):
             _positive(getattr(self, name), f'canyon.{name}')
 
@@ -128,9 +122,9 @@ class FrictionPatch:
         sx, sy = _pair(self.size_xy, f'friction_patches[{index}].size_xy')
         if sx <= 0.0 or sy <= 0.0:
             raise ValueError(f'friction_patches[{index}].size_xy must be > 0, got {self.size_xy!r}')
-        if _finite(self.friction, f'friction_patches[{index}].friction') < 0.0:
+        if finite_real(self.friction, f'friction_patches[{index}].friction') < 0.0:
             raise ValueError(f'friction_patches[{index}].friction must be >= 0, got {self.friction!r}')
-        _finite(self.yaw_rad, f'friction_patches[{index}].yaw_rad')
+        finite_real(self.yaw_rad, f'friction_patches[{index}].yaw_rad')
 
     def contains(self, x_m: float, y_m: float) -> bool:
         """Whether the point (x, y) [m] lies in the patch (edges included)."""
@@ -176,7 +170,7 @@ class WorldConfig:
                 raise ValueError(f'world.friction_patches[{i}] must be a FrictionPatch, got {patch!r}')
             patch.validate(i)
         _positive(self.gravity, 'world.gravity')
-        if _finite(self.settle_time_s, 'world.settle_time_s') < 0.0:
+        if finite_real(self.settle_time_s, 'world.settle_time_s') < 0.0:
             raise ValueError(f'world.settle_time_s must be >= 0 s, got {self.settle_time_s!r}')
 
 
