@@ -131,3 +131,47 @@ def test_a_dying_node_is_reported_and_everything_cleaned_up(repo_root, tmp_path)
     assert proc.returncode == 1, out
     assert 'r2/kinematic_controller exited with code -9' in out
     assert _processes_with(str(run_dir)) == []
+
+
+def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path, ros_node,
+                                                              spin_until):
+    from rosgraph_msgs.msg import Clock
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from formation_kinematics.formation_cli import FormationClient
+    from formation_kinematics.messages import planar_state_from_odometry
+    from sim_bridge.bag import decode, open_bag
+
+    run_dir = tmp_path / 'run'
+    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', '30', '--run-dir', str(run_dir),
+                                      '--no-plots', '--quiet'],
+                            cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
+                            text=True, env={**os.environ, 'REPO_ROOT': str(repo_root)})
+    try:
+        now = []
+        ros_node.create_subscription(Clock, '/clock', lambda m: now.append(m.clock.sec),
+                                     QoSProfile(depth=10,
+                                                reliability=ReliabilityPolicy.BEST_EFFORT))
+        assert spin_until(ros_node, lambda: now and now[-1] >= 10, 120.0)
+        client = FormationClient(ros_node, timeout=10.0)
+        refused = client.switch('r2', {'rho': -2.0, 'phi': -math.pi / 2})
+        assert not refused.ok and 'rho' in refused.reason
+        assert client.get('r2')['rho'] == 5.0 and client.get('r2')['phi'] == 0.0
+        switched = client.switch('r2', {'rho': 6.0, 'phi': -math.pi / 2})
+        assert switched.ok, switched.reason
+        out, _ = proc.communicate(timeout=180)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out[-3000:]
+    last = {}
+    for m in open_bag(run_dir / 'bag').messages(topics=['/r1/odom', '/r2/odom']):
+        last[m.topic] = planar_state_from_odometry(decode(m.type_name, m.data))
+    leader, follower = last['/r1/odom'], last['/r2/odom']
+    # eq. 1: the follower sits at rho behind the leader's heading turned by phi
+    # (phi = -90 deg: on the leader's left), here 6 m.
+    dx, dy = follower.x - leader.x, follower.y - leader.y
+    assert math.hypot(dx, dy) == pytest.approx(6.0, abs=0.2)
+    bearing = math.atan2(-dy, -dx) - leader.theta
+    assert math.remainder(bearing + math.pi / 2, 2 * math.pi) == pytest.approx(0.0, abs=0.05)
