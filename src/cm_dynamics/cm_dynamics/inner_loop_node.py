@@ -1,7 +1,8 @@
 """inner_loop: the dynamics loop of one robot (paper figs. 2 and 3), two SISO axes.
 
-Runs in the robot's namespace. Once ``cmd_vel`` (desired v, yaw rate) and
-``joint_states`` (rear-wheel speed, steering angle) stamped t_k are in, it turns the yaw
+Runs in the robot's namespace. Once ``cmd_vel`` (desired v, yaw rate), ``joint_states``
+(rear-wheel speed, steering angle) and, with ``speed_measurement: odom`` (the default),
+``odom`` (forward speed) stamped t_k are in, it turns the yaw
 rate into a steering angle (the one place this happens), runs the speed and steering
 axes and publishes, stamped t_k:
 
@@ -24,11 +25,12 @@ from typing import Dict, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
 from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
-from formation_kinematics.node_support import (STATE_QOS, ConfigurationError,
+from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, ConfigurationError,
                                                DeclaredParameters, ParameterSpec, StampPairer,
                                                run_node, stamp_to_ns)
 from formation_kinematics.steering import steering_angle_from_yaw_rate
@@ -41,6 +43,7 @@ MODES = {
     'passthrough': (None, 'compensation', 'drive'),
 }
 AXES = ('speed', 'steering')
+SPEED_MEASUREMENTS = ('odom', 'wheel')
 LAWS = ('practical', 'paper')
 JOINTS = ('rear_wheel', 'steering')
 
@@ -67,6 +70,12 @@ class InnerLoopNode(Node):
                           read_only=True),
             ParameterSpec('max_steering_angle', 0.6, 'steering limit [rad]', range=(0.01, 1.5),
                           read_only=True),
+            ParameterSpec('speed_measurement', 'odom', 'what the speed axis tracks: "odom" = '
+                          'the robot\'s forward speed (odom twist), "wheel" = rear-wheel '
+                          'speed x wheel_radius (joint_states); wheel speed runs ahead of the '
+                          'ground under torque (tyre slip), so its identified g0 is that of '
+                          'the wheel, not of the vehicle', choices=SPEED_MEASUREMENTS,
+                          read_only=True),
             ParameterSpec('min_steering_speed', 0.3, 'below this speed [m/s] the yaw rate is '
                           'turned into a steering angle as if at this speed',
                           range=(0.01, 10.0), read_only=True),
@@ -90,14 +99,18 @@ class InnerLoopNode(Node):
                 self.axes[axis] = make_axis_controller(self.kind, axis, config)
             except ValueError as exc:
                 raise ConfigurationError(f'{axis} axis: {exc}') from exc
-        self.pairer = StampPairer(('cmd_vel', 'joint_states'))
+        self._use_odom = self.params['speed_measurement'] == 'odom'
+        inputs = ('cmd_vel', 'joint_states') + (('odom',) if self._use_odom else ())
+        self.pairer = StampPairer(inputs)
         if self.output == 'effort':
-            self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', STATE_QOS)
+            self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', OUTPUT_QOS)
         else:
-            self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_drive', STATE_QOS)
-        self.state_pub = self.create_publisher(DiagnosticArray, 'cm_state', STATE_QOS)
+            self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_drive', OUTPUT_QOS)
+        self.state_pub = self.create_publisher(DiagnosticArray, 'cm_state', OUTPUT_QOS)
         self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, STATE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, STATE_QOS)
+        if self._use_odom:
+            self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
         self.get_logger().info(f'{self.robot}: inner loop in {mode} mode, publishing '
                                f'cmd_{self.output}')
 
@@ -122,19 +135,27 @@ class InnerLoopNode(Node):
             self.get_logger().warn('cmd_vel has non-finite values; skipped',
                                    throttle_duration_sec=5.0)
             return
-        self._offer('cmd_vel', msg)
+        self._offer('cmd_vel', msg.header.stamp, msg)
 
     def _on_joint_states(self, msg: JointState) -> None:
         measured = self._measure(msg)
         if measured is None:
             return
-        self._offer('joint_states', measured)
+        self._offer('joint_states', msg.header.stamp, measured)
 
-    def _offer(self, name, payload) -> None:
-        stamp = payload.header.stamp if name == 'cmd_vel' else payload[0]
+    def _on_odom(self, msg: Odometry) -> None:
+        if not math.isfinite(msg.twist.twist.linear.x):
+            self.get_logger().warn('odom has a non-finite speed; skipped',
+                                   throttle_duration_sec=5.0)
+            return
+        self._offer('odom', msg.header.stamp, msg.twist.twist.linear.x)
+
+    def _offer(self, name, stamp, payload) -> None:
         ready = self.pairer.add(name, stamp_to_ns(stamp), payload)
         if ready is not None:
-            self._step(ready['cmd_vel'], ready['joint_states'])
+            stamp, wheel_speed, angle = ready['joint_states']
+            speed = ready['odom'] if self._use_odom else wheel_speed
+            self._step(ready['cmd_vel'], stamp, speed, angle)
 
     def _measure(self, msg: JointState) -> Optional[tuple]:
         """(stamp, rear-wheel speed [m/s], steering angle [rad]) or None if unusable."""
@@ -155,8 +176,8 @@ class InnerLoopNode(Node):
         return msg.header.stamp, speed, angle
 
     # -- the step --------------------------------------------------------------------
-    def _step(self, cmd: TwistStamped, measured: tuple) -> None:
-        stamp, speed, angle = measured
+    def _step(self, cmd: TwistStamped, stamp, speed: float, angle: float) -> None:
+        """One period: speed [m/s] and steering angle [rad] measured at ``stamp``."""
         p = self.params
         v_ref = cmd.twist.linear.x
         phi_ref = steering_angle_from_yaw_rate(v_ref, cmd.twist.angular.z, p['wheelbase'],

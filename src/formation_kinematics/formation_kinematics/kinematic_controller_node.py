@@ -14,7 +14,7 @@ from rclpy.node import Node
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
 from formation_kinematics.messages import odometry_is_finite, planar_state_from_odometry
-from formation_kinematics.node_support import (STATE_QOS, DeclaredParameters, ParameterSpec,
+from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters, ParameterSpec,
                                                StampPairer, run_node, stamp_to_ns)
 
 
@@ -36,8 +36,9 @@ class KinematicControllerNode(Node):
         ], on_change=self._check_gains, on_applied=self._apply_gains)
         self.gains = self._gains_from(self.params.values)
         self.pairer = StampPairer(('odom', 'virtual_odom'))
-        self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', STATE_QOS)
-        self.error_pub = self.create_publisher(Vector3Stamped, 'formation_error', STATE_QOS)
+        self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', OUTPUT_QOS)
+        self.error_pub = self.create_publisher(Vector3Stamped, 'formation_error',
+                                               OUTPUT_QOS)
         self.create_subscription(Odometry, 'odom', lambda m: self._on_input('odom', m),
                                  STATE_QOS)
         self.create_subscription(Odometry, 'virtual_odom',

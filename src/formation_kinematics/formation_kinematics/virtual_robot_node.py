@@ -24,7 +24,7 @@ from std_msgs.msg import String
 from formation_kinematics.geometry import wrap_angle
 from formation_kinematics.messages import (odometry_from_planar_state, odometry_is_finite,
                                            planar_state_from_odometry)
-from formation_kinematics.node_support import (STATE_QOS, DeclaredParameters, ParameterSpec,
+from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters, ParameterSpec,
                                                run_node, stamp_to_ns)
 from formation_kinematics.virtual_robot import make_virtual_robot
 
@@ -84,7 +84,7 @@ class VirtualRobotNode(Node):
             **({'max_rho_rate': p['max_rho_rate'], 'max_phi_rate': p['max_phi_rate']}
                if p['variant'] == 'exact' else {}))
         self._last_stamp_ns: Optional[int] = None
-        self.pub = self.create_publisher(Odometry, 'virtual_odom', STATE_QOS)
+        self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
         self.leader_pub = self.create_publisher(String, 'formation_leader', LATCHED_QOS)
         for other in p['robots']:
             if other != self.robot:

@@ -19,13 +19,17 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
 from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
 from leader_planner.trajectories import ConfigError, ReferenceState
 
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
+# Transient-local output: a listener matching a moment late still gets the first ones.
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+                        reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')
 
 # name: (default, description, (low, high) or None)
@@ -124,7 +128,7 @@ class LeaderPlannerNode(Node):
         self.trajectory = rebuild_trajectory(None, self._config, self._config, None)
         self._last_stamp_ns: Optional[int] = None
         self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.pub = self.create_publisher(Odometry, 'virtual_odom', STATE_QOS)
+        self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
         self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
         self.get_logger().info(f'{self.robot}: {self._config["type"]} reference ready')
 

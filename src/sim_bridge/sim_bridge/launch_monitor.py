@@ -31,8 +31,11 @@ from formation_kinematics.node_support import stamp_to_ns
 PROGRESS_PERIOD = 5.0  # [s wall]
 # Deep enough to hold every formation_error of a few seconds of simulation while the
 # launcher is busy (an event's service call blocks the loop): the summary misses nothing.
+# Transient-local like the kinematic controllers' publishers: what they sent before the
+# match is delivered too.
 ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                       reliability=ReliabilityPolicy.RELIABLE)
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,

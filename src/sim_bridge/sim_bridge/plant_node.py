@@ -38,8 +38,12 @@ from sim_bridge import ros_conversions as conv
 
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                        depth=10, durability=DurabilityPolicy.VOLATILE)
+# State publishers are transient-local: a listener matching a moment late (a recorder
+# under load) still gets the first states. Command subscriptions stay volatile.
+OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
+                        depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                       depth=1, durability=DurabilityPolicy.VOLATILE)
+                       depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
                          history=HistoryPolicy.KEEP_LAST, depth=1,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
@@ -100,6 +104,7 @@ class PlantNode(Node):
         self._period_ns = s.period_ns
         self._step_index = 0
         self._finished = False
+        self._final_wait = False
         self._gate = lockstep.LockstepGate(self.robots, s.lockstep_timeout,
                                            s.missing_command_policy)
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
@@ -138,10 +143,11 @@ class PlantNode(Node):
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
         for name in self.robots:
-            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', STATE_QOS)
+            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
             self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
-                                                          STATE_QOS)
-            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass', STATE_QOS)
+                                                          OUTPUT_QOS)
+            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass',
+                                                         OUTPUT_QOS)
             self.create_subscription(JointState, f'/{name}/cmd_effort',
                                      lambda msg, n=name: self._on_command(n, 'effort', msg),
                                      STATE_QOS)
@@ -345,6 +351,10 @@ class PlantNode(Node):
         self._lockstep_step()
 
     def _lockstep_step(self):
+        if self._final_wait:
+            # The answers to the last state are in (or late): every node has seen it.
+            self._finish()
+            return
         decision = self._gate.decide()
         for robot in decision.late:
             self._late[robot] += 1
@@ -361,7 +371,7 @@ class PlantNode(Node):
             self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
         self._apply(decision.commands)
         self._step()
-        if self._finished:
+        if self._finished or self._final_wait:
             return
         if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
             while self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
@@ -406,7 +416,14 @@ class PlantNode(Node):
         self._stats.count_step()
         if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
             self._publish_state()
-            self._finish()
+            if self.settings.mode == 'lockstep':
+                # Wait (bounded by lockstep_timeout) for the commands answering the last
+                # state, so the nodes' outputs for it exist before the plant exits.
+                self._final_wait = True
+                self._gate.open(self._step_index * self._period_ns, time.monotonic())
+                self._timeout_timer.reset()
+            else:
+                self._finish()
 
     def _advance(self):
         self._step()
