@@ -55,10 +55,11 @@ def recorded(request, tmp_path_factory, repo_root):
     cannot be reproduced step for step). The launch start is not free of that race
     (t = 0 can be published before every link between the nodes has matched; the plant
     then logs 'no command stamped 0.000 s'), so such a run is recorded again, with a
-    warning that keeps the race visible. Messages the recorder lost are tolerated: the
-    replay does not compare those stamps.
+    warning that keeps the race visible. So is a run the launcher failed. Messages the
+    recorder lost are tolerated: the replay does not compare those stamps.
     """
     mode = request.param
+    problems = []
     for attempt in range(1, 4):
         run_dir = tmp_path_factory.mktemp(f'run-{mode}') / 'run'
         result = subprocess.run(
@@ -66,13 +67,21 @@ def recorded(request, tmp_path_factory, repo_root):
              '--mode', mode, '--run-dir', str(run_dir), '--no-plots', '--quiet'],
             cwd=repo_root, env=dict(os.environ, REPO_ROOT=str(repo_root)),
             capture_output=True, text=True, timeout=150)
-        assert result.returncode == 0, result.stdout[:3000] + result.stderr[-3000:]
-        skipped = _skipped_steps(run_dir)
-        if not skipped:
-            return mode, run_dir
-        warnings.warn(f'recording {attempt} ({mode}): the recorded controllers skipped '
-                      f'steps, recording again: {skipped}')
-    pytest.fail(f'3 recordings of {mode} in a row skipped steps: {skipped}')
+        if result.returncode != 0:
+            # Seen under load: the plant completed, but the launcher's monitor had not yet
+            # heard the last /clock when it saw the plant exit, and called it a failure.
+            problem = (f'launcher exit code {result.returncode}: '
+                       + ' | '.join(line for line in result.stdout.splitlines()
+                                    if 'ERROR' in line or 'outcome' in line or
+                                    'simulated' in line)[:1500])
+        else:
+            problem = _skipped_steps(run_dir)
+            if not problem:
+                return mode, run_dir
+        problems.append(problem)
+        warnings.warn(f'recording {attempt} ({mode}) is no reference, recording again: '
+                      f'{problem}')
+    pytest.fail(f'3 recordings of {mode} in a row were no reference: {problems}')
 
 
 def _floats(type_name, msg):
