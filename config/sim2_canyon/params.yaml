@@ -37,10 +37,14 @@
       waypoints: [-45.0, 0.0, 75.0, 0.0]   # [m] x0, y0, x1, y1: straight through the canyon
       cruise_speed: 1.5                    # [m/s]
 
+# The paper's virtual robot (eq. 1): on this straight route it has no steady error, and it
+# takes the leader's heading rather than differentiating the offset point, which on rough
+# ground would pass the leader's bumpy yaw rate, times rho, into the reference heading.
+# Formation switches are steps, as in the paper.
 /r2/virtual_robot:
-  ros__parameters: {leader: r1, rho: 7.0, phi: 0.5235987755982988, variant: exact}
+  ros__parameters: {leader: r1, rho: 7.0, phi: 0.5235987755982988, variant: paper}
 /r3/virtual_robot:
-  ros__parameters: {leader: r1, rho: 7.0, phi: -0.5235987755982988, variant: exact}
+  ros__parameters: {leader: r1, rho: 7.0, phi: -0.5235987755982988, variant: paper}
 
 /**/kinematic_controller:
   ros__parameters: {k1: 1.0, k2: 0.5, k3: 1.0}

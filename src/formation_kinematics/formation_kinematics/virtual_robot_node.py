@@ -113,7 +113,7 @@ class VirtualRobotNode(Node):
         p = self.params
         if 'rho' in changes or 'phi' in changes:
             self.virtual.set_formation(p['rho'], wrap_angle(p['phi']))
-        if 'leader' in changes:
+        if 'leader' in changes and changes['leader'] != self._following:
             # A new leader's state is unrelated to the old one's: drop the rate history
             # (this also completes a running rho/phi transition at once).
             self.virtual.reset()
@@ -126,6 +126,7 @@ class VirtualRobotNode(Node):
         self._known_leaders[robot] = msg.data
 
     def _subscribe_leader(self, leader: str) -> None:
+        self._following = leader
         for sub in self._leader_subs.values():
             self.destroy_subscription(sub)
         self._leader_subs = {leader: self.create_subscription(
