@@ -152,3 +152,27 @@ def test_clean_exit_on_signals(start_node, ros_node, spin_until, sig):
     assert spin_until(ros_node, lambda: ros_node.count_publishers('/r2/cmd_vel') >= 1, 20.0)
     assert vr.stop(getattr(signal, sig)) == 0
     assert kc.stop(getattr(signal, sig)) == 0
+
+
+def test_exact_switch_naming_the_same_leader_stays_smooth(start_node, ros_node, spin_until):
+    _follower_nodes(start_node, variant='exact')
+    virtual_out = _collect(ros_node, '/r2/virtual_odom', Odometry)
+    leader_pub = ros_node.create_publisher(Odometry, '/r1/odom', STATE_QOS)
+    assert spin_until(ros_node, lambda: leader_pub.get_subscription_count() >= 1, 20.0)
+    client = FormationClient(ros_node, timeout=15.0)
+
+    def step(k):
+        leader = PlanarState(x=2.0 * k * 0.025, y=0.0, theta=0.0, v=2.0, omega=0.0)
+        leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(k * T_NS)))
+        assert spin_until(ros_node, lambda: len(virtual_out) == k, 10.0)
+
+    for k in range(1, 5):
+        step(k)
+    # a named formation names the leader too: that must not turn the switch into a step
+    assert client.switch('r2', {'leader': 'r1', 'rho': 7.0, 'phi': 0.0}).ok
+    for k in range(5, 9):
+        step(k)
+    xs = [planar_state_from_odometry(m).x for m in virtual_out]
+    jumps = [b - a for a, b in zip(xs, xs[1:])]
+    assert xs[3] == pytest.approx(0.2 - 5.0)                 # 5 m behind before the switch
+    assert max(abs(j - 0.05) for j in jumps) < 0.01          # 2 m/s x 25 ms, no 2 m step

@@ -27,7 +27,10 @@ from leader_planner.trajectories import ConfigError, ReferenceState
 STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
                        reliability=ReliabilityPolicy.RELIABLE)
 # Transient-local output: a listener matching a moment late still gets the first ones.
-OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
+# Deep writer history: with keep-last, a reliable writer drops samples a slow reader
+# (the recorder on a loaded machine) has not acknowledged once its history is full.
+OUTPUT_DEPTH = 100
+OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OUTPUT_DEPTH,
                         reliability=ReliabilityPolicy.RELIABLE,
                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')

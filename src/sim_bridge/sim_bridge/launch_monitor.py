@@ -177,12 +177,15 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                 first_clock_wall = now
                 _say(opts, f'system up after {now - wall_start:.1f} s; simulating')
             exited = supervisor.exited()
-            if 'plant' in exited and exited['plant'] == 0 and \
-                    len(exited) == 1 and t is not None and t >= opts.duration - 1e-6:
+            if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
+                # The plant exits 0 on its own only when `duration` is reached (and after
+                # the answers to its last state): the run is complete even if our last
+                # /clock is still in flight.
                 outcome = 'completed'
                 end = time.monotonic() + 0.5   # let the last messages arrive
                 while time.monotonic() < end:
                     spin_pending(monitor, 0.05)
+                monitor.sim_time = max(monitor.sim_time or 0.0, opts.duration)
                 break
             if exited:
                 for name, code in exited.items():

@@ -40,8 +40,11 @@ STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPo
                        depth=10, durability=DurabilityPolicy.VOLATILE)
 # State publishers are transient-local: a listener matching a moment late (a recorder
 # under load) still gets the first states. Command subscriptions stay volatile.
+# Deep writer history: with keep-last, a reliable writer drops samples a slow reader
+# (the recorder on a loaded machine) has not acknowledged once its history is full.
+OUTPUT_DEPTH = 100
 OUTPUT_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
-                        depth=10, durability=DurabilityPolicy.TRANSIENT_LOCAL)
+                        depth=OUTPUT_DEPTH, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 CLOCK_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                        depth=1, durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LATCHED_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE,
