@@ -60,7 +60,13 @@ echo "setup.sh: installing pinned dependencies (requirements.txt)"
 "$VENV/bin/python" -m pip install --quiet -r requirements.txt
 echo "setup.sh: installing src/* packages in development mode"
 for pkg in src/*/; do
-    "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e "$pkg"
+    log="$VENV/.setup-$(basename "$pkg").log"
+    if ! "$VENV/bin/python" -m pip install --quiet --no-deps --no-build-isolation -e "$pkg" \
+            >"$log" 2>&1; then
+        cat "$log" >&2
+        echo "setup.sh: installing $pkg failed (log above, also in $log)" >&2
+        exit 1
+    fi
 done
 fingerprint > "$STAMP"
 echo "setup.sh: done ($("$VENV/bin/python" --version 2>&1), venv at $VENV)"

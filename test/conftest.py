@@ -70,7 +70,8 @@ class NodeProcess:
                                      stdin=subprocess.DEVNULL, start_new_session=True)
 
     def output(self) -> str:
-        self._log.flush()
+        if not self._log.closed:
+            self._log.flush()
         return open(self.log_path, errors='replace').read()
 
     def alive(self) -> bool:

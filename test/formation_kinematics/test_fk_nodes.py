@@ -149,9 +149,10 @@ def test_bad_start_parameter_fails_fast_with_reason(start_node):
 def test_clean_exit_on_signals(start_node, ros_node, spin_until, sig):
     import signal
     vr, kc = _follower_nodes(start_node)
-    assert spin_until(ros_node, lambda: ros_node.count_publishers('/r2/cmd_vel') >= 1, 20.0)
-    assert vr.stop(getattr(signal, sig)) == 0
-    assert kc.stop(getattr(signal, sig)) == 0
+    assert spin_until(ros_node, lambda: ros_node.count_publishers('/r2/cmd_vel') >= 1
+                      and ros_node.count_publishers('/r2/virtual_odom') >= 1, 20.0)
+    assert vr.stop(getattr(signal, sig)) == 0, vr.output()
+    assert kc.stop(getattr(signal, sig)) == 0, kc.output()
 
 
 def test_exact_switch_naming_the_same_leader_stays_smooth(start_node, ros_node, spin_until):

@@ -19,7 +19,7 @@ from builtin_interfaces.msg import Time as TimeMsg
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.exceptions import InvalidParameterTypeException, InvalidParameterValueException
-from rclpy.executors import ExternalShutdownException
+from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.parameter import Parameter
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
@@ -243,20 +243,28 @@ def run_node(node_factory: Callable[[], Any], args: Optional[List[str]] = None) 
     """Spin one node until Ctrl-C, SIGTERM or external shutdown; return the exit code.
 
     A ConfigurationError raised while constructing the node is logged as one readable
-    line and gives exit code 2, so a launch script can report what is wrong.
+    line and gives exit code 2, so a launch script can report what is wrong. A signal that
+    arrives while the node is still being built is a clean stop too (exit 0).
     """
     rclpy.init(args=args)
+    executor = SingleThreadedExecutor()
     node = None
     code = 0
     try:
         node = node_factory()
-        rclpy.spin(node)
+        executor.add_node(node)
+        executor.spin()
     except ConfigurationError as exc:
         rclpy.logging.get_logger('config').error(f'invalid configuration: {exc}')
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
+    except Exception:
+        if rclpy.ok():
+            raise
+        # rclpy's signal handler shut the context down mid-construction: a clean stop.
     finally:
+        executor.shutdown()
         if node is not None:
             node.destroy_node()
         if rclpy.ok():
