@@ -1,8 +1,8 @@
 """Default configurations of both axes, for the plants of the project at T = 0.025 s.
 
 Nominal plant (see docs and plants.py): speed axis M = 920..2920 kg (+ margin), wheel
-radius 0.4 m, drive torque +-2500 N m (the plant's traction-safe limit); steering rack J = 4 kg m^2, b = 40 N m s/rad,
-torque +-400 N m, angle +-0.6 rad. The factory drive modules (compensation mode) are a
+radius 0.4 m, drive torque +-2500 N m (the plant's traction-safe limit); steering rack
+J = 4 kg m^2, b = 40 N m s/rad, torque +-400 N m, angle +-0.6 rad. The factory drive modules (compensation mode) are a
 PI speed loop and a PD steering servo tuned for the nominal 2920 kg (``factory_pid_config``,
 the rule of sim_bridge.drive_modules.tuned_gains).
 
@@ -66,8 +66,8 @@ def _pid_defaults(axis, period):
     """Baseline PID of simulation 1 (torque mode), tuned for 2920 kg / the nominal rack."""
     if axis == 'speed':
         kp = 4.0 * WHEEL_RADIUS * NOMINAL_MASS  # crossover 4 rad/s at 2920 kg
-        return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE, u_max=MAX_DRIVE_TORQUE,
-                    derivative_filter_tau=0.0)
+        return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE,
+                    u_max=MAX_DRIVE_TORQUE, derivative_filter_tau=0.0)
     natural_frequency, damping_ratio = 15.0, 0.8
     return dict(kp=RACK_INERTIA * natural_frequency ** 2, ki=3000.0,
                 kd=2.0 * damping_ratio * natural_frequency * RACK_INERTIA - RACK_DAMPING,

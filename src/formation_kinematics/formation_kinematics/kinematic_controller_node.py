@@ -14,8 +14,9 @@ from rclpy.node import Node
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
 from formation_kinematics.messages import odometry_is_finite, planar_state_from_odometry
-from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters, ParameterSpec,
-                                               StampPairer, run_node, stamp_to_ns)
+from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters,
+                                               ParameterSpec, StampPairer, run_node,
+                                               stamp_to_ns)
 
 
 class KinematicControllerNode(Node):

@@ -24,8 +24,8 @@ from std_msgs.msg import String
 from formation_kinematics.geometry import wrap_angle
 from formation_kinematics.messages import (odometry_from_planar_state, odometry_is_finite,
                                            planar_state_from_odometry)
-from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters, ParameterSpec,
-                                               run_node, stamp_to_ns)
+from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters,
+                                               ParameterSpec, run_node, stamp_to_ns)
 from formation_kinematics.virtual_robot import make_virtual_robot
 
 VARIANTS = ('paper', 'exact')

@@ -29,6 +29,7 @@ from formation_kinematics.metrics import summarize_formation_errors, to_markdown
 from formation_kinematics.node_support import stamp_to_ns
 
 PROGRESS_PERIOD = 5.0  # [s wall]
+STARTUP_TIMEOUT = 90.0  # [s wall] until the simulation clock must be advancing
 # Deep enough to hold every formation_error of a few seconds of simulation while the
 # launcher is busy (an event's service call blocks the loop): the summary misses nothing.
 # Transient-local like the kinematic controllers' publishers: what they sent before the
@@ -67,7 +68,7 @@ def wait_for_listeners(monitor, opts, scenario) -> None:
             while time.monotonic() < end:
                 spin_pending(monitor, 0.05)
             return
-    _say(opts, f'warning: still not connected after {LISTENER_TIMEOUT:g} s: {missing}; '
+    _say(f'warning: still not connected after {LISTENER_TIMEOUT:g} s: {missing}; '
                'starting anyway')
 
 
@@ -119,7 +120,7 @@ class LaunchMonitor(Node):
                                    msg.vector.x, msg.vector.y, msg.vector.z))
 
 
-def _say(opts, text: str) -> None:
+def _say(text: str) -> None:
     print(f'[launch] {text}', flush=True)
 
 
@@ -131,8 +132,8 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env['PYTHONUNBUFFERED'] = '1'
-    _say(opts, f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
-    _say(opts, f"mode {opts.mode}, {opts.duration:g} s of sim time, "
+    _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
+    _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
                f"{'real time' if opts.realtime else 'lockstep'}, ROS_DOMAIN_ID="
                f"{env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
 
@@ -161,12 +162,12 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                 except TimeoutError as exc:
                     line = f't={t:.3f} s: event {event.label}: {robot}: {exc}'
                 event_log.append(line)
-                _say(opts, line)
+                _say(line)
 
     try:
         for spec in specs:
             supervisor.start(spec, env)
-        _say(opts, f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
+        _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
         last_progress = time.monotonic()
         first_clock_wall = None
         while not stop_requested:
@@ -175,7 +176,7 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
             t = monitor.sim_time
             if t is not None and t > 0 and first_clock_wall is None:
                 first_clock_wall = now
-                _say(opts, f'system up after {now - wall_start:.1f} s; simulating')
+                _say(f'system up after {now - wall_start:.1f} s; simulating')
             exited = supervisor.exited()
             if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
                 # The plant exits 0 on its own only when `duration` is reached (and after
@@ -190,14 +191,14 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
             if exited:
                 for name, code in exited.items():
                     failures.append(name)
-                    _say(opts, f'ERROR: {name} exited with code {code} before the end; '
+                    _say(f'ERROR: {name} exited with code {code} before the end; '
                                f'last lines of {supervisor.log_path(name)}:\n'
                                f'{supervisor.tail(name)}')
                 outcome = 'failed'
                 break
-            if first_clock_wall is None and now - wall_start > 90.0:
-                _say(opts, 'ERROR: the simulation did not start within 90 s; see the logs '
-                           f'in {run_dir / "logs"} (plant.log names the robots it waits for)')
+            if first_clock_wall is None and now - wall_start > STARTUP_TIMEOUT:
+                _say(f'ERROR: the simulation did not start within {STARTUP_TIMEOUT:g} s; see '
+                     f'the logs in {run_dir / "logs"} (plant.log names the robots it waits for)')
                 outcome = 'failed'
                 failures.append('startup')
                 break
@@ -212,14 +213,14 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                     started = True
                 apply_due_events(paused)
                 if not monitor.resume_plant():
-                    _say(opts, 'warning: /plant/resume did not answer')
+                    _say('warning: /plant/resume did not answer')
             elif opts.realtime:
                 apply_due_events(t)
             if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
                 last_progress = now
                 wall = now - (first_clock_wall or now)
                 rtf = t / wall if wall > 0 else float('nan')
-                _say(opts, f'sim time {t:7.2f} / {opts.duration:g} s, real-time factor '
+                _say(f'sim time {t:7.2f} / {opts.duration:g} s, real-time factor '
                            f'{rtf:.2f}')
     finally:
         wall = time.monotonic() - wall_start
@@ -230,9 +231,9 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
             signal.signal(s, handler)
     unclean = {n: c for n, c in codes.items() if c not in (0, None) and n not in failures}
     if outcome == 'interrupted':
-        _say(opts, 'interrupted: all processes stopped')
+        _say('interrupted: all processes stopped')
     for name, code in unclean.items():
-        _say(opts, f'warning: {name} did not stop cleanly (exit code {code}); see '
+        _say(f'warning: {name} did not stop cleanly (exit code {code}); see '
                    f'{supervisor.log_path(name)}')
     sim_t = monitor.sim_time or 0.0
     summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t)
@@ -299,6 +300,6 @@ def make_figures(opts) -> None:
     result = subprocess.run(cmd, capture_output=True, text=True,
                             env={**os.environ, 'MPLBACKEND': 'Agg'})
     if result.returncode == 0:
-        _say(opts, f'figures in {out}')
+        _say(f'figures in {out}')
     else:
-        _say(opts, f'warning: figures failed ({" ".join(cmd)}):\n{result.stderr[-2000:]}')
+        _say(f'warning: figures failed ({" ".join(cmd)}):\n{result.stderr[-2000:]}')

@@ -31,7 +31,6 @@ import yaml
 from sim_bridge.scenario import (ACTUATOR_FOR_MODE, INNER_LOOP_MODES, Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
 
-STARTUP_TIMEOUT = 90.0   # [s wall] until the simulation clock must be advancing
 STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
 
 
