@@ -4,5 +4,6 @@
 # Writes bench/plant_physics.md. Extra arguments go to the module, e.g. --steps 400.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/setup.sh
 source scripts/env.sh
 exec python -m sim_bridge.bench_physics "$@"
