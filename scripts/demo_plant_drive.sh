@@ -4,5 +4,6 @@
 # prints what happened. Extra arguments go to the module, e.g. --radius 15 --speed 3.
 set -euo pipefail
 cd "$(dirname "$0")/.."
+scripts/setup.sh
 source scripts/env.sh
 exec python -m sim_bridge.demo_plant_drive "$@"
