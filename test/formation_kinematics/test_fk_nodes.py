@@ -39,7 +39,9 @@ def test_one_output_per_stamp_matching_the_math(start_node, ros_node, spin_until
     robot_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
     assert spin_until(ros_node, lambda: leader_pub.get_subscription_count() >= 1
                       and robot_pub.get_subscription_count() >= 1
-                      and ros_node.count_publishers('/r2/virtual_odom') >= 1, 20.0)
+                      and ros_node.count_publishers('/r2/virtual_odom') >= 1
+                      and ros_node.count_subscribers('/r2/virtual_odom') >= 2, 20.0)
+    spin_until(ros_node, lambda: False, 0.5)   # the graph is seen before the match completes
 
     leader = PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1)
     robot = PlanarState(x=25.0, y=-10.0, theta=math.pi / 2, v=0.0, omega=0.0)

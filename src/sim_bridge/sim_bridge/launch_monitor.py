@@ -27,6 +27,7 @@ from std_srvs.srv import Trigger
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
 from formation_kinematics.node_support import stamp_to_ns
+from sim_bridge.scenario import ACTUATOR_FOR_MODE
 
 PROGRESS_PERIOD = 5.0  # [s wall]
 STARTUP_TIMEOUT = 90.0  # [s wall] until the simulation clock must be advancing
@@ -42,18 +43,31 @@ ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 LISTENER_TIMEOUT = 30.0  # [s wall] for the monitor and the recorder to connect
-DISCOVERY_GRACE = 0.5    # [s wall]
+DISCOVERY_GRACE = 1.0    # [s wall]
+
+
+def chain_links(robot: str, mode: str) -> List[str]:
+    """The topics that carry one robot's step from the plant round to the plant."""
+    return [f'/{robot}/odom', f'/{robot}/joint_states', f'/{robot}/virtual_odom',
+            f'/{robot}/cmd_vel', f'/{robot}/cmd_{ACTUATOR_FOR_MODE[mode]}']
 
 
 def wait_for_listeners(monitor, opts, scenario) -> None:
-    """Before t = 0 is published: the monitor hears every formation_error publisher, and
-    the recorder (if any) subscribes to every published topic, so nothing is missed."""
+    """Before t = 0 is published: every link of every robot's chain has its publisher and
+    a node listening, the monitor hears every formation_error publisher, and the recorder
+    (if any) subscribes to every published topic, so no one misses the first step."""
     deadline = time.monotonic() + LISTENER_TIMEOUT
     missing = ['?']
+    observers = {'recorder', monitor.get_name()}
     while time.monotonic() < deadline:
         spin_pending(monitor, 0.05)
         missing = [f'/{r}/formation_error' for r in scenario.robots
                    if monitor.count_publishers(f'/{r}/formation_error') == 0]
+        for robot in scenario.robots:
+            for topic in chain_links(robot, opts.mode):
+                readers = {i.node_name for i in monitor.get_subscriptions_info_by_topic(topic)}
+                if monitor.count_publishers(topic) == 0 or not readers - observers:
+                    missing.append(f'link {topic}')
         if opts.record_dir is not None:
             for topic, _types in monitor.get_topic_names_and_types():
                 if not monitor.get_publishers_info_by_topic(topic):
