@@ -126,7 +126,9 @@ def test_parameter_changes_at_run_time(tmp_path):
 
 @pytest.mark.parametrize('args, names', [
     (['-p', 'control_period:=-0.025'], 'control_period'),
-    (['-p', 'control_period:=1'], 'control_period must be of type double'),
+    (['-p', 'control_period:=fast'], 'control_period must be of type double'),
+    # integers where doubles are declared (what people type) are those doubles
+    (['-p', 'lockstep_timeout:=2', '-p', 'r1.initial_pose:=[0, 0, 0]'], None),
     (['-p', 'r1.actuator:=jet'], "r1.actuator must be one of ['effort', 'drive']"),
     (['-p', 'robots:=[r1, r1]'], "robots must be distinct, duplicated: ['r1']"),
     (['-p', 'world.terrain:=moon'], 'world.terrain'),

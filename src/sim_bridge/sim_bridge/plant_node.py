@@ -86,6 +86,16 @@ def _descriptor(spec):
     return desc
 
 
+def _as_double(spec, value):
+    """``value`` as the double (array) ``spec`` wants, if it is an integer (array); else None."""
+    if spec.kind == 'double' and isinstance(value, int) and not isinstance(value, bool):
+        return float(value)
+    if spec.kind == 'double_array' and isinstance(value, (list, tuple)) and value \
+            and all(isinstance(v, int) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return None
+
+
 class PlantNode(Node):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
 
@@ -129,6 +139,7 @@ class PlantNode(Node):
         self._startup_timer = None
         if s.progress_period > 0.0:
             self.create_timer(s.progress_period, self._on_progress, clock=self._steady)
+        self.add_pre_set_parameters_callback(self._integers_as_doubles)
         self.add_on_set_parameters_callback(self._on_set_parameters)
         if s.mode == 'lockstep':
             self._startup_timer = self.create_timer(STARTUP_POLL_S, self._on_startup_poll,
@@ -189,16 +200,22 @@ class PlantNode(Node):
         """Declare one parameter; a bad override becomes a ConfigError naming it."""
         ros_type = _ROS_TYPES[spec.kind][0]
         empty_array = spec.kind.endswith('_array') and not spec.default
+        # What a person typing `1` sends for a double is accepted as that double; rclpy
+        # refuses it at declaration, before any callback runs, so convert the override.
+        override = self._parameter_overrides.get(spec.name)  # no public getter
+        as_double = None if override is None else _as_double(spec, override.value)
         try:
-            if empty_array:
+            if as_double is not None:
+                param = self.declare_parameter(spec.name, as_double, _descriptor(spec),
+                                               ignore_override=True)
+            elif empty_array:
                 param = self.declare_parameter(spec.name, ros_type, _descriptor(spec))
             else:
                 param = self.declare_parameter(spec.name, spec.default, _descriptor(spec))
             value = param.value
         except InvalidParameterTypeException as err:
-            hint = ' (write 1.0, not 1, for a double)' if spec.kind == 'double' else ''
             raise plant_config.ConfigError(
-                spec.name, f'{spec.name} must be of type {spec.kind}{hint}: {err}') from None
+                spec.name, f'{spec.name} must be of type {spec.kind}: {err}') from None
         except InvalidParameterValueException as err:
             rule = (f'[{spec.low}, {spec.high}]' if spec.low is not None else 'its rules')
             raise plant_config.ConfigError(
@@ -210,6 +227,15 @@ class PlantNode(Node):
         if spec.kind.endswith('_array'):
             value = list(value)
         return plant_config.check_value(spec, value)
+
+    def _integers_as_doubles(self, params):
+        """An INTEGER sent for a double parameter (``ros2 param set ... 2``) is that double."""
+        out = []
+        for param in params:
+            spec = self._specs.get(param.name)
+            value = None if spec is None else _as_double(spec, param.value)
+            out.append(param if value is None else Parameter(param.name, value=value))
+        return out
 
     def _on_set_parameters(self, params):
         for param in params:
