@@ -19,20 +19,11 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
                                 SetParametersResult)
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
 
+from formation_kinematics.node_support import OUTPUT_QOS, STATE_QOS
 from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
 from leader_planner.trajectories import ConfigError, ReferenceState
 
-STATE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=10,
-                       reliability=ReliabilityPolicy.RELIABLE)
-# Transient-local output: a listener matching a moment late still gets the first ones.
-# Deep writer history: with keep-last, a reliable writer drops samples a slow reader
-# (the recorder on a loaded machine) has not acknowledged once its history is full.
-OUTPUT_DEPTH = 100
-OUTPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=OUTPUT_DEPTH,
-                        reliability=ReliabilityPolicy.RELIABLE,
-                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')
 
 # name: (default, description, (low, high) or None)
