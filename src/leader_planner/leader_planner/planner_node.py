@@ -9,7 +9,6 @@ jump (see ``leader_planner.config.rebuild_trajectory``).
 """
 from __future__ import annotations
 
-import math
 import sys
 from typing import Optional
 
@@ -20,9 +19,10 @@ from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescr
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
+from formation_kinematics.messages import odometry_from_planar_state
 from formation_kinematics.node_support import OUTPUT_QOS, STATE_QOS
 from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
-from leader_planner.trajectories import ConfigError, ReferenceState
+from leader_planner.trajectories import ConfigError
 
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')
 
@@ -88,20 +88,6 @@ def config_from_parameters(values: dict) -> dict:
     return config
 
 
-def odometry_from_reference(ref: ReferenceState, stamp, child_frame: str) -> Odometry:
-    msg = Odometry()
-    msg.header.stamp = stamp
-    msg.header.frame_id = 'world'
-    msg.child_frame_id = child_frame
-    msg.pose.pose.position.x = ref.x
-    msg.pose.pose.position.y = ref.y
-    msg.pose.pose.orientation.z = math.sin(0.5 * ref.theta)
-    msg.pose.pose.orientation.w = math.cos(0.5 * ref.theta)
-    msg.twist.twist.linear.x = ref.v
-    msg.twist.twist.angular.z = ref.omega
-    return msg
-
-
 class LeaderPlannerNode(Node):
     """Publishes the leader's reference for each odometry stamp."""
 
@@ -156,7 +142,8 @@ class LeaderPlannerNode(Node):
             return  # one output per stamp; late or repeated stamps are not answered
         self._last_stamp_ns = stamp_ns
         ref = self.trajectory.state(stamp_ns * 1e-9)
-        self.pub.publish(odometry_from_reference(ref, msg.header.stamp, f'{self.robot}/virtual'))
+        self.pub.publish(odometry_from_planar_state(ref, msg.header.stamp, 'world',
+                                                    f'{self.robot}/virtual'))
 
 
 def main(args=None) -> int:

@@ -22,7 +22,7 @@ import signal
 import subprocess
 import sys
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Dict, List, Optional
 
@@ -52,7 +52,6 @@ class RunOptions:
     record_dir: Optional[Path]
     plots: bool = True
     quiet: bool = False
-    extra_plant_args: List[str] = field(default_factory=list)
 
 
 def repo_root() -> Path:
@@ -113,7 +112,7 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
                                  _module('cm_dynamics.inner_loop_node') + ['--ros-args'] + ns
                                  + params + sim_time))
     specs.append(ProcessSpec('plant', _module('sim_bridge.plant_node') + ['--ros-args']
-                             + params + opts.extra_plant_args))
+                             + params))
     return specs
 
 

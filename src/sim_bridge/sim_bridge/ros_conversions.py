@@ -10,6 +10,8 @@ from builtin_interfaces.msg import Time
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
+from formation_kinematics.node_support import stamp_to_ns
+
 JOINT_NAMES = ('rear_wheel', 'steering')
 WORLD_FRAME = 'world'
 
@@ -22,14 +24,7 @@ def ns_to_time(stamp_ns):
     return Time(sec=sec, nanosec=nanosec)
 
 
-def time_to_ns(stamp):
-    """builtin_interfaces/Time -> integer nanoseconds, exactly."""
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
-
-
-def ns_to_seconds(stamp_ns):
-    """For display and for the plant's float clock only; not for matching stamps."""
-    return stamp_ns * 1e-9
+time_to_ns = stamp_to_ns   # builtin_interfaces/Time -> integer nanoseconds, exactly
 
 
 def quaternion_from_rpy(roll, pitch, yaw):

@@ -17,6 +17,8 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
+from formation_kinematics.messages import yaw_from_quaternion
+
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass)$')
 CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
@@ -60,16 +62,12 @@ def _stamp_s(header) -> float:
     return int(header.stamp.sec) + int(header.stamp.nanosec) * 1e-9
 
 
-def _yaw(q) -> float:
-    return math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))
-
-
 def _row(kind: str, msg, log_time_ns: int, robot: str) -> Dict[str, Dict[str, float]]:
     """{series name: {column: value}} for one message."""
     if kind in ('odom', 'virtual_odom'):
         p, tw = msg.pose.pose, msg.twist.twist
         return {kind: {'t': _stamp_s(msg.header), 'x': p.position.x, 'y': p.position.y,
-                       'theta': _yaw(p.orientation), 'v': tw.linear.x, 'omega': tw.angular.z}}
+                       'theta': yaw_from_quaternion(p.orientation), 'v': tw.linear.x, 'omega': tw.angular.z}}
     if kind == 'formation_error':
         v = msg.vector
         return {kind: {'t': _stamp_s(msg.header), 'x_e': v.x, 'y_e': v.y, 'theta_e': v.z}}

@@ -59,6 +59,7 @@ from typing import Dict, Iterable, List, Optional, Sequence, Tuple
 
 import yaml
 
+from formation_kinematics.node_support import stamp_to_ns
 from sim_bridge.bag.errors import BagError
 from sim_bridge.bag.reader import decode, message_class, open_bag
 
@@ -84,9 +85,7 @@ def stamp_ns_of(type_name: str, data: bytes) -> Optional[int]:
     msg = decode(type_name, data)
     stamp = msg.clock if type_name == 'rosgraph_msgs/msg/Clock' else \
         getattr(getattr(msg, 'header', None), 'stamp', None)
-    if stamp is None:
-        return None
-    return int(stamp.sec) * 1_000_000_000 + int(stamp.nanosec)
+    return None if stamp is None else stamp_to_ns(stamp)
 
 
 @dataclass
