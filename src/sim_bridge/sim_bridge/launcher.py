@@ -58,8 +58,23 @@ def repo_root() -> Path:
     return Path(os.environ.get('REPO_ROOT', Path.cwd()))
 
 
+# The nodes of one robot's chain, (python module, node name): its reference, then the
+# kinematic controller and the inner loop. The replay (sim_bridge.bag.replay) starts the same.
+REFERENCE_NODES = {'leader': ('leader_planner.planner_node', 'leader_planner'),
+                   'follower': ('formation_kinematics.virtual_robot_node', 'virtual_robot')}
+CONTROLLER_NODES = (('formation_kinematics.kinematic_controller_node', 'kinematic_controller'),
+                    ('cm_dynamics.inner_loop_node', 'inner_loop'))
+
+
 def _module(module: str) -> List[str]:
     return [sys.executable, '-m', module]
+
+
+def robot_node_specs(robot: str, role: str, params: List[str]) -> List[ProcessSpec]:
+    """The processes of one robot's chain, in its namespace, on simulation time."""
+    return [ProcessSpec(f'{robot}/{name}', _module(module) + [
+                '--ros-args', '-r', f'__ns:=/{robot}'] + params + ['-p', 'use_sim_time:=true'])
+            for module, name in (REFERENCE_NODES[role],) + CONTROLLER_NODES]
 
 
 def overrides_path(opts: RunOptions) -> Path:
@@ -93,24 +108,13 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     """Every process of the run, in start order (pure: testable without starting them)."""
     sc = opts.scenario
     params = ['--params-file', str(sc.params_file), '--params-file', str(overrides_path(opts))]
-    sim_time = ['-p', 'use_sim_time:=true']
     specs: List[ProcessSpec] = []
     if opts.record_dir is not None:
         specs.append(ProcessSpec('recorder', _module('sim_bridge.recorder_node') + [
-            '--ros-args', '-p', f'output:={opts.record_dir}'] + sim_time,
+            '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
             stop_last=True))
     for robot, role in sc.robots.items():
-        ns = ['-r', f'__ns:=/{robot}']
-        reference = ('leader_planner.planner_node' if role == 'leader'
-                     else 'formation_kinematics.virtual_robot_node')
-        specs.append(ProcessSpec(f"{robot}/{reference.split('.')[-1].replace('_node', '')}",
-                                 _module(reference) + ['--ros-args'] + ns + params + sim_time))
-        specs.append(ProcessSpec(f'{robot}/kinematic_controller',
-                                 _module('formation_kinematics.kinematic_controller_node')
-                                 + ['--ros-args'] + ns + params + sim_time))
-        specs.append(ProcessSpec(f'{robot}/inner_loop',
-                                 _module('cm_dynamics.inner_loop_node') + ['--ros-args'] + ns
-                                 + params + sim_time))
+        specs += robot_node_specs(robot, role, params)
     specs.append(ProcessSpec('plant', _module('sim_bridge.plant_node') + ['--ros-args']
                              + params))
     return specs

@@ -62,14 +62,11 @@ import yaml
 from formation_kinematics.node_support import stamp_to_ns
 from sim_bridge.bag.errors import BagError
 from sim_bridge.bag.reader import decode, message_class, open_bag
+from sim_bridge.launcher import REFERENCE_NODES, robot_node_specs
 
 PLANT_INPUTS = ('odom', 'joint_states')           # per robot, plus /clock
 COMPARED = ('virtual_odom', 'cmd_vel', 'formation_error', 'cmd_effort', 'cmd_drive',
             'cm_state')                          # per robot, those present in the bag
-REFERENCE_NODES = {'leader': ('leader_planner.planner_node', 'leader_planner'),
-                   'follower': ('formation_kinematics.virtual_robot_node', 'virtual_robot')}
-CONTROLLER_NODES = (('formation_kinematics.kinematic_controller_node', 'kinematic_controller'),
-                    ('cm_dynamics.inner_loop_node', 'inner_loop'))
 # The QoS of docs/interfaces.md: state topics reliable keep-last 10, /clock keep-last 1.
 STATE_DEPTH = 10
 RECEIVE_DEPTH = 1000     # the harness's own subscriptions: never drop an answer
@@ -390,18 +387,11 @@ def recording_gaps(run: RecordedRun) -> List[str]:
 # ------------------------------------------------------------------ nodes
 def node_specs(robots: Dict[str, str], params_files: Sequence[Path]):
     """ProcessSpec per node: reference, kinematic_controller, inner_loop for each robot."""
-    from sim_bridge.launcher import ProcessSpec
     params = []
     for path in params_files:
         params += ['--params-file', str(path)]
-    specs = []
-    for robot, role in robots.items():
-        modules = [REFERENCE_NODES[role]] + list(CONTROLLER_NODES)
-        for module, name in modules:
-            specs.append(ProcessSpec(f'{robot}/{name}', [
-                sys.executable, '-m', module, '--ros-args', '-r', f'__ns:=/{robot}']
-                + params + ['-p', 'use_sim_time:=true']))
-    return specs
+    return [spec for robot, role in robots.items()
+            for spec in robot_node_specs(robot, role, params)]
 
 
 def _settings_file(path: Path, settings: Sequence[str], mode: Optional[str],
