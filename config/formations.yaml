@@ -1,6 +1,6 @@
 # Named formations: scripts/set_formation.sh --formation NAME, or scenario events
 # `{time: T, formation: NAME}`. rho [m]; phi [rad] or phi_deg [deg]:
-# 0 = behind the leader, -90 = to its left, +90 = to its right (EQUATIONS.md, eq. 1).
+# 0 = behind the leader, -90 = to its left, +90 = to its right (docs/method.md, eq. 1).
 formations:
   # Simulation 1 of the paper
   trail:          {r2: {leader: r1, rho: 5.0, phi_deg: 0}}

@@ -7,4 +7,4 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 source scripts/env.sh
 export ROS_DOMAIN_ID="${ROS_DOMAIN_ID:-$(( (RANDOM % 90) + 10 ))}"
-exec python -m sim_bridge.bag.bench "$@"
+exec python -m sim_bridge.tools.bench_recorder "$@"

@@ -6,4 +6,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 source scripts/env.sh
-exec python -m sim_bridge.bench_scenarios "$@"
+exec python -m sim_bridge.tools.bench_scenarios "$@"

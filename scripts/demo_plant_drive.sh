@@ -6,4 +6,4 @@ set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 source scripts/env.sh
-exec python -m sim_bridge.demo_plant_drive "$@"
+exec python -m sim_bridge.tools.demo_plant_drive "$@"

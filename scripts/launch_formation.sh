@@ -4,10 +4,10 @@
 #   scripts/launch_formation.sh sim2_canyon --mode passthrough
 #   scripts/launch_formation.sh quick --duration 10 --no-record
 # Options: --mode M  --duration S  --realtime  --record DIR  --no-record  --run-dir DIR
-#          --no-plots  --quiet        (python -m sim_bridge.launcher --help for all)
+#          --no-plots  --quiet        (python -m sim_bridge.run.launcher --help for all)
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 source scripts/env.sh
 cd - >/dev/null
-exec python -m sim_bridge.launcher "$@"
+exec python -m sim_bridge.run.launcher "$@"

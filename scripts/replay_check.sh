@@ -8,10 +8,10 @@
 #   e.g.  scripts/launch_formation.sh quick --duration 4 --mode pid --run-dir /tmp/run
 #         scripts/replay_check.sh /tmp/run/bag --scenario quick
 # The run's launch_overrides.yaml next to the bag is read after the scenario's params.
-# See python -m sim_bridge.bag.replay --help for every option.
+# See python -m sim_bridge.run.replay --help for every option.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 source scripts/env.sh
 cd - >/dev/null
-exec python -m sim_bridge.bag.replay "$@"
+exec python -m sim_bridge.run.replay "$@"

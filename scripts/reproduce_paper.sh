@@ -16,7 +16,7 @@ if [ -e "$out" ]; then
 fi
 mkdir -p "$out"
 run() {  # scenario mode
-    python -m sim_bridge.launcher "$1" --mode "$2" --run-dir "$out/$1-$2" --no-plots --quiet \
+    python -m sim_bridge.run.launcher "$1" --mode "$2" --run-dir "$out/$1-$2" --no-plots --quiet \
         | grep -E '^\[launch\] (ERROR|warning)|^- (outcome|simulated)|^\| r' || true
     grep -q 'outcome: completed' "$out/$1-$2/summary.md"
 }

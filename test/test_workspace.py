@@ -1,10 +1,10 @@
-"""The workspace itself: four ament_python packages, importable, with their markers."""
+"""The workspace itself: five ament_python packages, importable, with their markers."""
 import os
 import xml.etree.ElementTree as ET
 
 import pytest
 
-PACKAGES = ['leader_planner', 'formation_kinematics', 'cm_dynamics', 'sim_bridge']
+PACKAGES = ['formation_base', 'leader_planner', 'formation_kinematics', 'cm_dynamics', 'sim_bridge']
 
 
 @pytest.mark.parametrize('name', PACKAGES)
@@ -25,7 +25,7 @@ def test_domain_id_is_isolated(ros_domain_id):
 
 
 def test_colcon_builds_the_workspace(repo_root, tmp_path):
-    """`colcon build` of src/, as in a ROS 2 install: four packages, every node's script."""
+    """`colcon build` of src/, as in a ROS 2 install: five packages, every node's script."""
     import shutil
     import subprocess
     import sys
@@ -35,7 +35,7 @@ def test_colcon_builds_the_workspace(repo_root, tmp_path):
                              '--install-base', str(tmp_path / 'install')],
                             cwd=tmp_path, capture_output=True, text=True, timeout=300)
     assert result.returncode == 0, result.stdout[-2000:] + result.stderr[-2000:]
-    assert 'Summary: 4 packages finished' in result.stdout
+    assert 'Summary: 5 packages finished' in result.stdout
     scripts = {
         'formation_kinematics': ['virtual_robot', 'kinematic_controller'],
         'cm_dynamics': ['inner_loop'],

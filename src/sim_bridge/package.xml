@@ -12,6 +12,9 @@
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>leader_planner</exec_depend>
+  <exec_depend>cm_dynamics</exec_depend>
+  <exec_depend>formation_base</exec_depend>
   <exec_depend>formation_kinematics</exec_depend>
   <exec_depend>builtin_interfaces</exec_depend>
   <exec_depend>rcl_interfaces</exec_depend>

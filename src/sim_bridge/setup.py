@@ -18,9 +18,9 @@ setup(
     license='Apache-2.0',
     entry_points={
         'console_scripts': [
-            'plant = sim_bridge.plant_node:main',
-            'recorder = sim_bridge.recorder_node:main',
-            'player = sim_bridge.player_node:main',
+            'plant = sim_bridge.plant.node:main',
+            'recorder = sim_bridge.bag_nodes.recorder:main',
+            'player = sim_bridge.bag_nodes.player:main',
         ],
     },
 )

@@ -26,7 +26,7 @@ def odom_msg(i):
 
 
 def recorder_argv(output, *params):
-    argv = [sys.executable, '-m', 'sim_bridge.recorder_node', '--ros-args',
+    argv = [sys.executable, '-m', 'sim_bridge.bag_nodes.recorder', '--ros-args',
             '-p', f'output:={output}']
     for p in params:
         argv += ['-p', p]
@@ -34,7 +34,7 @@ def recorder_argv(output, *params):
 
 
 def player_argv(bag, *params):
-    argv = [sys.executable, '-m', 'sim_bridge.player_node', '--ros-args', '-p', f'bag:={bag}']
+    argv = [sys.executable, '-m', 'sim_bridge.bag_nodes.player', '--ros-args', '-p', f'bag:={bag}']
     for p in params:
         argv += ['-p', p]
     return argv

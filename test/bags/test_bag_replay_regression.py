@@ -4,7 +4,7 @@ A short lockstep run of the quick scenario is recorded (pid and cm_dynamics). Fr
 leader_planner / virtual_robot, kinematic_controller and inner_loop nodes, started with the
 run's parameters (config/quick/params.yaml, then the run's launch_overrides.yaml), are fed
 the plant's recorded /clock, /ri/odom and /ri/joint_states bytes step by step
-(sim_bridge.bag.replay: the inputs of t_k, then wait for every node's answer to t_k).
+(sim_bridge.run.replay: the inputs of t_k, then wait for every node's answer to t_k).
 Their /ri/cmd_vel, /ri/cmd_effort and /ri/formation_error must equal the recorded ones:
 the same stamps, one answer per stamp, every field to the last bit. And the check must be
 able to fail: an inner loop with a changed gain (given in a params file, since a
@@ -26,7 +26,7 @@ import warnings
 import pytest
 
 from sim_bridge.bag import decode
-from sim_bridge.bag.replay import (RecordedRun, Step, _classify_gaps, load_recorded_run,
+from sim_bridge.run.replay import (RecordedRun, Step, _classify_gaps, load_recorded_run,
                                    recording_gaps, replay)
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(300)]
@@ -63,7 +63,7 @@ def recorded(request, tmp_path_factory, repo_root):
     for attempt in range(1, 4):
         run_dir = tmp_path_factory.mktemp(f'run-{mode}') / 'run'
         result = subprocess.run(
-            [sys.executable, '-m', 'sim_bridge.launcher', 'quick', '--duration', str(DURATION),
+            [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', str(DURATION),
              '--mode', mode, '--run-dir', str(run_dir), '--no-plots', '--quiet'],
             cwd=repo_root, env=dict(os.environ, REPO_ROOT=str(repo_root)),
             capture_output=True, text=True, timeout=150)

@@ -11,7 +11,7 @@ from cm_dynamics.axis_controller import (AxisState, CharacteristicModelAxis, Pid
                                          default_axis_config, make_axis_controller)
 from cm_dynamics.defaults import factory_pid_config
 from cm_dynamics.pid import PID
-from cm_dynamics.plants import (FactoryLoop, SteeringRackPlant, VelocityPlant,
+from support.plants import (FactoryLoop, SteeringRackPlant, VelocityPlant,
                                 linear_mass_schedule, run_closed_loop)
 
 T = 0.025

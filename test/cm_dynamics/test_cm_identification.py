@@ -7,7 +7,7 @@ import pytest
 from cm_dynamics.identification import (CharacteristicModelBounds,
                                         CharacteristicModelEstimate,
                                         CharacteristicModelIdentifier)
-from cm_dynamics.plants import LinearCharacteristicPlant, VelocityPlant, linear_mass_schedule
+from support.plants import LinearCharacteristicPlant, VelocityPlant, linear_mass_schedule
 
 T = 0.025
 RADIUS = 0.4

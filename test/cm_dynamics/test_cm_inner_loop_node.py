@@ -7,7 +7,8 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from formation_kinematics.node_support import STATE_QOS, ns_to_stamp, stamp_to_ns
+from formation_base.qos import STATE_QOS
+from formation_base.stamps import ns_to_stamp, stamp_to_ns
 from formation_kinematics.steering import steering_angle_from_yaw_rate
 
 pytestmark = pytest.mark.integration
@@ -92,7 +93,7 @@ def test_bad_joint_states_are_skipped_and_nothing_is_sent(start_node, ros_node, 
 
 
 @pytest.mark.parametrize('args, message', [
-    (['-p', 'mode:=turbo'], 'mode must be one of'),
+    (['-p', 'mode:=turbo'], 'mode: must be one of'),
     (['-p', 'mode:=cm_dynamics', '-p', 'speed.q:=-4.0'], 'q'),
     (['-p', 'mode:=pid', '-p', 'speed.u_min:=10.0', '-p', 'speed.u_max:=-10.0'], 'u_min'),
 ])

@@ -3,7 +3,7 @@ import numpy as np
 import pytest
 
 from cm_dynamics.pid import PID
-from cm_dynamics.plants import VelocityPlant
+from support.plants import VelocityPlant
 
 T = 0.025
 

@@ -6,7 +6,7 @@ import pytest
 from cm_dynamics import sliding_mode as sm
 from cm_dynamics.axis_controller import make_axis_controller
 from cm_dynamics.identification import CharacteristicModelEstimate
-from cm_dynamics.plants import VelocityPlant, linear_mass_schedule
+from support.plants import VelocityPlant, linear_mass_schedule
 
 T = 0.025
 

@@ -4,9 +4,9 @@ import math
 import numpy as np
 import pytest
 
-from formation_kinematics.closed_loop import circle_leader, simulate_formation, straight_leader
+from support.closed_loop import circle_leader, simulate_formation, straight_leader
 from formation_kinematics.controller import KinematicGains
-from formation_kinematics.geometry import PlanarState
+from formation_base.planar import PlanarState
 from formation_kinematics.steady_state import paper_virtual_robot_steady_error
 from formation_kinematics.virtual_robot import (PaperVirtualRobot, make_virtual_robot,
                                                 paper_virtual_robot)

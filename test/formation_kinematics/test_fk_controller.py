@@ -5,11 +5,11 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from formation_kinematics.closed_loop import rk4_step
+from support.closed_loop import rk4_step
 from formation_kinematics.controller import (KinematicGains, error_dynamics, formation_error,
                                              kinematic_control, lyapunov_function,
                                              lyapunov_rate)
-from formation_kinematics.geometry import PlanarState
+from formation_base.planar import PlanarState
 
 GAINS = KinematicGains(1.0, 0.5, 1.0)
 

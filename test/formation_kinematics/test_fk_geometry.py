@@ -5,7 +5,8 @@ import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
-from formation_kinematics.geometry import PlanarState, sin_over_x, wrap_angle
+from formation_base.planar import PlanarState, wrap_angle
+from formation_kinematics.geometry import sin_over_x
 
 
 @pytest.mark.parametrize('angle, expected', [

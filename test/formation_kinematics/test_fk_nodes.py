@@ -7,9 +7,10 @@ from nav_msgs.msg import Odometry
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
 from formation_kinematics.formation_cli import FormationClient
-from formation_kinematics.geometry import PlanarState
-from formation_kinematics.messages import odometry_from_planar_state, planar_state_from_odometry
-from formation_kinematics.node_support import STATE_QOS, ns_to_stamp, stamp_to_ns
+from formation_base.planar import PlanarState
+from formation_base.messages import odometry_from_planar_state, planar_state_from_odometry
+from formation_base.qos import STATE_QOS
+from formation_base.stamps import ns_to_stamp, stamp_to_ns
 from formation_kinematics.virtual_robot import paper_virtual_robot
 
 pytestmark = pytest.mark.integration

@@ -3,8 +3,8 @@ import math
 import numpy as np
 import pytest
 
-from formation_kinematics.closed_loop import circle_leader, rk4_step, straight_leader
-from formation_kinematics.geometry import PlanarState, wrap_angle
+from support.closed_loop import circle_leader, rk4_step, straight_leader
+from formation_base.planar import PlanarState, wrap_angle
 from formation_kinematics.virtual_robot import (ExactVirtualRobot, PaperVirtualRobot,
                                                 exact_virtual_robot, make_virtual_robot,
                                                 paper_virtual_robot)

@@ -169,4 +169,5 @@ def test_invalid_start_parameters_exit_with_reason():
     result = subprocess.run([EXE, '--ros-args', '-r', '__ns:=/r1', '-p',
                              'trajectory.radius:=1.0'], capture_output=True, text=True, timeout=30)
     assert result.returncode == 2
-    assert 'invalid parameter trajectory.radius: must be >= 3.4' in result.stderr
+    assert 'invalid configuration' in result.stderr
+    assert 'trajectory.radius: must be >= 3.4' in result.stderr

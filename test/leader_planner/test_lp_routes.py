@@ -159,7 +159,7 @@ def test_random_routes_are_followable_or_refused(waypoints):
     try:
         route = WaypointRoute(waypoints, 2.0)
     except ConfigError as error:
-        assert error.field == 'waypoints'
+        assert error.param == 'waypoints'
         return
     path = route.path
     limit = CarLimits().max_curvature

@@ -21,7 +21,7 @@ from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 
-from sim_bridge import ros_conversions as conv
+from sim_bridge.plant import conversions as conv
 
 STATE_QOS = QoSProfile(reliability=ReliabilityPolicy.RELIABLE, history=HistoryPolicy.KEEP_LAST,
                        depth=10, durability=DurabilityPolicy.VOLATILE)
@@ -31,7 +31,7 @@ T_NS = 25_000_000
 
 
 class PlantProcess:
-    """`python -m sim_bridge.plant_node` with a params file written from a dict."""
+    """`python -m sim_bridge.plant.node` with a params file written from a dict."""
 
     def __init__(self, tmp_path, params, extra=()):
         self.params_path = Path(tmp_path) / 'plant_params.yaml'
@@ -42,7 +42,7 @@ class PlantProcess:
 
     def start(self):
         self._log = open(self.log_path, 'w')
-        cmd = [sys.executable, '-m', 'sim_bridge.plant_node', '--ros-args',
+        cmd = [sys.executable, '-m', 'sim_bridge.plant.node', '--ros-args',
                '--params-file', str(self.params_path)] + self.extra
         self.proc = subprocess.Popen(cmd, stdout=self._log, stderr=subprocess.STDOUT,
                                      env=dict(os.environ))

@@ -4,8 +4,8 @@ import math
 import pytest
 from hypothesis import given, strategies as st
 
-from sim_bridge import lockstep as ls
-from sim_bridge import ros_conversions as rc
+from sim_bridge.plant import lockstep as ls
+from sim_bridge.plant import conversions as rc
 
 T_NS = 25_000_000
 

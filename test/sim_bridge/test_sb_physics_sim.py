@@ -6,11 +6,11 @@ import numpy as np
 import pybullet as p
 import pytest
 
-from sim_bridge.load_schedule import constant, ramp
-from sim_bridge.plant import (CanyonConfig, FrictionPatch, PlantSim, RobotParams, RobotSpec,
+from sim_bridge.physics.load_schedule import constant, ramp
+from sim_bridge.physics.plant_sim import (CanyonConfig, FrictionPatch, PlantSim, RobotParams, RobotSpec,
                               RoughTerrainConfig, WorldConfig)
-from sim_bridge.robot_model import chassis_inertia_diagonal
-from sim_bridge.terrain import grid_height, rough_height_grid, surface_heights
+from sim_bridge.physics.robot_model import chassis_inertia_diagonal
+from sim_bridge.physics.terrain import grid_height, rough_height_grid, surface_heights
 
 G = 9.81
 SMALL_ROUGH = RoughTerrainConfig(amplitude_m=0.15, wavelength_m=4.0, extent_m=40.0,

@@ -8,13 +8,13 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim_bridge.drive_modules import DriveGains, SpeedController, SteeringServo, tuned_gains
-from sim_bridge.load_schedule import LoadSchedule, constant, piecewise, ramp
-from sim_bridge.robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS,
+from sim_bridge.physics.drive_modules import DriveGains, SpeedController, SteeringServo, tuned_gains
+from sim_bridge.physics.load_schedule import LoadSchedule, constant, piecewise, ramp
+from sim_bridge.physics.robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS,
                                     REAR_WHEEL_JOINTS, RobotParams, SteeringRack,
                                     ackermann_wheel_angles, box_inertia_diagonal,
                                     chassis_inertia_diagonal, robot_urdf)
-from sim_bridge.terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
+from sim_bridge.physics.terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
                                 friction_at, grid_height, rough_height_grid)
 
 

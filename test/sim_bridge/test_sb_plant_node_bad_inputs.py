@@ -9,7 +9,7 @@ from sensor_msgs.msg import JointState
 
 from plant_fixtures import (PlantClient, PlantProcess, T_NS, finite_state, run_plant_to_exit,
                             speed)
-from sim_bridge import ros_conversions as conv
+from sim_bridge.plant import conversions as conv
 
 pytestmark = pytest.mark.integration
 
@@ -110,8 +110,8 @@ def test_parameter_changes_at_run_time(tmp_path):
             ])
             reasons = [r.reason for r in results]
             assert [r.successful for r in results] == [False, False, False, False, True], reasons
-            assert 'robots cannot change while the plant runs' in reasons[0]
-            assert 'control_period cannot change' in reasons[1]
+            assert 'read-only parameter: robots' in reasons[0]
+            assert 'read-only parameter: control_period' in reasons[1]
             assert 'lockstep_timeout' in reasons[2]
             assert 'missing_command_policy' in reasons[3] and 'hold' in reasons[3]
             # The accepted timeout is in force: without commands the plant now steps
@@ -126,16 +126,16 @@ def test_parameter_changes_at_run_time(tmp_path):
 
 @pytest.mark.parametrize('args, names', [
     (['-p', 'control_period:=-0.025'], 'control_period'),
-    (['-p', 'control_period:=fast'], 'control_period must be of type double'),
+    (['-p', 'control_period:=fast'], 'control_period: must be a number'),
     # integers where doubles are declared (what people type) are those doubles
     (['-p', 'lockstep_timeout:=2', '-p', 'r1.initial_pose:=[0, 0, 0]'], None),
-    (['-p', 'r1.actuator:=jet'], "r1.actuator must be one of ['effort', 'drive']"),
-    (['-p', 'robots:=[r1, r1]'], "robots must be distinct, duplicated: ['r1']"),
+    (['-p', 'r1.actuator:=jet'], 'r1.actuator: must be one of effort, drive'),
+    (['-p', 'robots:=[r1, r1]'], "robots: must be distinct, duplicated: ['r1']"),
     (['-p', 'world.terrain:=moon'], 'world.terrain'),
-    (['-p', 'r1.initial_pose:=[0.0, 1.0]'], 'r1.initial_pose must have 3 elements'),
+    (['-p', 'r1.initial_pose:=[0.0, 1.0]'], 'r1.initial_pose: must have 3 elements'),
     (['-p', 'r1.load.schedule:=piecewise', '-p', 'r1.load.times:=[0.0, 0.0]',
       '-p', 'r1.load.masses:=[1.0, 2.0]'],
-     'r1.load.times (piecewise schedule): load.times_s must be strictly'),
+     'r1.load.times: (piecewise schedule) load.times_s must be strictly'),
     (['-p', 'r2.load.schedule:=ramp', '-p', 'r2.load.rate:=-5.0'], None),
     (['-p', 'world.rough.resolution:=0.0'], 'world.rough.resolution'),
 ])

@@ -4,8 +4,8 @@ import math
 import pytest
 import yaml
 
-from sim_bridge import plant_config as pc
-from sim_bridge.robot_model import RobotParams
+from sim_bridge.plant import config as pc
+from sim_bridge.physics.robot_model import RobotParams
 
 
 def flatten(tree, prefix=''):
@@ -76,24 +76,24 @@ def test_piecewise_load():
 
 
 @pytest.mark.parametrize('values, param, text', [
-    ({'control_period': -0.025}, 'control_period', '>= 0.0001'),
+    ({'control_period': -0.025}, 'control_period', 'must be in [0.0001, 1]'),
     ({'control_period': math.nan}, 'control_period', 'finite'),
     ({'control_period': 0.0250000004}, 'control_period', 'whole number of nanoseconds'),
-    ({'control_period': '0.025'}, 'control_period', 'must be a double'),
+    ({'control_period': '0.025'}, 'control_period', 'must be a number'),
     ({'physics_substeps': 2.0}, 'physics_substeps', 'must be an integer'),
-    ({'physics_substeps': 0}, 'physics_substeps', '>= 1'),
-    ({'mode': 'fast'}, 'mode', "['lockstep', 'realtime']"),
-    ({'missing_command_policy': 'coast'}, 'missing_command_policy', "['hold', 'stop']"),
-    ({'r1.actuator': 'jet'}, 'r1.actuator', "['effort', 'drive']"),
+    ({'physics_substeps': 0}, 'physics_substeps', 'must be in [1, 1000]'),
+    ({'mode': 'fast'}, 'mode', 'one of lockstep, realtime'),
+    ({'missing_command_policy': 'coast'}, 'missing_command_policy', 'one of hold, stop'),
+    ({'r1.actuator': 'jet'}, 'r1.actuator', 'one of effort, drive'),
     ({'r1.initial_pose': [0.0, 1.0]}, 'r1.initial_pose', '3 elements'),
     ({'r1.initial_pose': [0.0, math.inf, 0.0]}, 'r1.initial_pose', 'finite'),
-    ({'r1.load.initial': -1.0}, 'r1.load.initial', '>= 0.0'),
+    ({'r1.load.initial': -1.0}, 'r1.load.initial', 'must be in [0, 1e+06]'),
     ({'r1.load.schedule': 'piecewise', 'r1.load.times': [0.0, 1.0],
       'r1.load.masses': [1.0]}, 'r1.load.times', 'equal length'),
-    ({'r1.load.schedule': 'ramp', 'r1.load.floor': 1e7}, 'r1.load.floor', '<= 1000000.0'),
+    ({'r1.load.schedule': 'ramp', 'r1.load.floor': 1e7}, 'r1.load.floor', 'must be in [0, 1e+06]'),
     ({'wheelbase': 0.0}, 'wheelbase', 'wheelbase_m must be > 0'),
     ({'max_steering_angle': 1.3}, 'max_steering_angle', '< 1.2 rad'),
-    ({'world.terrain': 'moon'}, 'world.terrain', "['flat', 'rough']"),
+    ({'world.terrain': 'moon'}, 'world.terrain', 'one of flat, rough'),
     ({'world.rough.resolution': 0.0}, 'world.rough.resolution', 'rough.resolution_m'),
     ({'world.canyon.enabled': True, 'world.canyon.width': -1.0}, 'world.canyon.width',
      'canyon.width_m must be > 0'),
@@ -123,9 +123,9 @@ def test_runtime_changes_only_where_safe():
     assert pc.runtime_change_error(specs, 'lockstep_timeout', 0.2) is None
     assert pc.runtime_change_error(specs, 'missing_command_policy', 'stop') is None
     assert pc.runtime_change_error(specs, 'command_timeout', 1.0) is None
-    assert 'lockstep_timeout must be >= 0.001' in pc.runtime_change_error(
+    assert 'lockstep_timeout: must be in [0.001, 3600]' in pc.runtime_change_error(
         specs, 'lockstep_timeout', -1.0)
-    assert "one of ['hold', 'stop']" in pc.runtime_change_error(
+    assert 'one of hold, stop' in pc.runtime_change_error(
         specs, 'missing_command_policy', 'coast')
     for name, value in (('control_period', 0.01), ('r1.actuator', 'drive'), ('wheelbase', 2.0),
                         ('mode', 'realtime')):
@@ -138,7 +138,7 @@ def test_every_spec_has_a_description_and_numeric_ranges():
     for spec in pc.all_param_specs(['r1']).values():
         assert spec.description
         if spec.kind in ('double', 'integer'):
-            assert spec.low is not None and spec.high is not None and spec.low < spec.high
+            assert spec.range is not None and spec.range[0] < spec.range[1]
         if spec.kind != 'double_array' or spec.default:
             assert pc.check_value(spec, spec.default) == spec.default
 

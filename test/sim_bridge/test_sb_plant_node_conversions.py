@@ -8,8 +8,8 @@ from hypothesis import given, strategies as st
 from geometry_msgs.msg import TwistStamped
 from sensor_msgs.msg import JointState
 
-from sim_bridge import ros_conversions as rc
-from sim_bridge.plant_config import CommandBounds
+from sim_bridge.plant import conversions as rc
+from sim_bridge.plant.config import CommandBounds
 
 BOUNDS = CommandBounds(max_drive_torque=40000.0, max_steering_torque=4000.0, max_speed=50.0,
                        max_steering_angle=1.5)

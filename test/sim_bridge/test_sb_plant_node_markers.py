@@ -6,7 +6,7 @@ import rclpy
 from rclpy.context import Context
 from rclpy.parameter import Parameter
 
-from sim_bridge.plant_node import PlantNode
+from sim_bridge.plant.node import PlantNode
 
 
 class StandInPlant:

@@ -12,7 +12,7 @@ import pytest
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow]
 
-LAUNCH = [sys.executable, '-m', 'sim_bridge.launcher']
+LAUNCH = [sys.executable, '-m', 'sim_bridge.run.launcher']
 
 
 def _launch(repo_root, run_dir, *args, timeout=300):
@@ -139,7 +139,7 @@ def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path
     from rclpy.qos import QoSProfile, ReliabilityPolicy
 
     from formation_kinematics.formation_cli import FormationClient
-    from formation_kinematics.messages import planar_state_from_odometry
+    from formation_base.messages import planar_state_from_odometry
     from sim_bridge.bag import decode, open_bag
 
     run_dir = tmp_path / 'run'

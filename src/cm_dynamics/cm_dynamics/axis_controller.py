@@ -14,14 +14,16 @@ Modes:
 """
 from dataclasses import dataclass
 
-from cm_dynamics import defaults, sliding_mode, validation
+from cm_dynamics import defaults, sliding_mode
+from formation_base import checks
+from formation_base.interfaces import CM_LAWS
 from cm_dynamics.defaults import default_axis_config  # noqa: F401  (re-exported)
 from cm_dynamics.identification import (CharacteristicModelBounds,
                                         CharacteristicModelEstimate,
                                         CharacteristicModelIdentifier)
 from cm_dynamics.pid import PID
 
-LAWS = ('practical', 'practical-bias', 'paper')
+
 REFERENCE_PREDICTIONS = ('hold', 'linear')
 
 
@@ -50,8 +52,8 @@ class AxisState:
 
 
 def _limits(u_min, u_max):
-    u_min = validation.real('u_min', u_min)
-    u_max = validation.real('u_max', u_max)
+    u_min = checks.finite_float('u_min', u_min)
+    u_max = checks.finite_float('u_max', u_max)
     if not u_min < u_max:
         raise ValueError(f'u_min must be < u_max, got u_min = {u_min!r}, u_max = {u_max!r}')
     return u_min, u_max
@@ -75,17 +77,17 @@ class CharacteristicModelAxis:
             raise ValueError(f'identifier must be a CharacteristicModelIdentifier, '
                              f'got {identifier!r}')
         self.identifier = identifier
-        self.period = validation.positive('period', period)
+        self.period = checks.positive_float('period', period)
         self.u_min, self.u_max = _limits(u_min, u_max)
-        self.q = validation.positive('q', q)
-        validation.in_range('q*period', self.q * self.period, 0.0, 1.0,
+        self.q = checks.positive_float('q', q)
+        checks.float_in_range('q*period', self.q * self.period, 0.0, 1.0,
                             low_open=True, high_open=True)
-        self.epsilon = validation.positive('epsilon', epsilon)
+        self.epsilon = checks.positive_float('epsilon', epsilon)
         if boundary_layer is not None:
-            boundary_layer = validation.positive('boundary_layer', boundary_layer)
+            boundary_layer = checks.positive_float('boundary_layer', boundary_layer)
         self.boundary_layer = boundary_layer
-        self.law = validation.choice('law', law, LAWS)
-        self.reference_prediction = validation.choice(
+        self.law = checks.one_of('law', law, CM_LAWS)
+        self.reference_prediction = checks.one_of(
             'reference_prediction', reference_prediction, REFERENCE_PREDICTIONS)
         for name, flag in (('compensation', compensation), ('adapt', adapt),
                            ('freeze_when_saturated', freeze_when_saturated)):
@@ -114,8 +116,8 @@ class CharacteristicModelAxis:
 
     def update(self, reference, measured):
         """One period: identify with the new measurement, then compute u (saturated)."""
-        reference = validation.real('reference', reference)
-        measured = validation.real('measured', measured)
+        reference = checks.finite_float('reference', reference)
+        measured = checks.finite_float('measured', measured)
         x_prev, x_prev2 = self._x
         w_prev, w_prev2 = self._w
         if self.adapt and self._n >= 2 and not (self.freeze_when_saturated
@@ -199,8 +201,8 @@ def make_axis_controller(kind, axis, config=None):
     0.025 s). An unknown key raises ValueError naming it.
     """
     config = dict(config or {})
-    validation.choice('kind', kind, defaults.KINDS)
-    validation.choice('axis', axis, defaults.AXES)
+    checks.one_of('kind', kind, defaults.KINDS)
+    checks.one_of('axis', axis, defaults.AXES)
     mode = config.get('mode', 'torque')
     law = config.get('law', 'practical')
     period = config.get('period', defaults.DEFAULT_PERIOD)

@@ -4,7 +4,7 @@ Nominal plant (see docs and plants.py): speed axis M = 920..2920 kg (+ margin), 
 radius 0.4 m, drive torque +-2500 N m (the plant's traction-safe limit); steering rack
 J = 4 kg m^2, b = 40 N m s/rad, torque +-400 N m, angle +-0.6 rad. The factory drive modules (compensation mode) are a
 PI speed loop and a PD steering servo tuned for the nominal 2920 kg (``factory_pid_config``,
-the rule of sim_bridge.drive_modules.tuned_gains).
+the rule of sim_bridge.physics.drive_modules.tuned_gains).
 
 Choices, each measured on plants.py (numbers in the test suite):
 * speed, torque mode: eq. 13 (first-order plant: f1 + f2 = 1, f2 ~ 0, so f1, f2 are
@@ -22,7 +22,8 @@ Choices, each measured on plants.py (numbers in the test suite):
   slow zero near its double pole, light loads double g0): it gets slow forgetting
   (0.999) and a small initial covariance; faster adaptation was measured to burst.
 """
-from cm_dynamics import validation
+from formation_base import checks
+from formation_base.interfaces import AXES, CM_LAWS
 from cm_dynamics.sliding_mode import minimum_boundary_layer
 
 DEFAULT_PERIOD = 0.025  # [s]
@@ -34,7 +35,6 @@ RACK_INERTIA = 4.0  # [kg m^2]
 RACK_DAMPING = 40.0  # [N m s/rad]
 
 MODES = ('torque', 'compensation')
-AXES = ('speed', 'steering')
 KINDS = ('cm', 'pid')
 
 
@@ -51,8 +51,8 @@ def factory_pid_config(axis, period=DEFAULT_PERIOD):
     kp = J ws^2, kd = 2 J ws - b with ws = 12 rad/s. ``period`` is the rate the module
     runs at (sim_bridge runs it every physics step, T / 6).
     """
-    validation.choice('axis', axis, AXES)
-    period = validation.positive('period', period)
+    checks.one_of('axis', axis, AXES)
+    period = checks.positive_float('period', period)
     if axis == 'speed':
         w, rm = 2.0, WHEEL_RADIUS * NOMINAL_MASS
         return dict(kp=2.0 * w * rm, ki=w * w * rm, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE,
@@ -128,11 +128,11 @@ def default_axis_config(mode, axis, kind='cm', law='practical', period=DEFAULT_P
     kind 'cm' or 'pid' (PID only in torque mode); law 'practical', 'practical-bias' or
     'paper' (see axis_controller.CharacteristicModelAxis).
     """
-    validation.choice('mode', mode, MODES)
-    validation.choice('axis', axis, AXES)
-    validation.choice('kind', kind, KINDS)
-    validation.choice('law', law, ('practical', 'practical-bias', 'paper'))
-    period = validation.positive('period', period)
+    checks.one_of('mode', mode, MODES)
+    checks.one_of('axis', axis, AXES)
+    checks.one_of('kind', kind, KINDS)
+    checks.one_of('law', law, CM_LAWS)
+    period = checks.positive_float('period', period)
     if kind == 'pid':
         if mode != 'torque':
             raise ValueError("kind 'pid' needs mode 'torque' (compensation mode is for the "

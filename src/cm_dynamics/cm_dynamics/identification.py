@@ -35,7 +35,7 @@ from dataclasses import dataclass, fields, replace
 
 import numpy as np
 
-from cm_dynamics import validation
+from formation_base import checks
 
 PRACTICE_F1_BOUNDS = (1.4331, 2.0)
 PRACTICE_F2_BOUNDS = (-1.0, -0.4331)
@@ -54,7 +54,7 @@ class CharacteristicModelEstimate:
 
     def __post_init__(self):
         for item in fields(self):
-            object.__setattr__(self, item.name, validation.real(f'estimate.{item.name}',
+            object.__setattr__(self, item.name, checks.finite_float(f'estimate.{item.name}',
                                                                 getattr(self, item.name)))
 
     def predict(self, x, x_prev, u, u_prev=0.0):
@@ -80,9 +80,9 @@ class CharacteristicModelBounds:
 
     def __post_init__(self):
         for name in _COEFFICIENTS:
-            object.__setattr__(self, name, validation.ordered_pair(
+            object.__setattr__(self, name, checks.ordered_pair(
                 f'bounds.{name}', getattr(self, name)))
-        object.__setattr__(self, 'g1_over_g0_max', validation.in_range(
+        object.__setattr__(self, 'g1_over_g0_max', checks.float_in_range(
             'bounds.g1_over_g0_max', self.g1_over_g0_max, 0.0, 1.0, high_open=True))
         low, high = self.g0
         if low <= 0.0 <= high:
@@ -130,19 +130,19 @@ class CharacteristicModelIdentifier:
             raise ValueError(f'bounds must be a CharacteristicModelBounds, got {bounds!r}')
         if isinstance(order, bool) or order not in (12, 13):
             raise ValueError(f'order must be 12 or 13 (the equation number), got {order!r}')
-        self._forgetting = validation.in_range('forgetting_factor', forgetting_factor,
+        self._forgetting = checks.float_in_range('forgetting_factor', forgetting_factor,
                                                0.0, 1.0, low_open=True)
-        self._input_scale = validation.positive('input_scale', input_scale)
-        self._bias_gain = validation.in_range('bias_gain', bias_gain, 0.0, 1.0,
+        self._input_scale = checks.positive_float('input_scale', input_scale)
+        self._bias_gain = checks.float_in_range('bias_gain', bias_gain, 0.0, 1.0,
                                               low_open=True)
-        self._increment_scale = validation.positive('increment_scale', increment_scale)
-        self._p0 = validation.positive('initial_covariance', initial_covariance)
-        self._trace_max = validation.positive('covariance_trace_max', covariance_trace_max)
-        self._trace_min = validation.non_negative('covariance_trace_min', covariance_trace_min)
+        self._increment_scale = checks.positive_float('increment_scale', increment_scale)
+        self._p0 = checks.positive_float('initial_covariance', initial_covariance)
+        self._trace_max = checks.positive_float('covariance_trace_max', covariance_trace_max)
+        self._trace_min = checks.non_negative_float('covariance_trace_min', covariance_trace_min)
         if not self._trace_min < self._trace_max:
             raise ValueError(f'covariance_trace_min must be < covariance_trace_max, got '
                              f'{self._trace_min!r} >= {self._trace_max!r}')
-        self._dead_zone = validation.non_negative('dead_zone', dead_zone)
+        self._dead_zone = checks.non_negative_float('dead_zone', dead_zone)
         if not isinstance(with_bias, bool):
             raise ValueError(f'with_bias must be a bool, got {with_bias!r}')
         self._order = order
@@ -229,7 +229,7 @@ class CharacteristicModelIdentifier:
         ``u`` must be the input actually applied (after saturation). Returns the new
         estimate; on bad input raises ValueError and leaves the state unchanged.
         """
-        sample = tuple(validation.real(name, value) for name, value in (
+        sample = tuple(checks.finite_float(name, value) for name, value in (
             ('x_next', x_next), ('x', x), ('x_prev', x_prev), ('u', u), ('u_prev', u_prev)))
         if self._with_bias:
             previous, self._previous = self._previous, sample

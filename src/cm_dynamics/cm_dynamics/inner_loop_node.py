@@ -30,22 +30,24 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
-from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, ConfigurationError,
-                                               DeclaredParameters, ParameterSpec, StampPairer,
-                                               run_node, stamp_to_ns)
+from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, INNER_LOOP_MODES,
+                                       JOINT_NAMES)
+from formation_base.node_main import run_node
+from formation_base.parameters import ConfigError, ParameterSpec
+from formation_base.qos import OUTPUT_QOS, STATE_QOS
+from formation_base.ros_parameters import DeclaredParameters
+from formation_base.stamps import StampPairer, period_to_ns, stamp_to_ns
 from formation_kinematics.steering import steering_angle_from_yaw_rate
 
-# mode -> (controller kind per axis or None for pass-through, axis config family, output)
-MODES = {
-    'cm_dynamics': ('cm', 'torque', 'effort'),
-    'pid': ('pid', 'torque', 'effort'),
-    'cm_compensation': ('cm', 'compensation', 'drive'),
-    'passthrough': (None, 'compensation', 'drive'),
+# mode -> (controller kind per axis or None for pass-through, axis config family); the
+# output (cmd_effort or cmd_drive) is the mode's plant actuator (formation_base.interfaces)
+STRUCTURES = {
+    'cm_dynamics': ('cm', 'torque'),
+    'pid': ('pid', 'torque'),
+    'cm_compensation': ('cm', 'compensation'),
+    'passthrough': (None, 'compensation'),
 }
-AXES = ('speed', 'steering')
 SPEED_MEASUREMENTS = ('odom', 'wheel')
-LAWS = ('practical', 'paper')
-JOINTS = ('rear_wheel', 'steering')
 
 
 class InnerLoopNode(Node):
@@ -54,15 +56,19 @@ class InnerLoopNode(Node):
         super().__init__('inner_loop')
         self.robot = self.get_namespace().strip('/')
         self.params = DeclaredParameters(self, [
-            ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure', choices=tuple(MODES),
+            ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure',
+                          choices=INNER_LOOP_MODES,
                           read_only=True),
-            ParameterSpec('law', 'practical', 'characteristic-model law: "paper" is eqs. '
-                          '16-18 as printed, "practical" adds the reference and an identified '
-                          'bias to the equivalent control', choices=LAWS, read_only=True),
+            ParameterSpec('law', 'practical', 'characteristic-model law: "practical" inverts '
+                          'the identified model in increments (no bias term needed), '
+                          '"practical-bias" adds the reference and an identified bias to the '
+                          'equivalent control, "paper" is eqs. 16-18 as printed',
+                          choices=CM_LAWS, read_only=True),
             ParameterSpec('control_period', 0.025, 'control period T of the plant [s]',
                           range=(1e-4, 1.0), read_only=True)])
         mode = self.params['mode']
-        self.kind, family, self.output = MODES[mode]
+        self.kind, family = STRUCTURES[mode]
+        self.output = ACTUATOR_FOR_MODE[mode]
         specs = [
             ParameterSpec('wheelbase', 1.9, 'wheelbase l [m]', range=(0.1, 20.0),
                           read_only=True),
@@ -98,7 +104,8 @@ class InnerLoopNode(Node):
             try:
                 self.axes[axis] = make_axis_controller(self.kind, axis, config)
             except ValueError as exc:
-                raise ConfigurationError(f'{axis} axis: {exc}') from exc
+                raise ConfigError(axis, f'{axis} axis: {exc}') from exc
+        self._period_ns = period_to_ns(self.params['control_period'])
         self._use_odom = self.params['speed_measurement'] == 'odom'
         inputs = ('cmd_vel', 'joint_states') + (('odom',) if self._use_odom else ())
         self.pairer = StampPairer(inputs)
@@ -151,21 +158,38 @@ class InnerLoopNode(Node):
         self._offer('odom', msg.header.stamp, msg.twist.twist.linear.x)
 
     def _offer(self, name, stamp, payload) -> None:
-        ready = self.pairer.add(name, stamp_to_ns(stamp), payload)
+        stamp_ns = stamp_to_ns(stamp)
+        previous_ns = self.pairer.last_completed_ns
+        ready = self.pairer.add(name, stamp_ns, payload)
         if ready is not None:
+            if not self._period_matches(previous_ns, stamp_ns):
+                return
             stamp, wheel_speed, angle = ready['joint_states']
             speed = ready['odom'] if self._use_odom else wheel_speed
             self._step(ready['cmd_vel'], stamp, speed, angle)
 
+    def _period_matches(self, previous_ns: Optional[int], stamp_ns: int) -> bool:
+        """Stamps must step by whole control periods: the identifier and the sliding law
+        run at T, and a plant stepping at another period would make them silently wrong.
+        A step off the grid is refused (not answered) with an error saying what to set."""
+        if previous_ns is None or (stamp_ns - previous_ns) % self._period_ns == 0:
+            return True
+        self.get_logger().error(
+            f'inputs stamped {(stamp_ns - previous_ns) * 1e-9:.6f} s apart, not a multiple '
+            f'of control_period = {self.params["control_period"]} s: refusing to step. Set '
+            f'this node\'s control_period to the plant\'s (scripts/launch_formation.sh '
+            f'does so from the scenario)', throttle_duration_sec=5.0)
+        return False
+
     def _measure(self, msg: JointState) -> Optional[tuple]:
         """(stamp, rear-wheel speed [m/s], steering angle [rad]) or None if unusable."""
         try:
-            wheel = msg.name.index(JOINTS[0])
-            steer = msg.name.index(JOINTS[1])
+            wheel = msg.name.index(JOINT_NAMES[0])
+            steer = msg.name.index(JOINT_NAMES[1])
             speed = msg.velocity[wheel] * self.params['wheel_radius']
             angle = msg.position[steer]
         except (ValueError, IndexError):
-            self.get_logger().warn(f'joint_states must name {JOINTS} with velocity and '
+            self.get_logger().warn(f'joint_states must name {JOINT_NAMES} with velocity and '
                                    f'position; got names {list(msg.name)}',
                                    throttle_duration_sec=5.0)
             return None
@@ -190,7 +214,7 @@ class InnerLoopNode(Node):
         if self.output == 'effort':
             out = JointState()
             out.header.stamp = stamp
-            out.name = list(JOINTS)
+            out.name = list(JOINT_NAMES)
             out.effort = [float(u['speed']), float(u['steering'])]
         else:
             out = TwistStamped()

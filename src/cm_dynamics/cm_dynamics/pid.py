@@ -5,23 +5,23 @@ Derivative on the measurement (no kick on reference steps) through a first-order
 Anti-windup by conditional integration: the integrator is frozen whenever the output is
 saturated and the error would drive it further into saturation.
 """
-from cm_dynamics import validation
+from formation_base import checks
 
 
 class PID:
     """u = kp e + ki sum(e T) - kd d(measured)/dt, e = reference - measured, clipped."""
 
     def __init__(self, kp, ki, kd, period, u_min, u_max, derivative_filter_tau=0.0):
-        self.kp = validation.non_negative('kp', kp)
-        self.ki = validation.non_negative('ki', ki)
-        self.kd = validation.non_negative('kd', kd)
-        self.period = validation.positive('period', period)
-        self.u_min = validation.real('u_min', u_min)
-        self.u_max = validation.real('u_max', u_max)
+        self.kp = checks.non_negative_float('kp', kp)
+        self.ki = checks.non_negative_float('ki', ki)
+        self.kd = checks.non_negative_float('kd', kd)
+        self.period = checks.positive_float('period', period)
+        self.u_min = checks.finite_float('u_min', u_min)
+        self.u_max = checks.finite_float('u_max', u_max)
         if not self.u_min < self.u_max:
             raise ValueError(f'u_min must be < u_max, got u_min = {self.u_min!r}, '
                              f'u_max = {self.u_max!r}')
-        self.derivative_filter_tau = validation.non_negative('derivative_filter_tau',
+        self.derivative_filter_tau = checks.non_negative_float('derivative_filter_tau',
                                                              derivative_filter_tau)
         self.reset()
 
@@ -36,8 +36,8 @@ class PID:
 
     def update(self, reference, measured):
         """One control period; returns the saturated output."""
-        reference = validation.real('reference', reference)
-        measured = validation.real('measured', measured)
+        reference = checks.finite_float('reference', reference)
+        measured = checks.finite_float('measured', measured)
         error = reference - measured
         if self._measured_prev is None:
             derivative = 0.0

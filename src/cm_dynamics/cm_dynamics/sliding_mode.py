@@ -28,7 +28,7 @@ Three forms of the equivalent control are provided:
 """
 import numpy as np
 
-from cm_dynamics import validation
+from formation_base import checks
 
 
 def sgn(value):
@@ -45,11 +45,11 @@ def switching_function(e, boundary_layer=None):
     """sgn(e), or sat(e / Phi) when a boundary layer Phi [axis units] is given."""
     if boundary_layer is None:
         return sgn(e)
-    return saturation(e / validation.positive('boundary_layer', boundary_layer))
+    return saturation(e / checks.positive_float('boundary_layer', boundary_layer))
 
 
 def _g0(g0):
-    g0 = validation.real('g0', g0)
+    g0 = checks.finite_float('g0', g0)
     if g0 == 0.0:
         raise ValueError('g0 must be non-zero (the law divides by it), got 0.0')
     return g0
@@ -101,28 +101,29 @@ def sliding_mode_control(e, e_prev, f1, f2, g0, q, epsilon, T, boundary_layer=No
 
 def minimum_boundary_layer(T, q, epsilon):
     """Smallest Phi that removes the switching: epsilon T / (1 - qT) (qT in (0, 1))."""
-    T = validation.positive('T', T)
-    q = validation.positive('q', q)
-    epsilon = validation.positive('epsilon', epsilon)
-    validation.in_range('q*T', q * T, 0.0, 1.0, low_open=True, high_open=True)
+    T = checks.positive_float('T', T)
+    q = checks.positive_float('q', q)
+    epsilon = checks.positive_float('epsilon', epsilon)
+    checks.float_in_range('q*T', q * T, 0.0, 1.0, low_open=True, high_open=True)
     return epsilon * T / (1.0 - q * T)
 
 
 def check_sliding_conditions(T, q, epsilon, e0, disturbance_bound):
     """Eq. 19: raise ValueError naming the first condition that fails, with the numbers.
 
-    Checks q > 0, qT in (0, 1), epsilon > f_m / T and T < 2|e0| / (2 epsilon + q|e0|),
-    f_m = ``disturbance_bound`` (|Delta(k)| <= f_m per step, axis units).
+    Checks q > 0, epsilon > f_m / T and T < 2|e0| / (2 epsilon + q|e0|) (eq. 19), with
+    f_m = ``disturbance_bound`` (|Delta(k)| <= f_m per step, axis units), and qT in (0, 1),
+    which the reaching law (eqs. 18, 20) needs so that 1 - qT > 0.
     """
-    T = validation.positive('T', T)
-    q = validation.real('q', q)
-    epsilon = validation.positive('epsilon', epsilon)
-    e0 = abs(validation.real('e0', e0))
-    f_m = validation.non_negative('disturbance_bound', disturbance_bound)
+    T = checks.positive_float('T', T)
+    q = checks.finite_float('q', q)
+    epsilon = checks.positive_float('epsilon', epsilon)
+    e0 = abs(checks.finite_float('e0', e0))
+    f_m = checks.non_negative_float('disturbance_bound', disturbance_bound)
     if not q > 0.0:
         raise ValueError(f'eq. 19 requires q > 0, got q = {q:.6g}')
     if not 0.0 < q * T < 1.0:
-        raise ValueError(f'eq. 19 requires q*T in (0, 1), got q*T = {q * T:.6g} '
+        raise ValueError(f'the reaching law (eqs. 18, 20) requires q*T in (0, 1), got q*T = {q * T:.6g} '
                          f'(q = {q:.6g}, T = {T:.6g})')
     if not epsilon > f_m / T:
         raise ValueError(f'eq. 19 requires epsilon > f_m / T, got epsilon = {epsilon:.6g} '
@@ -143,16 +144,16 @@ def quasi_sliding_band(T, q, epsilon, disturbance_bound=0.0, boundary_layer=None
     inside it, e(k+1) = a e(k) + Delta with a = 1 - qT - epsilon T / Phi in [0, 1), and
     the ultimate bound is f_m / (1 - a) (zero without disturbance).
     """
-    T = validation.positive('T', T)
-    q = validation.positive('q', q)
-    epsilon = validation.positive('epsilon', epsilon)
-    f_m = validation.non_negative('disturbance_bound', disturbance_bound)
+    T = checks.positive_float('T', T)
+    q = checks.positive_float('q', q)
+    epsilon = checks.positive_float('epsilon', epsilon)
+    f_m = checks.non_negative_float('disturbance_bound', disturbance_bound)
     check_sliding_conditions(T, q, epsilon, 2.0 * (epsilon * T + f_m) / (2.0 - q * T) * 1.01,
                              f_m)
     if boundary_layer is None:
         return epsilon * T + f_m
     phi_min = minimum_boundary_layer(T, q, epsilon)
-    if validation.positive('boundary_layer', boundary_layer) < phi_min:
+    if checks.positive_float('boundary_layer', boundary_layer) < phi_min:
         raise ValueError(f'boundary_layer must be >= epsilon T / (1 - qT) = {phi_min!r} '
                          f'for a linear layer, got {boundary_layer!r}')
     contraction = 1.0 - q * T - epsilon * T / boundary_layer

@@ -12,8 +12,9 @@ from typing import Tuple, Union
 import numpy as np
 import numpy.typing as npt
 
-from formation_kinematics.checks import finite_array, finite_float, positive_float
-from formation_kinematics.geometry import PlanarState, sin_over_x, wrap_angle
+from formation_base.checks import finite_array, finite_float, positive_float
+from formation_base.planar import PlanarState, wrap_angle
+from formation_kinematics.geometry import sin_over_x
 
 PoseLike = Union[PlanarState, npt.ArrayLike]
 

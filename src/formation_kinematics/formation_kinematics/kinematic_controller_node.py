@@ -13,10 +13,12 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
-from formation_kinematics.messages import odometry_is_finite, planar_state_from_odometry
-from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters,
-                                               ParameterSpec, StampPairer, run_node,
-                                               stamp_to_ns)
+from formation_base.messages import odometry_is_finite, planar_state_from_odometry
+from formation_base.node_main import run_node
+from formation_base.parameters import ParameterSpec
+from formation_base.qos import OUTPUT_QOS, STATE_QOS
+from formation_base.ros_parameters import DeclaredParameters
+from formation_base.stamps import StampPairer, stamp_to_ns
 
 
 class KinematicControllerNode(Node):

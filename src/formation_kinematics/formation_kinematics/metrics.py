@@ -12,7 +12,7 @@ from typing import List, Mapping, Sequence, Union
 
 import numpy as np
 
-from formation_kinematics.checks import finite_array, finite_float, positive_float
+from formation_base.checks import finite_array, finite_float, positive_float
 
 
 def position_error_norm(x_e, y_e):

@@ -19,9 +19,10 @@ import math
 
 import numpy as np
 
-from formation_kinematics.checks import positive_float, real_float
+from formation_base.checks import positive_float, real_float
 from formation_kinematics.controller import KinematicGains
-from formation_kinematics.geometry import sin_over_x, wrap_angle
+from formation_base.planar import wrap_angle
+from formation_kinematics.geometry import sin_over_x
 
 
 def _sinc_derivative(x: float) -> float:

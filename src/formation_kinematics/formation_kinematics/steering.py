@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from formation_kinematics.checks import finite_array, finite_float, positive_float
+from formation_base.checks import finite_array, finite_float, positive_float
 
 
 def _check_max_steering_angle(value) -> float:

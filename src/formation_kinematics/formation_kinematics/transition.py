@@ -12,7 +12,7 @@ from typing import Optional, Tuple
 
 import numpy as np
 
-from formation_kinematics.checks import finite_float, positive_float
+from formation_base.checks import finite_float, positive_float
 
 # peak rate of the rest-to-rest quintic 10s^3 - 15s^4 + 6s^5 is 15/8 of the mean rate
 _REST_TO_REST_PEAK = 15.0 / 8.0

@@ -22,8 +22,8 @@ from typing import Deque, Optional, Tuple, Union
 
 import numpy as np
 
-from formation_kinematics.checks import finite_float, positive_float
-from formation_kinematics.geometry import PlanarState, wrap_angle
+from formation_base.checks import finite_float, positive_float
+from formation_base.planar import PlanarState, wrap_angle
 from formation_kinematics.steady_state import paper_virtual_robot_steady_error  # noqa: F401
 from formation_kinematics.transition import SmoothTransition
 

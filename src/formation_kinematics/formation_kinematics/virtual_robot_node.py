@@ -18,19 +18,19 @@ from typing import Dict, Optional
 
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
-from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import String
 
-from formation_kinematics.geometry import wrap_angle
-from formation_kinematics.messages import (odometry_from_planar_state, odometry_is_finite,
+from formation_base.planar import wrap_angle
+from formation_base.messages import (odometry_from_planar_state, odometry_is_finite,
                                            planar_state_from_odometry)
-from formation_kinematics.node_support import (OUTPUT_QOS, STATE_QOS, DeclaredParameters,
-                                               ParameterSpec, run_node, stamp_to_ns)
+from formation_base.node_main import run_node
+from formation_base.parameters import ParameterSpec
+from formation_base.qos import LATCHED_QOS, OUTPUT_QOS, STATE_QOS
+from formation_base.ros_parameters import DeclaredParameters
+from formation_base.stamps import stamp_to_ns
 from formation_kinematics.virtual_robot import make_virtual_robot
 
 VARIANTS = ('paper', 'exact')
-LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
 
 
 def find_leader_cycle(robot: str, new_leader: str, leaders: Dict[str, str]) -> Optional[list]:

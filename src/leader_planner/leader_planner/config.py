@@ -11,10 +11,12 @@ from __future__ import annotations
 import copy
 import math
 
+from formation_base.parameters import ConfigError
+
 from leader_planner.routes import WaypointRoute
 from leader_planner.trajectories import (
     DEFAULT_CURVATURE_MARGIN, DEFAULT_MAX_ACCEL, DEFAULT_MAX_DECEL, DEFAULT_MAX_STEERING_RAD,
-    DEFAULT_WHEELBASE_M, CarLimits, CircleTrajectory, ConfigError, StraightTrajectory,
+    DEFAULT_WHEELBASE_M, CarLimits, CircleTrajectory, StraightTrajectory,
     TimeWarp, Trajectory, check_number, check_pauses, continue_at_speed, pause_ramp_s)
 
 TYPES = ('circle', 'straight', 'route')

@@ -12,17 +12,17 @@ from __future__ import annotations
 import sys
 from typing import Optional
 
-import rclpy
 from nav_msgs.msg import Odometry
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
 
-from formation_kinematics.messages import odometry_from_planar_state
-from formation_kinematics.node_support import OUTPUT_QOS, STATE_QOS
+from formation_base.interfaces import ODOM, VIRTUAL_ODOM, WORLD_FRAME
+from formation_base.messages import odometry_from_planar_state
+from formation_base.node_main import run_node
+from formation_base.parameters import ConfigError, ParameterSpec
+from formation_base.qos import OUTPUT_QOS, STATE_QOS
+from formation_base.ros_parameters import DeclaredParameters
+from formation_base.stamps import stamp_to_ns
 from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
-from leader_planner.trajectories import ConfigError
 
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')
 
@@ -88,91 +88,71 @@ def config_from_parameters(values: dict) -> dict:
     return config
 
 
+def parameter_specs():
+    """The planner's parameters. Dynamically typed (a circle's direction is an integer,
+    a radius may be typed as one): make_trajectory checks types and values together."""
+    return [ParameterSpec(name, default, text, range=bounds, kind='any')
+            for name, (default, text, bounds) in PARAMETERS.items()]
+
+
 class LeaderPlannerNode(Node):
     """Publishes the leader's reference for each odometry stamp."""
 
     def __init__(self):
         super().__init__('leader_planner')
         self.robot = self.get_namespace().strip('/') or 'r1'
-        for name, (default, text, bounds) in PARAMETERS.items():
-            descriptor = ParameterDescriptor(description=text, dynamic_typing=True)
-            if isinstance(bounds, tuple) and isinstance(default, int):
-                descriptor.integer_range = [IntegerRange(from_value=bounds[0], to_value=bounds[1],
-                                                         step=1)]
-            elif isinstance(bounds, tuple):
-                descriptor.floating_point_range = [FloatingPointRange(from_value=bounds[0],
-                                                                      to_value=bounds[1])]
-            self.declare_parameter(name, default, descriptor)
-        self._values = {name: self.get_parameter(name).value for name in PARAMETERS}
-        self._config = config_from_parameters(self._values)
-        self.trajectory = rebuild_trajectory(None, self._config, self._config, None)
+        self.trajectory = None
+        self._config = None
+        self._candidate = None
+        self._values = {}
         self._last_stamp_ns: Optional[int] = None
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
-        self.create_subscription(Odometry, 'odom', self._on_odom, STATE_QOS)
+        self.params = DeclaredParameters(self, parameter_specs(), on_change=self._check,
+                                         on_applied=self._apply)
+        self._apply({})
+        self.pub = self.create_publisher(Odometry, VIRTUAL_ODOM, OUTPUT_QOS)
+        self.create_subscription(Odometry, ODOM, self._on_odom, STATE_QOS)
         self.get_logger().info(f'{self.robot}: {self._config["type"]} reference ready')
 
-    def _on_set_parameters(self, params) -> SetParametersResult:
-        values = dict(self._values)
-        for p in params:
-            if p.name in values:
-                values[p.name] = p.value
+    def _check(self, values: dict) -> Optional[str]:
+        """Build the trajectory the new values describe; the reason if they cannot."""
         try:
             # Fields of the other trajectory types are checked too, so a bad value is
             # refused now rather than when that type is selected later.
-            changed = {p.name for p in params}
             for kind in TYPES:
-                if kind != values['trajectory.type'] and \
-                        changed & {f'trajectory.{f}' for f in TYPE_FIELDS[kind]}:
-                    make_trajectory(config_from_parameters({**values, 'trajectory.type': kind}))
+                if self._values and kind != values['trajectory.type']:
+                    fields = {f'trajectory.{f}' for f in TYPE_FIELDS[kind]}
+                    if any(values[name] != self._values[name] for name in fields):
+                        make_trajectory(config_from_parameters(
+                            {**values, 'trajectory.type': kind}))
             config = config_from_parameters(values)
             t_now = None if self._last_stamp_ns is None else self._last_stamp_ns * 1e-9
-            trajectory = rebuild_trajectory(self.trajectory, self._config, config, t_now)
+            trajectory = rebuild_trajectory(self.trajectory, self._config or config, config,
+                                            t_now)
         except ConfigError as error:
-            reason = f'{parameter_name(error.field)}: {error.rule}'
+            reason = f'{parameter_name(error.param)}: {error.rule}'
             self.get_logger().warn(f'rejected parameter change: {reason}')
-            return SetParametersResult(successful=False, reason=reason)
-        self._values, self._config, self.trajectory = values, config, trajectory
-        self.get_logger().info(f'trajectory updated: {", ".join(p.name for p in params)}')
-        return SetParametersResult(successful=True)
+            return reason
+        self._candidate = (config, trajectory, dict(values))
+        return None
+
+    def _apply(self, changes: dict) -> None:
+        self._config, self.trajectory, self._values = self._candidate
+        if changes:
+            self.get_logger().info(f'trajectory updated: {", ".join(changes)}')
 
     def _on_odom(self, msg: Odometry) -> None:
-        stamp_ns = int(msg.header.stamp.sec) * 1_000_000_000 + int(msg.header.stamp.nanosec)
+        stamp_ns = stamp_to_ns(msg.header.stamp)
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             return  # one output per stamp; late or repeated stamps are not answered
         self._last_stamp_ns = stamp_ns
         ref = self.trajectory.state(stamp_ns * 1e-9)
-        self.pub.publish(odometry_from_planar_state(ref, msg.header.stamp, 'world',
+        self.pub.publish(odometry_from_planar_state(ref, msg.header.stamp, WORLD_FRAME,
                                                     f'{self.robot}/virtual'))
 
 
 def main(args=None) -> int:
-    rclpy.init(args=args)
-    node = None
-    code = 0
-    try:
-        # The executor exists before the node: a SIGTERM/SIGINT during start-up shuts the
-        # context down, and spin() then simply returns.
-        executor = SingleThreadedExecutor()
-        node = LeaderPlannerNode()
-        executor.add_node(node)
-        executor.spin()
-    except (KeyboardInterrupt, ExternalShutdownException):
-        pass
-    except ConfigError as error:
-        print(f'leader_planner: invalid parameter {parameter_name(error.field)}: {error.rule}',
-              file=sys.stderr)
-        code = 2
-    except Exception:
-        if rclpy.ok():
-            raise
-        # start-up interrupted by a signal: the context is gone, which is a clean stop
-    finally:
-        if node is not None:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return code
+    sys.exit(run_node(LeaderPlannerNode, args))
 
 
 if __name__ == '__main__':
-    sys.exit(main())
+    main()

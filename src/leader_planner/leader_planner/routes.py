@@ -14,9 +14,12 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from formation_base.parameters import ConfigError
+from formation_base.planar import wrap_angle
+
 from leader_planner.trajectories import (
-    DEFAULT_MAX_ACCEL, DEFAULT_MAX_DECEL, MAX_SPEED, CarLimits, ConfigError, GridProfile,
-    TimeWarp, Trajectory, check_number, check_vector, wrap_angle)
+    DEFAULT_MAX_ACCEL, DEFAULT_MAX_DECEL, MAX_SPEED, CarLimits, GridProfile,
+    TimeWarp, Trajectory, check_number, check_vector)
 
 DEFAULT_CORNER_RADIUS_M = 6.0
 DEFAULT_TRANSITION_LENGTH_M = 3.0

@@ -23,6 +23,9 @@ from typing import NamedTuple, Sequence
 
 import numpy as np
 
+from formation_base.parameters import ConfigError
+from formation_base.planar import wrap_angle
+
 DEFAULT_WHEELBASE_M = 1.9
 DEFAULT_MAX_STEERING_RAD = 0.6
 DEFAULT_CURVATURE_MARGIN = 0.8
@@ -30,15 +33,6 @@ DEFAULT_MAX_ACCEL = 0.5      # [m/s^2]
 DEFAULT_MAX_DECEL = 0.5      # [m/s^2]
 MAX_SPEED = 20.0             # [m/s] sanity bound for every speed field
 MIN_PAUSE_RAMP_S = 0.1       # [s] shortest slow-down/resume ramp of a pause
-
-
-class ConfigError(ValueError):
-    """A trajectory field broke a rule; ``field`` names it (a config key)."""
-
-    def __init__(self, field_name: str, rule: str):
-        super().__init__(f'{field_name}: {rule}')
-        self.field = field_name
-        self.rule = rule
 
 
 class ReferenceState(NamedTuple):
@@ -82,13 +76,6 @@ def check_direction(direction) -> int:
             or direction not in (1, -1):
         raise ConfigError('direction', f'must be +1 (counter-clockwise) or -1, got {direction!r}')
     return int(direction)
-
-
-def wrap_angle(angle_rad):
-    """Wrap to (-pi, pi]."""
-    wrapped = np.mod(np.asarray(angle_rad, dtype=float) + math.pi, 2 * math.pi) - math.pi
-    wrapped = np.where(wrapped == -math.pi, math.pi, wrapped)
-    return float(wrapped) if np.ndim(wrapped) == 0 else wrapped
 
 
 @dataclass(frozen=True)

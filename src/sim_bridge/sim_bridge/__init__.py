@@ -1,1 +1,1 @@
-"""PyBullet plant for heavy car-like robots on rough terrain (owns /clock, lockstep), and rosbag2-compatible MCAP recording and replay."""
+"""PyBullet plant for heavy car-like robots (owns /clock, lockstep), rosbag2-compatible MCAP bags, scenario runs and figures; see the subpackages."""

@@ -17,7 +17,7 @@ import numpy as np
 from mcap.reader import make_reader
 from mcap_ros2.decoder import DecoderFactory
 
-from formation_kinematics.messages import yaw_from_quaternion
+from formation_base.messages import yaw_from_quaternion
 
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass)$')

@@ -1,0 +1,11 @@
+"""The shared base of the formation stack.
+
+Pure modules (numpy only, no rclpy): ``checks`` (argument checks), ``parameters``
+(parameter specs and the one configuration error), ``planar`` (the planar state every
+package exchanges), ``stamps`` (exact integer-nanosecond stamps, pairing by stamp) and
+``interfaces`` (topic and joint names, cm_state keys, modes, the node graph).
+
+rclpy modules: ``ros_parameters`` (declaring and guarding parameters), ``qos`` (the QoS
+profiles), ``messages`` (conversions to and from ROS messages) and ``node_main`` (the
+``main()`` of every node).
+"""

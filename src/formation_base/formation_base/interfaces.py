@@ -1,0 +1,138 @@
+"""The interface facts of the stack, stated once (pure): names, modes, the node graph.
+
+Topic names are relative to a robot's namespace ``/<robot>`` unless they start with
+``/``. The launcher, the plant's start-up wait, the replay harness and the interface
+test of docs/interfaces.md all read the node graph from here.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Dict, List, Tuple
+
+WORLD_FRAME = 'world'            # REP 105: the fixed frame of poses, markers and paths
+
+# ---- topics (per robot, relative) -------------------------------------------------
+ODOM = 'odom'                    # nav_msgs/Odometry, plant -> controllers
+JOINT_STATES = 'joint_states'    # sensor_msgs/JointState, plant -> inner loop
+LOAD_MASS = 'load_mass'          # std_msgs/Float64, plant -> bags (ground truth)
+VIRTUAL_ODOM = 'virtual_odom'    # nav_msgs/Odometry, reference -> kinematic controller
+FORMATION_LEADER = 'formation_leader'  # std_msgs/String (latched), virtual robot
+CMD_VEL = 'cmd_vel'              # geometry_msgs/TwistStamped, kinematic -> inner loop
+FORMATION_ERROR = 'formation_error'    # geometry_msgs/Vector3Stamped (eq. 3)
+CMD_EFFORT = 'cmd_effort'        # sensor_msgs/JointState, inner loop -> plant (torques)
+CMD_DRIVE = 'cmd_drive'          # geometry_msgs/TwistStamped, inner loop -> plant
+CM_STATE = 'cm_state'            # diagnostic_msgs/DiagnosticArray, inner loop -> bags
+# ---- topics and services of the plant (absolute) -------------------------------------
+CLOCK = '/clock'
+PLANT_MARKERS = '/plant/markers'
+PLANT_PAUSED_AT = '/plant/paused_at'
+PLANT_RESUME = '/plant/resume'
+
+TOPIC_TYPES = {
+    CLOCK: 'rosgraph_msgs/msg/Clock',
+    ODOM: 'nav_msgs/msg/Odometry',
+    JOINT_STATES: 'sensor_msgs/msg/JointState',
+    LOAD_MASS: 'std_msgs/msg/Float64',
+    VIRTUAL_ODOM: 'nav_msgs/msg/Odometry',
+    FORMATION_LEADER: 'std_msgs/msg/String',
+    CMD_VEL: 'geometry_msgs/msg/TwistStamped',
+    FORMATION_ERROR: 'geometry_msgs/msg/Vector3Stamped',
+    CMD_EFFORT: 'sensor_msgs/msg/JointState',
+    CMD_DRIVE: 'geometry_msgs/msg/TwistStamped',
+    CM_STATE: 'diagnostic_msgs/msg/DiagnosticArray',
+    PLANT_MARKERS: 'visualization_msgs/msg/MarkerArray',
+    PLANT_PAUSED_AT: 'std_msgs/msg/Float64',
+}
+
+
+def robot_topic(robot: str, name: str) -> str:
+    """Absolute name of a robot's topic: ``/<robot>/<name>``."""
+    return name if name.startswith('/') else f'/{robot}/{name}'
+
+
+# ---- joints and axes ------------------------------------------------------------------
+# JointState names on joint_states and cmd_effort: rear-wheel drive, front steering.
+JOINT_NAMES = ('rear_wheel', 'steering')
+AXES = ('speed', 'steering')     # the inner loop's two SISO axes, in JOINT_NAMES' order
+
+# ---- modes ----------------------------------------------------------------------------
+# inner-loop mode -> the plant actuator it drives (effort: torques; drive: setpoints for
+# the robot's own drive modules)
+ACTUATOR_FOR_MODE = {'cm_dynamics': 'effort', 'pid': 'effort',
+                     'cm_compensation': 'drive', 'passthrough': 'drive'}
+INNER_LOOP_MODES = tuple(ACTUATOR_FOR_MODE)
+ACTUATORS = ('effort', 'drive')
+COMMAND_TOPIC_FOR_ACTUATOR = {'effort': CMD_EFFORT, 'drive': CMD_DRIVE}
+# The characteristic-model laws (cm_dynamics.axis_controller): 'practical' (incremental
+# model inversion, the default), 'practical-bias' (equivalent control with an identified
+# bias), 'paper' (eqs. 16-18 as printed).
+CM_LAWS = ('practical', 'practical-bias', 'paper')
+# Keys of each axis' DiagnosticStatus on cm_state, in order.
+CM_STATE_KEYS = ('mode', 'reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+PASSTHROUGH_STATE_KEYS = ('mode', 'reference', 'measured')
+ROLES = ('leader', 'follower')
+
+
+def command_topic(mode: str) -> str:
+    """The command topic (relative) the inner loop publishes in ``mode``."""
+    return COMMAND_TOPIC_FOR_ACTUATOR[ACTUATOR_FOR_MODE[mode]]
+
+
+# ---- the node graph of one robot ------------------------------------------------------
+@dataclass(frozen=True)
+class ChainNode:
+    """One node of a robot's chain: where it lives and what it reads and writes.
+
+    ``subscribes``/``publishes`` hold relative topic names; ``LEADER_ODOM`` stands for
+    the leader's odometry (``/<leader>/odom``), ``COMMAND`` for the mode's command topic.
+    """
+
+    name: str                    # node name, in the robot's namespace
+    module: str                  # python -m module that runs it
+    subscribes: Tuple[str, ...]
+    publishes: Tuple[str, ...]
+
+
+LEADER_ODOM = '<leader>/odom'
+COMMAND = '<command>'
+
+REFERENCE_NODES = {
+    'leader': ChainNode('leader_planner', 'leader_planner.planner_node',
+                        (ODOM,), (VIRTUAL_ODOM,)),
+    'follower': ChainNode('virtual_robot', 'formation_kinematics.virtual_robot_node',
+                          (LEADER_ODOM,), (VIRTUAL_ODOM, FORMATION_LEADER)),
+}
+CONTROLLER_NODES = (
+    ChainNode('kinematic_controller', 'formation_kinematics.kinematic_controller_node',
+              (ODOM, VIRTUAL_ODOM), (CMD_VEL, FORMATION_ERROR)),
+    ChainNode('inner_loop', 'cm_dynamics.inner_loop_node',
+              (CMD_VEL, JOINT_STATES, ODOM), (COMMAND, CM_STATE)),
+)
+# What the plant publishes per robot, and reads.
+PLANT_PUBLISHES = (ODOM, JOINT_STATES, LOAD_MASS)
+PLANT_SUBSCRIBES = (CMD_EFFORT, CMD_DRIVE)
+
+
+def chain_nodes(role: str) -> Tuple[ChainNode, ...]:
+    """The nodes of one robot's chain, in data-flow order: reference, kinematic, inner."""
+    return (REFERENCE_NODES[role],) + CONTROLLER_NODES
+
+
+def resolve_topic(robot: str, name: str, mode: str, leader: str = '') -> str:
+    """Absolute name of a chain topic, placeholders resolved."""
+    if name == COMMAND:
+        name = command_topic(mode)
+    if name == LEADER_ODOM:
+        return robot_topic(leader, ODOM)
+    return robot_topic(robot, name)
+
+
+def chain_links(robot: str, mode: str) -> List[str]:
+    """The topics that carry one robot's step from the plant round to the plant."""
+    return [robot_topic(robot, t) for t in (ODOM, JOINT_STATES, VIRTUAL_ODOM, CMD_VEL,
+                                            command_topic(mode))]
+
+
+def node_outputs(role: str) -> Dict[str, Tuple[str, ...]]:
+    """Node name -> the relative topics it publishes (COMMAND unresolved)."""
+    return {node.name: node.publishes for node in chain_nodes(role)}

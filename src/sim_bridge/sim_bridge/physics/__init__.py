@@ -1,0 +1,1 @@
+"""The PyBullet world: robots, load, terrain, canyon, drive modules (no rclpy)."""

@@ -1,0 +1,246 @@
+"""The heavy car-like robot: its parameters, its URDF, its steering geometry and rack.
+
+Pure Python + numpy (no pybullet, no rclpy): PlantSim writes the URDF text to a file and
+loads it. The model frame of the chassis link is the centre of the chassis box, which is
+also its centre of mass (the load is spread through the box), so PyBullet's base pose
+(the COM pose) is the box centre; the rear-axle centre, whose pose the plant reports
+(eq. 2 of the paper), sits at ``rear_axle_in_chassis()`` in that frame.
+"""
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, fields
+
+from formation_base.checks import finite_float
+
+# Joint names in the URDF; PlantSim looks indices up by these names.
+REAR_WHEEL_JOINTS = ('rear_left_wheel_joint', 'rear_right_wheel_joint')
+FRONT_STEER_JOINTS = ('front_left_steer_joint', 'front_right_steer_joint')
+FRONT_WHEEL_JOINTS = ('front_left_wheel_joint', 'front_right_wheel_joint')
+FRONT_AXLE_JOINT = 'front_axle_roll_joint'
+
+
+
+@dataclass(frozen=True)
+class RobotParams:
+    """Physical parameters of one robot (defaults: the heavy robot of the project)."""
+
+    wheelbase_m: float = 1.9
+    track_m: float = 1.6
+    wheel_radius_m: float = 0.4
+    wheel_width_m: float = 0.3
+    chassis_mass_kg: float = 800.0           # without load
+    chassis_length_m: float = 3.0
+    chassis_width_m: float = 1.8
+    chassis_height_m: float = 0.8
+    chassis_above_axle_m: float = 0.3        # box centre above the axle line
+    wheel_mass_kg: float = 30.0              # each of four
+    knuckle_mass_kg: float = 5.0             # each of two front steering knuckles
+    front_axle_mass_kg: float = 20.0         # the pivoting front axle beam
+    front_axle_roll_limit_rad: float = 0.3   # its roll travel either way
+    max_steering_angle_rad: float = 0.6      # bicycle-equivalent angle phi
+    # total, split over the two rear wheels; 2500 N m (6.25 kN at the rear contacts) leaves
+    # the tyres margin for cornering: at 4000 N m the rear wheels spun up in turns
+    max_drive_torque_nm: float = 2500.0
+    max_brake_torque_nm: float = 8000.0      # total friction-brake torque, all four wheels
+    steering_inertia_kg_m2: float = 4.0      # rack J
+    steering_damping_nms_per_rad: float = 40.0  # rack b
+    max_steering_torque_nm: float = 400.0
+    rolling_resistance_coeff: float = 0.015
+    rolling_resistance_speed_m_s: float = 0.05  # tanh smoothing scale near v = 0
+    tyre_friction: float = 0.9
+    chassis_friction: float = 0.5
+    knuckle_max_force_nm: float = 50000.0    # POSITION_CONTROL force on each knuckle
+    nominal_load_kg: float = 2000.0          # load the drive modules are tuned for
+
+    def __post_init__(self):
+        self.validate()
+
+    def validate(self) -> None:
+        """Raise ValueError naming the first field that breaks its rule."""
+        for f in fields(self):
+            finite_float(f'params.{f.name}', getattr(self, f.name))
+        non_negative = {'rolling_resistance_coeff', 'steering_damping_nms_per_rad', 'nominal_load_kg'}
+        for f in fields(self):
+            value = float(getattr(self, f.name))
+            if f.name in non_negative:
+                if value < 0.0:
+                    raise ValueError(f'params.{f.name} must be >= 0, got {value!r}')
+            elif value <= 0.0:
+                raise ValueError(f'params.{f.name} must be > 0, got {value!r}')
+        if self.max_steering_angle_rad >= 1.2:
+            raise ValueError('params.max_steering_angle_rad must be < 1.2 rad, got '
+                             f'{self.max_steering_angle_rad!r}')
+        if 0.5 * self.track_m * math.tan(self.max_steering_angle_rad) >= self.wheelbase_m:
+            raise ValueError('params.max_steering_angle_rad too large for the Ackermann split: '
+                             '(track/2) tan(max) must be < wheelbase')
+        if self.wheel_width_m >= self.track_m:
+            raise ValueError(f'params.wheel_width_m must be < params.track_m ({self.track_m!r} m), '
+                             f'got {self.wheel_width_m!r}')
+        if self.chassis_above_axle_m - 0.5 * self.chassis_height_m <= -self.wheel_radius_m:
+            raise ValueError('params.chassis_above_axle_m too small: the chassis box would reach '
+                             'the ground (box bottom must stay above the wheels\' contact points)')
+
+    def wheel_spin_inertia_kg_m2(self) -> float:
+        """Moment of inertia [kg m^2] of one wheel (solid cylinder) about its axle."""
+        return 0.5 * self.wheel_mass_kg * self.wheel_radius_m ** 2
+
+    def unloaded_mass_kg(self) -> float:
+        """Mass [kg] of the robot without load: chassis, four wheels, two knuckles and
+        the front axle beam."""
+        return (self.chassis_mass_kg + 4.0 * self.wheel_mass_kg + 2.0 * self.knuckle_mass_kg
+                + self.front_axle_mass_kg)
+
+    def total_mass_kg(self, load_kg: float) -> float:
+        """Mass [kg] of the whole robot carrying ``load_kg``."""
+        return self.unloaded_mass_kg() + load_kg
+
+    def effective_translational_mass_kg(self, load_kg: float) -> float:
+        """Mass [kg] seen by a longitudinal force: total mass plus the four wheels'
+        spin inertia reflected through the radius (I / r^2 each)."""
+        return self.total_mass_kg(load_kg) + 4.0 * self.wheel_spin_inertia_kg_m2() / self.wheel_radius_m ** 2
+
+    def rear_axle_in_chassis(self) -> tuple:
+        """Rear-axle centre [m] in the chassis (box-centre) frame."""
+        return (-0.5 * self.wheelbase_m, 0.0, -self.chassis_above_axle_m)
+
+    def chassis_centre_height_m(self) -> float:
+        """Height [m] of the chassis box centre above flat ground when resting."""
+        return self.wheel_radius_m + self.chassis_above_axle_m
+
+
+def box_inertia_diagonal(mass_kg: float, length_m: float, width_m: float,
+                         height_m: float) -> tuple:
+    """Principal inertia [kg m^2] of a uniform solid box (x = length, y = width, z = height)."""
+    k = mass_kg / 12.0
+    return (k * (width_m ** 2 + height_m ** 2),
+            k * (length_m ** 2 + height_m ** 2),
+            k * (length_m ** 2 + width_m ** 2))
+
+
+def chassis_inertia_diagonal(params: RobotParams, load_kg: float) -> tuple:
+    """Chassis inertia [kg m^2] with the load spread uniformly through the chassis box.
+
+    Keeps the COM at the box centre whatever the load, so the load changes mass and
+    inertia consistently and never moves the COM (NOTES: set it after changeDynamics).
+    """
+    return box_inertia_diagonal(params.chassis_mass_kg + load_kg, params.chassis_length_m,
+                                params.chassis_width_m, params.chassis_height_m)
+
+
+def ackermann_wheel_angles(steering_angle_rad: float, wheelbase_m: float,
+                           track_m: float) -> tuple:
+    """(left, right) front-wheel angles [rad] for a bicycle-equivalent angle phi.
+
+    Ackermann geometry: both front wheels' axles pass through the turn centre on the rear
+    axle line, tan(phi_in/out) = l tan(phi) / (l -+ (w/2) tan(phi)). With phi > 0 (left
+    turn) the left wheel is the inner one; the signed formula covers both signs.
+    """
+    t = math.tan(steering_angle_rad)
+    half = 0.5 * track_m
+    left = math.atan(wheelbase_m * t / (wheelbase_m - half * t))
+    right = math.atan(wheelbase_m * t / (wheelbase_m + half * t))
+    return left, right
+
+
+class SteeringRack:
+    """The 1-DOF steering rack J phi'' + b phi' = tau, clamped at +-max angle.
+
+    Integrated exactly over each sub-step for a constant torque (first-order in the rate),
+    so it stays accurate whatever the sub-step. At the end stop the rate is zeroed.
+    The tyres' aligning torque is not modelled: the knuckles follow the rack kinematically.
+    """
+
+    def __init__(self, inertia_kg_m2: float, damping_nms_per_rad: float, max_angle_rad: float,
+                 angle_rad: float = 0.0, rate_rad_s: float = 0.0):
+        self.inertia_kg_m2 = float(inertia_kg_m2)
+        self.damping_nms_per_rad = float(damping_nms_per_rad)
+        self.max_angle_rad = float(max_angle_rad)
+        self.angle_rad = float(angle_rad)
+        self.rate_rad_s = float(rate_rad_s)
+
+    def advance(self, torque_nm: float, dt_s: float) -> None:
+        """Integrate the rack over ``dt_s`` [s] under a constant ``torque_nm`` [N m]."""
+        j, b = self.inertia_kg_m2, self.damping_nms_per_rad
+        w0 = self.rate_rad_s
+        if b > 0.0:
+            a = b / j
+            w_ss = torque_nm / b
+            decay = math.exp(-a * dt_s)
+            rate = w_ss + (w0 - w_ss) * decay
+            angle = self.angle_rad + w_ss * dt_s + (w0 - w_ss) * (1.0 - decay) / a
+        else:
+            acc = torque_nm / j
+            rate = w0 + acc * dt_s
+            angle = self.angle_rad + w0 * dt_s + 0.5 * acc * dt_s ** 2
+        if angle > self.max_angle_rad:
+            angle, rate = self.max_angle_rad, 0.0
+        elif angle < -self.max_angle_rad:
+            angle, rate = -self.max_angle_rad, 0.0
+        self.angle_rad, self.rate_rad_s = angle, rate
+
+
+def _inertial(mass: float, ixx: float, iyy: float, izz: float) -> str:
+    return (f'<inertial><origin xyz="0 0 0" rpy="0 0 0"/><mass value="{mass!r}"/>'
+            f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>')
+
+
+def _wheel_link(name: str, p: RobotParams) -> str:
+    m, r, h = p.wheel_mass_kg, p.wheel_radius_m, p.wheel_width_m
+    i_diam = m * (3.0 * r ** 2 + h ** 2) / 12.0
+    # Cylinder along the local y axis (the axle): URDF cylinders lie along z, rotate by roll.
+    geom = f'<origin xyz="0 0 0" rpy="{math.pi / 2!r} 0 0"/><geometry><cylinder radius="{r!r}" length="{h!r}"/></geometry>'
+    return (f'<link name="{name}">{_inertial(m, i_diam, p.wheel_spin_inertia_kg_m2(), i_diam)}'
+            f'<visual>{geom}<material name="tyre"><color rgba="0.1 0.1 0.1 1"/></material></visual>'
+            f'<collision>{geom}</collision></link>')
+
+
+def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
+    """URDF text of the robot: chassis box (base), two rear wheels on continuous joints,
+    a front axle beam pivoting in roll about the chassis' long axis (as on heavy off-road
+    vehicles: without suspension it keeps all four wheels on rough ground, where a rigid
+    four-wheeler stands on three or two), carrying two knuckles on revolute (steer) joints,
+    each carrying a continuous wheel.
+
+    Joint damping and friction are zero: all resistance is modelled explicitly.
+    """
+    p = params
+    lx, ly, lz = p.chassis_length_m, p.chassis_width_m, p.chassis_height_m
+    ixx, iyy, izz = chassis_inertia_diagonal(p, 0.0)
+    ax, _, az = p.rear_axle_in_chassis()
+    half = 0.5 * p.track_m
+    km = p.knuckle_mass_kg
+    ki = km * 0.01  # a small, solid lump at the kingpin [kg m^2]
+    steer_limit = 1.5
+    parts = [f'<?xml version="1.0"?><robot name="{name}">',
+             f'<link name="chassis">{_inertial(p.chassis_mass_kg, ixx, iyy, izz)}'
+             f'<visual><geometry><box size="{lx!r} {ly!r} {lz!r}"/></geometry>'
+             f'<material name="body"><color rgba="0.8 0.5 0.1 1"/></material></visual>'
+             f'<collision><geometry><box size="{lx!r} {ly!r} {lz!r}"/></geometry></collision></link>']
+    dyn = '<dynamics damping="0" friction="0"/>'
+    for joint, side in zip(REAR_WHEEL_JOINTS, (1.0, -1.0)):
+        link = joint.replace('_joint', '')
+        parts.append(_wheel_link(link, p))
+        parts.append(f'<joint name="{joint}" type="continuous"><parent link="chassis"/><child link="{link}"/>'
+                     f'<origin xyz="{ax!r} {side * half!r} {az!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>{dyn}</joint>')
+    am = p.front_axle_mass_kg
+    a_roll = am * p.track_m ** 2 / 12.0  # a slender beam across the track
+    roll = p.front_axle_roll_limit_rad
+    parts.append(f'<link name="front_axle">{_inertial(am, a_roll, a_roll, am * 0.01)}</link>')
+    parts.append(f'<joint name="{FRONT_AXLE_JOINT}" type="revolute"><parent link="chassis"/>'
+                 f'<child link="front_axle"/><origin xyz="{ax + p.wheelbase_m!r} 0 {az!r}" rpy="0 0 0"/>'
+                 f'<axis xyz="1 0 0"/><limit lower="{-roll!r}" upper="{roll!r}" effort="0" velocity="100"/>'
+                 f'{dyn}</joint>')
+    for steer, wheel, side in zip(FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, (1.0, -1.0)):
+        knuckle = steer.replace('_steer_joint', '_knuckle')
+        wheel_link = wheel.replace('_joint', '')
+        parts.append(f'<link name="{knuckle}">{_inertial(km, ki, ki, ki)}</link>')
+        parts.append(f'<joint name="{steer}" type="revolute"><parent link="front_axle"/><child link="{knuckle}"/>'
+                     f'<origin xyz="0 {side * half!r} 0" rpy="0 0 0"/>'
+                     f'<axis xyz="0 0 1"/><limit lower="{-steer_limit!r}" upper="{steer_limit!r}" '
+                     f'effort="{p.knuckle_max_force_nm!r}" velocity="100"/>{dyn}</joint>')
+        parts.append(_wheel_link(wheel_link, p))
+        parts.append(f'<joint name="{wheel}" type="continuous"><parent link="{knuckle}"/><child link="{wheel_link}"/>'
+                     f'<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>{dyn}</joint>')
+    parts.append('</robot>')
+    return '\n'.join(parts)

@@ -1,0 +1,1 @@
+"""The plant node (owner of /clock), its lockstep bookkeeping, parameters and message conversions."""

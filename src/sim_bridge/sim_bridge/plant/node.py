@@ -1,0 +1,451 @@
+"""The plant node: one PyBullet world for all robots, the owner of /clock.
+
+Thin: parameters (schema and checks in plant_config), topics, timers, message conversion
+(ros_conversions); the lockstep and watchdog decisions live in lockstep.py, the physics in
+plant.PlantSim. Single-threaded: readiness is checked in the command callbacks (the step
+runs as soon as the last command for t_k arrives) and a steady-clock timer, reset at every
+step, ends a wait that lasts lockstep_timeout. Nothing busy-waits.
+
+Run: ``plant --ros-args --params-file config/plant_example.yaml``.
+"""
+import math
+import sys
+import time
+
+from rclpy.clock import Clock, ClockType
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rcl_interfaces.msg import SetParametersResult
+
+from geometry_msgs.msg import TwistStamped
+from nav_msgs.msg import Odometry
+from rosgraph_msgs.msg import Clock as ClockMsg
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+from visualization_msgs.msg import Marker, MarkerArray
+
+from formation_base.node_main import run_node
+from formation_base.qos import CLOCK_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS, STATE_QOS
+from formation_base.ros_parameters import DeclaredParameters
+from sim_bridge.plant import lockstep
+from sim_bridge.plant import config as plant_config
+from sim_bridge.plant import conversions as conv
+
+WARN_THROTTLE_S = 2.0
+STARTUP_POLL_S = 0.05
+
+class PlantNode(Node):
+    """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
+
+    def __init__(self, plant_factory=None, **node_kwargs):
+        """ConfigError (naming the parameter) if the configuration is unusable.
+
+        plant_factory: PlantSim or a stand-in with its API (default: sim_bridge.physics.plant_sim.PlantSim).
+        """
+        super().__init__('plant', automatically_declare_parameters_from_overrides=False,
+                         **node_kwargs)
+        self._steady = Clock(clock_type=ClockType.STEADY_TIME)
+        self._force_wall_time()
+        self.config = self._declare_all()
+        self.settings = s = self.config.settings
+        self.robots = [spec.name for spec in self.config.robots]
+        self._actuator = {spec.name: spec.actuator for spec in self.config.robots}
+        self.plant = self._make_plant(plant_factory)
+
+        self._period_ns = s.period_ns
+        self._step_index = 0
+        self._finished = False
+        self._final_wait = False
+        self._gate = lockstep.LockstepGate(self.robots, s.lockstep_timeout,
+                                           s.missing_command_policy)
+        self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
+        self._held = {name: None for name in self.robots}     # real-time mode
+        self._refused = {name: 0 for name in self.robots}   # commands refused
+        self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
+        self._warned_at = {}
+        self._marker_every = (max(1, round(s.marker_period / s.control_period))
+                              if s.marker_period > 0.0 else 0)
+        self._duration_ns = round(s.duration * 1e9)
+        self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
+        self._paused_since = None     # wall time [s] of the current pause, or None
+        self._create_topics()
+
+        self._wall_start = time.monotonic()
+        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
+        self._timeout_timer = None
+        self._step_timer = None
+        self._startup_timer = None
+        if s.progress_period > 0.0:
+            self.create_timer(s.progress_period, self._on_progress, clock=self._steady)
+        if s.mode == 'lockstep':
+            self._startup_timer = self.create_timer(STARTUP_POLL_S, self._on_startup_poll,
+                                                    clock=self._steady)
+        else:
+            self._start_realtime()
+        self.get_logger().info(
+            f'plant: robots {self.robots} ({", ".join(self._actuator.values())}), '
+            f'mode {s.mode}, T = {s.control_period} s x {s.physics_substeps} substeps, '
+            f'duration {s.duration or "unlimited"} s')
+
+    def _create_topics(self):
+        """State publishers per robot, both command subscriptions per robot (the wrong
+        actuator's topic is heard only to refuse it with a clear warning), /clock, markers."""
+        self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
+        self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
+        for name in self.robots:
+            self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
+            self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
+                                                          OUTPUT_QOS)
+            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass',
+                                                         OUTPUT_QOS)
+            self.create_subscription(JointState, f'/{name}/cmd_effort',
+                                     lambda msg, n=name: self._on_command(n, 'effort', msg),
+                                     STATE_QOS)
+            self.create_subscription(TwistStamped, f'/{name}/cmd_drive',
+                                     lambda msg, n=name: self._on_command(n, 'drive', msg),
+                                     STATE_QOS)
+        self._marker_pub = self.create_publisher(MarkerArray, '/plant/markers', MARKER_QOS)
+        # Pausing (lockstep): /plant/paused_at carries the simulation time [s] of the state
+        # held back (-1 while running); /plant/resume publishes it and carries on.
+        self._paused_pub = self.create_publisher(Float64, '/plant/paused_at', LATCHED_QOS)
+        self._paused_pub.publish(Float64(data=-1.0))
+        self.create_service(Trigger, '/plant/resume', self._on_resume)
+
+    # ---- parameters -------------------------------------------------------------------
+
+    def _force_wall_time(self):
+        """The plant stamps with its own simulation time; it must not follow /clock."""
+        if self.get_parameter('use_sim_time').value:
+            self.get_logger().warn('use_sim_time:=true ignored: the plant owns /clock '
+                                   'and runs on the wall clock')
+            self.set_parameters([Parameter('use_sim_time', Parameter.Type.BOOL, False)])
+
+    def _declare_all(self):
+        """`robots` first, then every parameter of the schema for those robots."""
+        robots_spec = plant_config.ParamSpec(
+            'robots', 'string_array', ['r1'], 'names of the robots (each gets /<name>/... topics)')
+        self.params = DeclaredParameters(self, [robots_spec], on_applied=self._on_applied)
+        names = plant_config.check_robot_names(self.params['robots'])
+        self.params.extend(plant_config.all_param_specs(names).values(), check_together=False)
+        self.add_on_set_parameters_callback(self._refuse_sim_time)
+        return plant_config.build_config(dict(self.params.values))
+
+    def _refuse_sim_time(self, params):
+        for param in params:
+            if param.name == 'use_sim_time':
+                reason = plant_config.runtime_change_error({}, param.name, param.value)
+                if reason:
+                    return SetParametersResult(successful=False, reason=reason)
+        return SetParametersResult(successful=True)
+
+    def _on_applied(self, changes):
+        """Run-time changes that take effect at once (the others are read-only)."""
+        for name, value in changes.items():
+            if name == 'lockstep_timeout':
+                self._gate.timeout_s = value
+                if self._timeout_timer is not None:
+                    self._timeout_timer.timer_period_ns = round(value * 1e9)
+                    self._timeout_timer.reset()
+            elif name == 'missing_command_policy':
+                self._gate.policy = value
+            elif name == 'command_timeout':
+                self._watchdog.timeout_s = value
+
+    def _make_plant(self, plant_factory):
+        if plant_factory is None:
+            from sim_bridge.physics.plant_sim import PlantSim as plant_factory
+        try:
+            return plant_factory(self.config.world, self.config.robots,
+                                 control_period=self.settings.control_period,
+                                 physics_substeps=self.settings.physics_substeps)
+        except ValueError as err:
+            raise plant_config.ConfigError('plant', f'plant refused the configuration: {err}') \
+                from None
+
+    # ---- commands ---------------------------------------------------------------------
+
+    def _on_command(self, robot, kind, msg):
+        if self._finished:
+            return
+        if kind != self._actuator[robot]:
+            self._warn_throttled((robot, kind, 'actuator'),
+                                 f'{robot} is a {self._actuator[robot]} robot: its cmd_{kind} is '
+                                 f'refused (publish /{robot}/cmd_{self._actuator[robot]})')
+            return
+        parse = (conv.effort_command_from_joint_state if kind == 'effort'
+                 else conv.drive_command_from_twist)
+        stamp_ns = conv.time_to_ns(msg.header.stamp)
+        try:
+            stamp_ns, command = parse(robot, msg, self.config.bounds)
+        except conv.CommandError as err:
+            self._refused[robot] += 1
+            self._warn_throttled(err.key, f'refused command: {err}; {robot} keeps its last '
+                                 f'command ({self._refused[robot]} refused so far)')
+            command = None
+        if self.settings.mode == 'realtime':
+            if command is not None:
+                self._held[robot] = command
+                if self._watchdog.note_command(robot, time.monotonic()):
+                    self.get_logger().info(f'watchdog: commands from {robot} resumed')
+            return
+        verdict = self._gate.offer(robot, stamp_ns, command, reject=command is None)
+        if verdict != lockstep.ACCEPTED:
+            self.get_logger().debug(
+                f'{verdict} command from {robot} stamped {stamp_ns} ns ignored '
+                f'(waiting for {self._gate.stamp_ns} ns)', throttle_duration_sec=WARN_THROTTLE_S)
+            return
+        if self._gate.ready():
+            self._lockstep_step()
+
+    def _warn_throttled(self, key, text):
+        """At most one warning per kind of fault every WARN_THROTTLE_S of wall time."""
+        now = time.monotonic()
+        if now - self._warned_at.get(key, -math.inf) >= WARN_THROTTLE_S:
+            self._warned_at[key] = now
+            self.get_logger().warn(text)
+
+    # ---- lockstep ---------------------------------------------------------------------
+
+    def _on_startup_poll(self):
+        # A robot is ready when its command topic has a publisher and its state a reader
+        # (a state published before anyone listens would only cost a lockstep timeout).
+        waiting = [r for r in self.robots
+                   if self.count_publishers(f'/{r}/cmd_{self._actuator[r]}') == 0
+                   or (self._odom_pub[r].get_subscription_count() == 0
+                       and self._joint_pub[r].get_subscription_count() == 0)]
+        elapsed = time.monotonic() - self._wall_start
+        if waiting and elapsed < self.settings.startup_timeout:
+            return
+        if waiting:
+            self.get_logger().warn(
+                f'start-up: no command publisher (or no state reader) for {waiting} after '
+                f'{self.settings.startup_timeout} s; starting anyway (lockstep_timeout applies)')
+        self._startup_timer.cancel()
+        self.destroy_timer(self._startup_timer)
+        self._startup_timer = None
+        self._wall_start = time.monotonic()
+        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
+        self._timeout_timer = self.create_timer(self.settings.lockstep_timeout,
+                                                self._on_lockstep_timeout, clock=self._steady)
+        if self.settings.start_paused:
+            self._pause()
+        else:
+            self._release_state()
+
+    # ---- pausing (lockstep) -------------------------------------------------------------
+
+    def _pause(self):
+        """Hold the state of the current step back until /plant/resume (or pause_timeout)."""
+        self._paused_since = time.monotonic()
+        t = self._step_index * self._period_ns * 1e-9
+        self._paused_pub.publish(Float64(data=t))
+        self.get_logger().info(f'paused before publishing t = {t:.3f} s; waiting for '
+                               '/plant/resume')
+
+    def _on_resume(self, _request, response):
+        if self._paused_since is None:
+            response.success = False
+            response.message = 'not paused'
+            return response
+        t = self._step_index * self._period_ns * 1e-9
+        self._resume()
+        response.success = True
+        response.message = f'resumed at t = {t:.3f} s'
+        return response
+
+    def _resume(self):
+        self._paused_since = None
+        self._paused_pub.publish(Float64(data=-1.0))
+        self._release_state()
+
+    def _release_state(self):
+        """Publish the state of the current step and wait for its commands."""
+        self._publish_state()
+        if not self._finished:
+            self._gate.open(self._step_index * self._period_ns, time.monotonic())
+            self._timeout_timer.reset()
+
+    def _on_lockstep_timeout(self):
+        if self._paused_since is not None:
+            if time.monotonic() - self._paused_since >= self.settings.pause_timeout:
+                self.get_logger().warn(f'nobody called /plant/resume within '
+                                       f'{self.settings.pause_timeout} s; resuming')
+                self._resume()
+            return
+        if self._finished or self._gate.ready():
+            return
+        self._lockstep_step()
+
+    def _lockstep_step(self):
+        if self._final_wait:
+            # The answers to the last state are in (or late): every node has seen it.
+            self._finish()
+            return
+        decision = self._gate.decide()
+        for robot in decision.late:
+            self._late[robot] += 1
+        if decision.newly_late:
+            self.get_logger().warn(
+                f'lockstep: no command stamped {decision.stamp_ns * 1e-9:.3f} s from '
+                f'{decision.newly_late} within {self._gate.timeout_s} s; applying policy '
+                f'{self._gate.policy!r} and stepping')
+        elif decision.late:
+            self.get_logger().warn(
+                f'lockstep: still late: {decision.late} (policy {self._gate.policy!r})',
+                throttle_duration_sec=WARN_THROTTLE_S)
+        if decision.resumed:
+            self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
+        self._apply(decision.commands)
+        self._step()
+        if self._finished or self._final_wait:
+            return
+        if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
+            while self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
+                self._pauses_ns.pop(0)
+            self._pause()
+        else:
+            self._release_state()
+
+    # ---- real time --------------------------------------------------------------------
+
+    def _start_realtime(self):
+        self.get_logger().info('realtime: every robot is braked until its first command')
+        self._publish_state()
+        self._step_timer = self.create_timer(self.settings.control_period,
+                                             self._on_realtime_tick, clock=self._steady)
+
+    def _on_realtime_tick(self):
+        if self._finished:
+            return
+        for robot in self._watchdog.check(time.monotonic()):
+            self.get_logger().warn(
+                f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
+        self._apply({r: None if self._watchdog.braked(r) else self._held[r]
+                     for r in self.robots})
+        self._advance()
+
+    # ---- stepping and publishing ------------------------------------------------------
+
+    def _apply(self, commands):
+        for robot, command in commands.items():
+            if command is None:
+                self.plant.brake(robot)
+            elif isinstance(command, conv.EffortCommand):
+                self.plant.set_effort(robot, command.drive_torque, command.steering_torque)
+            else:
+                self.plant.set_drive(robot, command.speed, command.steering_angle)
+
+    def _step(self):
+        """One control period of physics; finishes the run once `duration` is reached."""
+        self.plant.step()
+        self._step_index += 1
+        self._stats.count_step()
+        if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
+            self._publish_state()
+            if self.settings.mode == 'lockstep':
+                # Wait (bounded by lockstep_timeout) for the commands answering the last
+                # state, so the nodes' outputs for it exist before the plant exits.
+                self._final_wait = True
+                self._gate.open(self._step_index * self._period_ns, time.monotonic())
+                self._timeout_timer.reset()
+            else:
+                self._finish()
+
+    def _advance(self):
+        self._step()
+        if not self._finished:
+            self._publish_state()
+
+    def _publish_state(self):
+        stamp_ns = self._step_index * self._period_ns
+        stamp = conv.ns_to_time(stamp_ns)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
+        states = {}
+        for robot in self.robots:
+            state = self.plant.state(robot)
+            states[robot] = state
+            self._odom_pub[robot].publish(conv.odometry_from_state(robot, state, stamp_ns))
+            self._joint_pub[robot].publish(conv.joint_state_from_state(state, stamp_ns))
+            self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
+        if self._marker_every and self._step_index % self._marker_every == 0:
+            self._marker_pub.publish(self._markers(states, stamp))
+
+    def _markers(self, states, stamp):
+        """Robot bodies (chassis boxes) with name labels, canyon walls, friction patches."""
+        p = self.config.robot_params
+        out = MarkerArray()
+
+        def box(mid, xyz, yaw_or_quat, scale, rgba, kind=Marker.CUBE):
+            m = Marker(ns='plant', id=mid, type=kind, action=Marker.ADD)
+            m.header.stamp = stamp
+            m.header.frame_id = conv.WORLD_FRAME
+            m.pose.position.x, m.pose.position.y, m.pose.position.z = (float(v) for v in xyz)
+            q = (conv.quaternion_from_rpy(0.0, 0.0, yaw_or_quat)
+                 if isinstance(yaw_or_quat, float) else yaw_or_quat)
+            m.pose.orientation.x, m.pose.orientation.y = q[0], q[1]
+            m.pose.orientation.z, m.pose.orientation.w = q[2], q[3]
+            m.scale.x, m.scale.y, m.scale.z = (float(v) for v in scale)
+            m.color.r, m.color.g, m.color.b, m.color.a = rgba
+            out.markers.append(m)
+            return m
+
+        ahead = 0.5 * p.wheelbase_m     # chassis centre ahead of the rear axle [m]
+        for index, robot in enumerate(self.robots):
+            st = states[robot]
+            centre = (st.x + ahead * math.cos(st.yaw), st.y + ahead * math.sin(st.yaw),
+                      st.z + p.chassis_above_axle_m)
+            box(2 * index, centre, conv.quaternion_from_rpy(st.roll, st.pitch, st.yaw),
+                (p.chassis_length_m, p.chassis_width_m, p.chassis_height_m), (0.8, 0.5, 0.1, 1.0))
+            label = box(2 * index + 1, (centre[0], centre[1], centre[2] + p.chassis_height_m),
+                        0.0, (0.0, 0.0, 0.8), (1.0, 1.0, 1.0, 1.0), Marker.TEXT_VIEW_FACING)
+            label.text = robot
+        mid = 2 * len(self.robots)
+        world = self.config.world
+        if world.canyon is not None:
+            for centre, half, yaw in world.canyon.wall_boxes(ground_depth_m=0.0):
+                box(mid, centre, float(yaw), [2.0 * h for h in half], (0.5, 0.45, 0.4, 0.8))
+                mid += 1
+        for patch in world.friction_patches:
+            box(mid, (patch.centre_xy[0], patch.centre_xy[1], 0.01), float(patch.yaw_rad),
+                (patch.size_xy[0], patch.size_xy[1], 0.02), (0.2, 0.4, 0.9, 0.5))
+            mid += 1
+        return out
+
+    def _on_progress(self):
+        self.get_logger().info(f'progress: {self._stats.format(time.monotonic())}')
+
+    def summary(self):
+        """Run figures for the log: stats, and per robot late steps / refused commands."""
+        faults = ', '.join(f'{r}: {self._late[r]} late, {self._refused[r]} refused'
+                           for r in self.robots)
+        return f'{self._stats.format(time.monotonic())} ({faults})'
+
+    def _finish(self):
+        self._finished = True
+        self.get_logger().info(f'duration {self.settings.duration} s reached: {self.summary()}')
+
+    @property
+    def finished(self):
+        return self._finished
+
+    def on_stop(self, reason):
+        """Called once when spinning ends: a signal stops the run with a summary."""
+        if reason.startswith('signal'):
+            self.get_logger().info(f'{reason}: shutting down; {self.summary()}')
+
+    def close(self):
+        """Release the physics (idempotent)."""
+        plant, self.plant = getattr(self, 'plant', None), None
+        if plant is not None:
+            plant.close()
+
+
+def main(args=None):
+    """Console script `plant`: 0 on duration reached, Ctrl-C, SIGTERM or external shutdown;
+    2 on an invalid configuration."""
+    return run_node(PlantNode, args)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

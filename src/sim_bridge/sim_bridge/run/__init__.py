@@ -1,0 +1,1 @@
+"""Running scenarios: scenario files, the launcher and its monitor, bag replay."""

@@ -1,0 +1,233 @@
+"""launch_formation: start a whole formation scenario, one process per node, and supervise it.
+
+    launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
+                                [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
+
+Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
+kinematic_controller and its inner_loop, each with its own log file under the run
+directory; waits until the simulation runs; carries out the scenario's events through the
+parameter services at their simulation time; shows progress (sim time, real-time factor);
+stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
+(with the tail of its log) and makes the launch exit non-zero. The run is recorded as a
+rosbag2 MCAP bag (``<run dir>/bag`` unless ``--record DIR`` or ``--no-record``) and figures
+are drawn from it; at the end it prints the final and peak formation errors per follower
+and writes ``summary.md``.
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import os
+import signal
+import subprocess
+import sys
+import time
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Dict, List, Optional
+
+import yaml
+
+from formation_base.interfaces import ACTUATOR_FOR_MODE, INNER_LOOP_MODES, chain_nodes
+from sim_bridge.run.scenario import (Scenario, ScenarioError,
+                                 load_scenario, resolve_scenario_path)
+
+STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
+
+
+@dataclass
+class ProcessSpec:
+    name: str                     # e.g. r2/virtual_robot
+    argv: List[str]
+    essential: bool = True        # its death before the end is a failure
+    stop_last: bool = False       # the recorder: stopped after everything else
+
+
+@dataclass
+class RunOptions:
+    scenario: Scenario
+    mode: str
+    duration: float
+    realtime: bool
+    run_dir: Path
+    record_dir: Optional[Path]
+    plots: bool = True
+    quiet: bool = False
+
+
+def repo_root() -> Path:
+    return Path(os.environ.get('REPO_ROOT', Path.cwd()))
+
+
+def _module(module: str) -> List[str]:
+    return [sys.executable, '-m', module]
+
+
+def robot_node_specs(robot: str, role: str, params: List[str]) -> List[ProcessSpec]:
+    """The processes of one robot's chain, in its namespace, on simulation time."""
+    return [ProcessSpec(f'{robot}/{node.name}', _module(node.module) + [
+                '--ros-args', '-r', f'__ns:=/{robot}'] + params + ['-p', 'use_sim_time:=true'])
+            for node in chain_nodes(role)]
+
+
+def overrides_path(opts: RunOptions) -> Path:
+    return opts.run_dir / 'launch_overrides.yaml'
+
+
+def launch_overrides(opts: RunOptions) -> dict:
+    """What the launch options change, as a params file read after the scenario's.
+
+    A node-specific entry of a params file wins over ``-p`` on the command line (which
+    applies to ``/**``), so the launch's choices go into a second params file, whose
+    node-specific entries win over the scenario's because it comes later.
+    """
+    sc = opts.scenario
+    actuator = ACTUATOR_FOR_MODE[opts.mode]
+    plant = {'use_sim_time': False, 'duration': float(opts.duration),
+             'mode': 'realtime' if opts.realtime else 'lockstep'}
+    plant.update({f'{robot}.actuator': actuator for robot in sc.robots})
+    if not opts.realtime:
+        # Lockstep: the plant waits for the launcher before t = 0 (listeners connected)
+        # and before each event, so events land on the same step in every run.
+        plant['start_paused'] = True
+        plant['pause_at'] = [float(e.time) for e in sc.events]
+    overrides = {'/plant': {'ros__parameters': plant}}
+    # One source for the control period: the plant's. The inner loop's identifier and
+    # sliding law run at it, so it gets the plant's value, never a default of its own.
+    period = sc.plant_parameter('control_period')
+    for robot in sc.robots:
+        overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {
+            'mode': opts.mode, 'control_period': period}}
+    return overrides
+
+
+def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
+    """Every process of the run, in start order (pure: testable without starting them)."""
+    sc = opts.scenario
+    params = ['--params-file', str(sc.params_file), '--params-file', str(overrides_path(opts))]
+    specs: List[ProcessSpec] = []
+    if opts.record_dir is not None:
+        specs.append(ProcessSpec('recorder', _module('sim_bridge.bag_nodes.recorder') + [
+            '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
+            stop_last=True))
+    for robot, role in sc.robots.items():
+        specs += robot_node_specs(robot, role, params)
+    specs.append(ProcessSpec('plant', _module('sim_bridge.plant.node') + ['--ros-args']
+                             + params))
+    return specs
+
+
+class Supervisor:
+    """Starts processes with their own log files and stops all of them, always."""
+
+    def __init__(self, log_dir: Path):
+        self.log_dir = log_dir
+        self.procs: Dict[str, subprocess.Popen] = {}
+        self.specs: Dict[str, ProcessSpec] = {}
+        self._logs = {}
+
+    def log_path(self, name: str) -> Path:
+        return self.log_dir / (name.replace('/', '_') + '.log')
+
+    def start(self, spec: ProcessSpec, env: Dict[str, str]) -> None:
+        log = open(self.log_path(spec.name), 'w')
+        self._logs[spec.name] = log
+        self.specs[spec.name] = spec
+        # Own process group: a Ctrl-C in the terminal reaches the launcher only, which
+        # then stops the nodes in order (recorder last, so it sees everything).
+        self.procs[spec.name] = subprocess.Popen(
+            spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=env, start_new_session=True)
+
+    def exited(self) -> Dict[str, int]:
+        return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
+
+    def tail(self, name: str, lines: int = 12) -> str:
+        try:
+            text = self.log_path(name).read_text(errors='replace').splitlines()
+        except OSError:
+            return ''
+        return '\n'.join('    ' + line for line in text[-lines:])
+
+    def stop(self, names: List[str]) -> Dict[str, int]:
+        """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; exit codes."""
+        live = [n for n in names if self.procs[n].poll() is None]
+        for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            for n in live:
+                try:
+                    os.killpg(self.procs[n].pid, sig)
+                except ProcessLookupError:
+                    pass
+            deadline = time.monotonic() + STOP_GRACE
+            while time.monotonic() < deadline and any(self.procs[n].poll() is None
+                                                      for n in live):
+                time.sleep(0.05)
+            live = [n for n in live if self.procs[n].poll() is None]
+            if not live:
+                break
+        return {n: self.procs[n].returncode for n in names}
+
+    def stop_all(self) -> Dict[str, int]:
+        first = [n for n, s in self.specs.items() if not s.stop_last]
+        codes = self.stop(first)
+        codes.update(self.stop([n for n, s in self.specs.items() if s.stop_last]))
+        for log in self._logs.values():
+            log.close()
+        return codes
+
+
+def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
+    parser = argparse.ArgumentParser(prog='launch_formation', description=__doc__.split('\n')[0])
+    parser.add_argument('scenario', nargs='?', default='sim1_circle',
+                        help='scenario name in config/, directory, or scenario.yaml '
+                        '(default: sim1_circle)')
+    parser.add_argument('--mode', choices=INNER_LOOP_MODES, help='inner-loop mode for every '
+                        'robot (default: the scenario\'s)')
+    parser.add_argument('--duration', type=float, help='simulation time to run [s] '
+                        '(default: the scenario\'s)')
+    parser.add_argument('--realtime', action='store_true', help='plant steps on the wall '
+                        'clock instead of lockstep')
+    parser.add_argument('--record', type=Path, metavar='DIR', help='record the bag into DIR '
+                        '(must not exist yet; default: <run dir>/bag)')
+    parser.add_argument('--no-record', action='store_true', help='do not record a bag')
+    parser.add_argument('--run-dir', type=Path, help='where logs and the summary go '
+                        '(default: runs/<scenario>-<mode>-<time>)')
+    parser.add_argument('--no-plots', action='store_true', help='skip figures from the bag')
+    parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    return parser.parse_args(argv)
+
+
+def make_options(args: argparse.Namespace) -> RunOptions:
+    root = repo_root()
+    path = resolve_scenario_path(args.scenario, root / 'config')
+    scenario = load_scenario(path, formations_file=root / 'config' / 'formations.yaml')
+    mode = args.mode or scenario.mode
+    duration = args.duration if args.duration is not None else scenario.duration
+    if not duration > 0:
+        raise ScenarioError(f'--duration must be > 0, got {duration}')
+    stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
+    run_dir = args.run_dir or root / 'runs' / f'{scenario.name}-{mode}-{stamp}'
+    record = None if args.no_record else (args.record or run_dir / 'bag')
+    if record is not None and record.exists():
+        raise ScenarioError(f'--record {record}: already exists; choose a new directory '
+                            '(nothing was overwritten)')
+    return RunOptions(scenario=scenario, mode=mode, duration=duration,
+                      realtime=args.realtime, run_dir=run_dir, record_dir=record,
+                      plots=not args.no_plots, quiet=args.quiet)
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    args = parse_args(argv)
+    try:
+        opts = make_options(args)
+    except ScenarioError as exc:
+        print(f'launch_formation: {exc}', file=sys.stderr)
+        return 2
+    opts.run_dir.mkdir(parents=True, exist_ok=True)
+    overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
+    from sim_bridge.run.monitor import run_supervised
+    return run_supervised(opts, build_process_specs(opts), Supervisor)
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,313 @@
+"""The launcher's ROS side: watches the clock and the formation errors, runs the events.
+
+Kept apart from launcher.py so that building a run (which processes, which arguments) stays
+pure and testable without ROS.
+"""
+from __future__ import annotations
+
+import math
+import os
+import signal
+import subprocess
+import sys
+import time
+from pathlib import Path
+from typing import Dict, List
+
+import rclpy
+from geometry_msgs.msg import Vector3Stamped
+from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rclpy.qos import DurabilityPolicy
+from rosgraph_msgs.msg import Clock
+from std_msgs.msg import Float64
+from std_srvs.srv import Trigger
+
+from formation_kinematics.formation_cli import FormationClient
+from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
+from formation_base.stamps import stamp_to_ns
+from formation_base.interfaces import chain_links
+
+PROGRESS_PERIOD = 5.0  # [s wall]
+STARTUP_TIMEOUT = 90.0  # [s wall] until the simulation clock must be advancing
+# Deep enough to hold every formation_error of a few seconds of simulation while the
+# launcher is busy (an event's service call blocks the loop): the summary misses nothing.
+# Transient-local like the kinematic controllers' publishers: what they sent before the
+# match is delivered too.
+ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                       reliability=ReliabilityPolicy.RELIABLE,
+                       durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+LISTENER_TIMEOUT = 30.0  # [s wall] for the monitor and the recorder to connect
+DISCOVERY_GRACE = 1.0    # [s wall]
+
+
+def wait_for_listeners(monitor, opts, scenario) -> None:
+    """Before t = 0 is published: every link of every robot's chain has its publisher and
+    a node listening, the monitor hears every formation_error publisher, and the recorder
+    (if any) subscribes to every published topic, so no one misses the first step."""
+    deadline = time.monotonic() + LISTENER_TIMEOUT
+    missing = ['?']
+    observers = {'recorder', monitor.get_name()}
+    while time.monotonic() < deadline:
+        spin_pending(monitor, 0.05)
+        missing = [f'/{r}/formation_error' for r in scenario.robots
+                   if monitor.count_publishers(f'/{r}/formation_error') == 0]
+        for robot in scenario.robots:
+            for topic in chain_links(robot, opts.mode):
+                readers = {i.node_name for i in monitor.get_subscriptions_info_by_topic(topic)}
+                if monitor.count_publishers(topic) == 0 or not readers - observers:
+                    missing.append(f'link {topic}')
+        if opts.record_dir is not None:
+            for topic, _types in monitor.get_topic_names_and_types():
+                if not monitor.get_publishers_info_by_topic(topic):
+                    continue
+                readers = {i.node_name for i in monitor.get_subscriptions_info_by_topic(topic)}
+                if 'recorder' not in readers:
+                    missing.append(f'recorder on {topic}')
+        if not missing:
+            # Seeing a publisher's endpoint does not prove it has matched our reader yet:
+            # give discovery a moment to finish on the other side too.
+            end = time.monotonic() + DISCOVERY_GRACE
+            while time.monotonic() < end:
+                spin_pending(monitor, 0.05)
+            return
+    _say(f'warning: still not connected after {LISTENER_TIMEOUT:g} s: {missing}; '
+               'starting anyway')
+
+
+def spin_pending(node, timeout: float) -> None:
+    """Wait up to ``timeout`` [s] for work, then run every callback that is ready."""
+    rclpy.spin_once(node, timeout_sec=timeout)
+    for _ in range(10_000):
+        before = node.callbacks_run
+        rclpy.spin_once(node, timeout_sec=0.0)
+        if node.callbacks_run == before:
+            return
+
+
+class LaunchMonitor(Node):
+    """Collects /clock and every robot's formation_error (for the summary)."""
+
+    def __init__(self, robots: List[str]):
+        super().__init__('launch_monitor')
+        self.sim_time = None            # [s] latest /clock
+        self.paused_at = None           # [s] state the plant holds back, -1 = running
+        self.callbacks_run = 0
+        self.create_subscription(Float64, '/plant/paused_at', self._on_paused, LATCHED_QOS)
+        self._resume = self.create_client(Trigger, '/plant/resume')
+        self.errors: Dict[str, list] = {r: [] for r in robots}
+        self.create_subscription(Clock, '/clock', self._on_clock,
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        for robot in robots:
+            self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
+                                     lambda m, r=robot: self._on_error(r, m), ERROR_QOS)
+
+    def _on_clock(self, msg: Clock) -> None:
+        self.callbacks_run += 1
+        self.sim_time = stamp_to_ns(msg.clock) * 1e-9
+
+    def _on_paused(self, msg: Float64) -> None:
+        self.callbacks_run += 1
+        self.paused_at = msg.data
+
+    def resume_plant(self, timeout: float = 10.0) -> bool:
+        if not self._resume.wait_for_service(timeout_sec=timeout):
+            return False
+        future = self._resume.call_async(Trigger.Request())
+        rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
+        return future.done() and future.result().success
+
+    def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
+        self.callbacks_run += 1
+        self.errors[robot].append((stamp_to_ns(msg.header.stamp) * 1e-9,
+                                   msg.vector.x, msg.vector.y, msg.vector.z))
+
+
+def _say(text: str) -> None:
+    print(f'[launch] {text}', flush=True)
+
+
+def run_supervised(opts, specs, supervisor_cls) -> int:
+    sc = opts.scenario
+    run_dir: Path = opts.run_dir
+    (run_dir / 'logs').mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ)
+    env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONUNBUFFERED'] = '1'
+    _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
+    _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
+               f"{'real time' if opts.realtime else 'lockstep'}, ROS_DOMAIN_ID="
+               f"{env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
+
+    stop_requested = []
+    previous = {s: signal.signal(s, lambda signum, _f: stop_requested.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
+    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+    monitor = LaunchMonitor(list(sc.robots))
+    client = FormationClient(monitor, timeout=5.0)
+    supervisor = supervisor_cls(run_dir / 'logs')
+    pending = list(sc.events)
+    failures: List[str] = []
+    outcome = 'interrupted'
+    event_log: List[str] = []
+    wall_start = time.monotonic()
+    handled_pause = None
+    started = False
+
+    def apply_due_events(t):
+        while pending and t is not None and t >= pending[0].time - 1e-9:
+            event = pending.pop(0)
+            for robot, changes in event.changes.items():
+                try:
+                    result = client.switch(robot, changes)
+                    line = f't={t:.3f} s (event at {event.time:g} s): {result.describe()}'
+                except TimeoutError as exc:
+                    line = f't={t:.3f} s: event {event.label}: {robot}: {exc}'
+                event_log.append(line)
+                _say(line)
+
+    try:
+        for spec in specs:
+            supervisor.start(spec, env)
+        _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
+        last_progress = time.monotonic()
+        first_clock_wall = None
+        while not stop_requested:
+            spin_pending(monitor, 0.05)
+            now = time.monotonic()
+            t = monitor.sim_time
+            if t is not None and t > 0 and first_clock_wall is None:
+                first_clock_wall = now
+                _say(f'system up after {now - wall_start:.1f} s; simulating')
+            exited = supervisor.exited()
+            if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
+                # The plant exits 0 on its own only when `duration` is reached (and after
+                # the answers to its last state): the run is complete even if our last
+                # /clock is still in flight.
+                outcome = 'completed'
+                end = time.monotonic() + 0.5   # let the last messages arrive
+                while time.monotonic() < end:
+                    spin_pending(monitor, 0.05)
+                monitor.sim_time = max(monitor.sim_time or 0.0, opts.duration)
+                break
+            if exited:
+                for name, code in exited.items():
+                    failures.append(name)
+                    _say(f'ERROR: {name} exited with code {code} before the end; '
+                               f'last lines of {supervisor.log_path(name)}:\n'
+                               f'{supervisor.tail(name)}')
+                outcome = 'failed'
+                break
+            if first_clock_wall is None and now - wall_start > STARTUP_TIMEOUT:
+                _say(f'ERROR: the simulation did not start within {STARTUP_TIMEOUT:g} s; see '
+                     f'the logs in {run_dir / "logs"} (plant.log names the robots it waits for)')
+                outcome = 'failed'
+                failures.append('startup')
+                break
+            paused = monitor.paused_at
+            if paused is not None and paused >= 0.0 and paused != handled_pause:
+                # The plant holds the state of `paused` back (lockstep): apply what is
+                # due, make sure every listener is connected, then let it go on. This
+                # makes events land on the same step in every run.
+                handled_pause = paused
+                if paused == 0.0 and not started:
+                    wait_for_listeners(monitor, opts, sc)
+                    started = True
+                apply_due_events(paused)
+                if not monitor.resume_plant():
+                    _say('warning: /plant/resume did not answer')
+            elif opts.realtime:
+                apply_due_events(t)
+            if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
+                last_progress = now
+                wall = now - (first_clock_wall or now)
+                rtf = t / wall if wall > 0 else float('nan')
+                _say(f'sim time {t:7.2f} / {opts.duration:g} s, real-time factor '
+                           f'{rtf:.2f}')
+    finally:
+        wall = time.monotonic() - wall_start
+        codes = supervisor.stop_all()
+        monitor.destroy_node()
+        rclpy.try_shutdown()
+        for s, handler in previous.items():
+            signal.signal(s, handler)
+    unclean = {n: c for n, c in codes.items() if c not in (0, None) and n not in failures}
+    if outcome == 'interrupted':
+        _say('interrupted: all processes stopped')
+    for name, code in unclean.items():
+        _say(f'warning: {name} did not stop cleanly (exit code {code}); see '
+                   f'{supervisor.log_path(name)}')
+    sim_t = monitor.sim_time or 0.0
+    summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t)
+    print(summary, flush=True)
+    if opts.record_dir is not None and opts.plots and outcome == 'completed':
+        make_figures(opts)
+    if outcome == 'completed' and not unclean:
+        return 0
+    return 130 if outcome == 'interrupted' else 1
+
+
+def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
+    sc = opts.scenario
+    switch_times = tuple(e.time for e in sc.events)
+    lines = [f'# Run summary: {sc.name} ({opts.mode})', '',
+             f'- outcome: {outcome}',
+             f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
+             f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
+             f"{'real time' if opts.realtime else 'lockstep'})",
+             f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}']
+    if opts.record_dir is not None:
+        lines.append(f'- bag: {opts.record_dir}')
+    lines += [f'- event: {e}' for e in event_log]
+    lines.append('')
+    lines.append('| robot | role | final pos. error [m] | final angle error [deg] | '
+                 'peak pos. error [m] | samples |')
+    lines.append('|---|---|---|---|---|---|')
+    detail = []
+    for robot, role in sc.robots.items():
+        series = errors.get(robot) or []
+        if not series:
+            lines.append(f'| {robot} | {role} | no data | | | 0 |')
+            continue
+        t, xe, ye, te = (list(c) for c in zip(*series))
+        segments = summarize_formation_errors(t, xe, ye, te, switch_times=switch_times)
+        last = segments[-1]
+        peak = max(s.peak_position_error_m for s in segments)
+        lines.append(f'| {robot} | {role} | {last.final_position_error_m:.4f} | '
+                     f'{math.degrees(last.final_angle_error_rad):.3f} | {peak:.3f} | {len(t)} |')
+        detail.append(f'\n## {robot} ({role}), per formation segment\n')
+        detail.append(to_markdown_table(segments))
+    text = '\n'.join(lines + detail) + '\n'
+    (opts.run_dir / 'summary.md').write_text(text)
+    write_error_series(opts.run_dir / 'formation_errors.csv', errors)
+    return text
+
+
+def write_error_series(path: Path, errors: Dict[str, list]) -> None:
+    """Every formation_error received, exactly (repr floats): robot, t, x_e, y_e, theta_e."""
+    with open(path, 'w') as out:
+        out.write('robot,t_s,x_e_m,y_e_m,theta_e_rad\n')
+        for robot, series in errors.items():
+            for row in series:
+                out.write(robot + ',' + ','.join(repr(v) for v in row) + '\n')
+
+
+def make_figures(opts) -> None:
+    out = opts.run_dir / 'figures'
+    cmd = [sys.executable, '-m', 'sim_bridge.analysis.plot_cli', str(opts.record_dir),
+           '--out', str(out), '--leader', opts.scenario.leader]
+    switch_times = [f'{e.time:g}' for e in opts.scenario.events]
+    if switch_times:
+        cmd += ['--switch-times', ','.join(switch_times)]
+    result = subprocess.run(cmd, capture_output=True, text=True,
+                            env={**os.environ, 'MPLBACKEND': 'Agg'})
+    if result.returncode == 0:
+        _say(f'figures in {out}')
+    else:
+        _say(f'warning: figures failed ({" ".join(cmd)}):\n{result.stderr[-2000:]}')

@@ -1,0 +1,1 @@
+"""Benchmarks and a demo (not needed to run the stack)."""

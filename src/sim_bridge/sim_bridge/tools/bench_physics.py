@@ -1,0 +1,112 @@
+"""Benchmark of PlantSim (not a test): raw PyBullet rate, control periods per wall second
+and real-time factor for 1, 3 and 10 robots on flat and rough ground.
+
+    python -m sim_bridge.tools.bench_physics [--steps 200] [--out bench/plant_physics.md]
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import platform
+import time
+
+import pybullet as p
+
+from sim_bridge.physics.plant_sim import PlantSim, RobotSpec, RoughTerrainConfig, WorldConfig
+
+
+def _specs(count: int) -> list:
+    """Robots on a 20 m grid, each to drive its own circle (no collisions)."""
+    side = math.ceil(math.sqrt(count))
+    return [RobotSpec(f'r{i + 1}', (20.0 * (i % side) - 20.0, 20.0 * (i // side) - 20.0, 0.0), 'drive')
+            for i in range(count)]
+
+
+def _time_plant(sim: PlantSim, steps: int) -> float:
+    """Wall seconds for ``steps`` periods, each with a set_drive and a state() per robot."""
+    t0 = time.perf_counter()
+    for _ in range(steps):
+        for name in sim.robot_names:
+            sim.set_drive(name, 2.0, 0.2)
+        sim.step()
+        for name in sim.robot_names:
+            sim.state(name)
+    return time.perf_counter() - t0
+
+
+def _time_raw(sim: PlantSim, substeps: int) -> float:
+    """Wall seconds for ``substeps`` bare p.stepSimulation calls on the same world."""
+    t0 = time.perf_counter()
+    for _ in range(substeps):
+        p.stepSimulation(physicsClientId=sim.client_id)
+    return time.perf_counter() - t0
+
+
+def measure(terrain: str, count: int, steps: int, repeats: int = 2) -> dict:
+    """One row: setup time, raw stepSimulation rate, PlantSim.step rate with a command and
+    a state read per robot per period (what the plant node does). The two are timed in
+    turn ``repeats`` times and the best of each kept (the machine is shared)."""
+    world = WorldConfig(terrain=terrain, rough=RoughTerrainConfig())
+    t0 = time.perf_counter()
+    with PlantSim(world, _specs(count)) as sim:
+        setup = time.perf_counter() - t0
+        for name in sim.robot_names:
+            sim.set_drive(name, 2.0, 0.2)
+        for _ in range(20):                       # warm up, get moving
+            sim.step()
+        raw_steps = steps * sim.physics_substeps
+        plant_s, raw_s = math.inf, math.inf
+        for _ in range(repeats):
+            plant_s = min(plant_s, _time_plant(sim, steps))
+            raw_s = min(raw_s, _time_raw(sim, raw_steps))
+        period = sim.control_period
+    return {'terrain': terrain, 'robots': count, 'setup_s': setup,
+            'raw_hz': raw_steps / raw_s, 'steps_per_s': steps / plant_s,
+            'rtf': steps * period / plant_s}
+
+
+def table(rows: list) -> str:
+    lines = ['| terrain | robots | setup [s] | raw physics [sub-steps/s] | PlantSim [periods/s] | real-time factor |',
+             '|---|---:|---:|---:|---:|---:|']
+    for r in rows:
+        lines.append(f"| {r['terrain']} | {r['robots']} | {r['setup_s']:.2f} | {r['raw_hz']:.0f} | "
+                     f"{r['steps_per_s']:.0f} | {r['rtf']:.1f} |")
+    return '\n'.join(lines)
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--steps', type=int, default=200, help='control periods timed per row')
+    parser.add_argument('--out', default='bench/plant_physics.md', help='markdown file to write')
+    args = parser.parse_args(argv)
+    if args.steps < 1:
+        parser.error('--steps must be >= 1')
+    rows = []
+    for terrain in ('flat', 'rough'):
+        for count in (1, 3, 10):
+            rows.append(measure(terrain, count, args.steps))
+            print(table(rows[-1:]).splitlines()[-1], flush=True)
+    load = os.getloadavg()
+    header = (f'# PlantSim physics benchmark\n\n'
+              f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()}, '
+              f'{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} '
+              f'(the machine is shared: figures vary with other users\' load).\n'
+              f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row '
+              f'(best of 2, PlantSim and raw timed in turn), '
+              f'each robot gets a set_drive and a state() read every period; rough ground: default '
+              f'RoughTerrainConfig (120 m square, 0.25 m grid, amplitude 0.15 m). Raw physics = '
+              f'p.stepSimulation alone on the same world.\n\n')
+    text = header + table(rows) + '\n'
+    out_dir = os.path.dirname(args.out)
+    if out_dir:
+        os.makedirs(out_dir, exist_ok=True)
+    with open(args.out, 'w') as handle:
+        handle.write(text)
+    print(text)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())
