@@ -10,10 +10,11 @@ plant:
     control_period: 0.025          # [s] T
     physics_substeps: 6            # physics step T/6 = 1/240 s
     mode: lockstep                 # lockstep | realtime
-    lockstep_timeout: 1.0          # [s wall] wait for a robot's command, then apply the policy
-    missing_command_policy: hold   # hold | stop
+    missing_command_policy: wait   # wait (never step without every command) | hold | stop
+    stall_timeout: 30.0            # [s wall] wait: no command this long ends the run (exit 3)
+    lockstep_timeout: 1.0          # [s wall] hold/stop: then apply the policy; wait: log it
     command_timeout: 0.5           # [s wall] realtime watchdog
-    startup_timeout: 10.0          # [s wall] wait for every robot's command publisher
+    startup_timeout: 10.0          # [s wall] wait for command publishers before t = 0
     duration: 0.0                  # [s sim] 0 = until stopped
     progress_period: 5.0           # [s wall] progress log lines
     marker_period: 0.25            # [s sim] /plant/markers

@@ -183,3 +183,128 @@ def test_ns_to_time_refuses_negative_and_float():
     for bad in (-1, 1.5, True):
         with pytest.raises(ValueError, match='stamp'):
             rc.ns_to_time(bad)
+
+
+# ---- policy wait (the default): never step without every command; a stall names whom
+
+def test_wait_is_the_default_policy_and_stall_timeout_is_validated():
+    g = ls.LockstepGate(['r1'], 1.0)
+    assert g.policy == 'wait' and g.waits and g.stall_timeout_s == 30.0
+    for bad in (0.0, -1.0, math.nan, math.inf, 'x', True):
+        with pytest.raises(ValueError, match='stall_timeout'):
+            ls.LockstepGate(['r1'], 1.0, 'wait', bad)
+        with pytest.raises(ValueError, match='stall_timeout'):
+            g.stall_timeout_s = bad
+    g.stall_timeout_s = 3
+    assert g.stall_timeout_s == 3.0
+
+
+@given(st.lists(st.tuples(st.sampled_from(['r1', 'r2', 'r3', 'r9']),
+                          st.integers(min_value=-2, max_value=2), st.booleans()),
+                max_size=12),
+       st.floats(min_value=0.0, max_value=1e6, allow_nan=False))
+def test_wait_policy_never_decides_with_a_missing_robot(offers, elapsed):
+    g = ls.LockstepGate(['r1', 'r2', 'r3'], 0.5, 'wait', 30.0)
+    g.open(10 * T_NS, wall_now=0.0)
+    for robot, offset, reject in offers:
+        g.offer(robot, (10 + offset) * T_NS, f'{robot}@{offset}', reject=reject)
+    answered = {r for r, offset, _ in offers if offset == 0 and r != 'r9'}
+    missing = [r for r in ('r1', 'r2', 'r3') if r not in answered]
+    assert g.missing() == missing
+    assert not g.timed_out(elapsed)           # the wait policy has no "step anyway"
+    if missing:
+        assert not g.ready()
+        with pytest.raises(ls.LockstepStall, match='not stepping'):
+            g.decide()
+        assert g.late_steps == [] and g.missing() == missing   # nothing changed
+        assert g.stalled(elapsed) == (elapsed >= 30.0)
+    else:
+        assert g.ready() and not g.stalled(elapsed)
+        d = g.decide()
+        assert d.late == [] and set(d.commands) == {'r1', 'r2', 'r3'}
+        assert g.late_steps == []
+
+
+def test_stall_names_the_missing_robots_and_the_stamp():
+    g = ls.LockstepGate(['r1', 'r2', 'r3'], 1.0, 'wait', 3.0)
+    g.open(0, wall_now=50.0)
+    for r in ('r1', 'r2', 'r3'):
+        g.offer(r, 0, 'c')
+    g.decide()
+    g.open(7 * T_NS, wall_now=60.0)
+    g.offer('r2', 7 * T_NS, 'c')
+    assert g.deadline() == pytest.approx(63.0)
+    assert not g.stalled(62.99) and g.stalled(63.0)
+    stall = g.stall(64.5)
+    assert stall == ls.Stall(7 * T_NS, ('r1', 'r3'), 4.5)
+    assert stall.describe() == 'no command stamped 0.175 s from r1, r3 after 4.5 s of wall time'
+    # The missing command arriving in time ends the wait normally.
+    g.offer('r1', 7 * T_NS, 'c')
+    g.offer('r3', 7 * T_NS, 'c')
+    assert g.ready() and not g.stalled(1e9)
+    assert g.decide().late == []
+
+
+def test_a_repeated_command_after_the_step_cannot_step_again():
+    g = gate('wait')
+    g.offer('r1', 0, 'a')
+    g.offer('r2', 0, 'b')
+    g.decide()
+    g.offer('r1', 0, 'a')          # repeat, the gate not yet reopened (a pause)
+    g.offer('r2', 0, 'b')
+    assert not g.ready()
+
+
+def test_hold_policy_records_every_late_step_for_the_report():
+    g = gate('hold', timeout=0.5)
+    g.offer('r1', 0, 'a')
+    g.offer('r2', 0, 'b')
+    g.decide()
+    for k in (1, 2, 3):
+        g.open(k * T_NS, 100.0 + k)
+        g.offer('r1', k * T_NS, 'a')
+        if k != 2:
+            g.offer('r2', k * T_NS, 'b')
+        else:
+            assert not g.stalled(1e9) and g.timed_out(100.0 + k + 0.5)
+        g.decide()
+    assert g.late_steps == [(2 * T_NS, ('r2',))]
+
+
+def test_run_report_says_whether_the_run_was_fully_lockstep_and_round_trips():
+    clean = ls.RunReport('lockstep', 'wait', 800, [], 'completed', robots=('r1', 'r2'))
+    assert clean.fully_lockstep
+    assert clean.describe() == "fully lockstep: each of the 800 steps had every robot's command"
+    late = ls.RunReport('lockstep', 'hold', 800, [(0, ('r2',)), (25_000_000, ('r1', 'r2'))],
+                        'completed', robots=('r1', 'r2'))
+    assert not late.fully_lockstep and late.late_count('r2') == 2
+    assert late.describe() == ("NOT fully lockstep: 2 of 800 steps without every command "
+                               "(policy 'hold'; late: r1 1, r2 2) at t = 0, 0.025 s")
+    stalled = ls.RunReport('lockstep', 'wait', 40, [], 'stalled',
+                           ls.Stall(1_000_000_000, ('r2',), 3.0), ('r1', 'r2'))
+    assert 'stalled: no command stamped 1 s from r2' in stalled.describe()
+    realtime = ls.RunReport('realtime', 'wait', 40, [], 'completed', robots=('r1',))
+    assert not realtime.fully_lockstep and 'not lockstep' in realtime.describe()
+    for report in (clean, late, stalled, realtime):
+        kv = dict(report.to_key_values())
+        assert kv['fully_lockstep'] == ('true' if report.fully_lockstep else 'false')
+        back = ls.RunReport.from_key_values(report.to_key_values())
+        assert back.describe() == report.describe()
+        assert back.late_steps == report.late_steps and back.stall == report.stall
+    assert dict(late.to_key_values())['late_stamps'] == '0,0.025'
+
+
+def test_run_report_caps_the_listed_stamps_but_not_the_count():
+    steps = [(k * T_NS, ('r2',)) for k in range(ls.MAX_LISTED_STAMPS + 5)]
+    report = ls.RunReport('lockstep', 'stop', 5000, steps, 'completed', robots=('r2',))
+    kv = dict(report.to_key_values())
+    assert kv['late_steps'] == str(ls.MAX_LISTED_STAMPS + 5)
+    assert kv['late_stamps_truncated'] == 'true'
+    assert len(kv['late_stamps'].split(',')) == ls.MAX_LISTED_STAMPS
+    back = ls.RunReport.from_key_values(report.to_key_values())
+    assert back.late_step_count == ls.MAX_LISTED_STAMPS + 5 and not back.fully_lockstep
+
+
+@given(st.integers(min_value=0, max_value=2**62))
+def test_report_stamps_are_exact(stamp_ns):
+    assert ls.parse_stamp(ls.format_stamp(stamp_ns)) == stamp_ns

@@ -40,7 +40,8 @@ def test_defaults_match_robot_params_and_interfaces():
     assert cfg.robot_params == RobotParams()
     s = cfg.settings
     assert (s.control_period, s.physics_substeps, s.mode) == (0.025, 6, 'lockstep')
-    assert s.missing_command_policy == 'hold' and s.duration == 0.0
+    assert s.missing_command_policy == 'wait' and s.duration == 0.0
+    assert s.stall_timeout == 30.0 and s.pause_timeout == 0.0      # lockstep never gives up
     assert [r.actuator for r in cfg.robots] == ['effort', 'effort']
     assert cfg.robots[0].initial_pose != cfg.robots[1].initial_pose   # not on top of each other
     names = pc.all_param_specs(['r1'])
@@ -83,7 +84,7 @@ def test_piecewise_load():
     ({'physics_substeps': 2.0}, 'physics_substeps', 'must be an integer'),
     ({'physics_substeps': 0}, 'physics_substeps', '>= 1'),
     ({'mode': 'fast'}, 'mode', "['lockstep', 'realtime']"),
-    ({'missing_command_policy': 'coast'}, 'missing_command_policy', "['hold', 'stop']"),
+    ({'missing_command_policy': 'coast'}, 'missing_command_policy', "['wait', 'hold', 'stop']"),
     ({'r1.actuator': 'jet'}, 'r1.actuator', "['effort', 'drive']"),
     ({'r1.initial_pose': [0.0, 1.0]}, 'r1.initial_pose', '3 elements'),
     ({'r1.initial_pose': [0.0, math.inf, 0.0]}, 'r1.initial_pose', 'finite'),
@@ -125,8 +126,13 @@ def test_runtime_changes_only_where_safe():
     assert pc.runtime_change_error(specs, 'command_timeout', 1.0) is None
     assert 'lockstep_timeout must be >= 0.001' in pc.runtime_change_error(
         specs, 'lockstep_timeout', -1.0)
-    assert "one of ['hold', 'stop']" in pc.runtime_change_error(
+    assert "one of ['wait', 'hold', 'stop']" in pc.runtime_change_error(
         specs, 'missing_command_policy', 'coast')
+    assert pc.runtime_change_error(specs, 'stall_timeout', 3.0) is None
+    for bad, rule in ((0.0, '>= 0.1'), (-1.0, '>= 0.1'), (float('inf'), 'finite'),
+                      (1e9, '<= 86400')):
+        assert rule in pc.runtime_change_error(specs, 'stall_timeout', bad), bad
+    assert 'must be a double' in pc.runtime_change_error(specs, 'stall_timeout', 'long')
     for name, value in (('control_period', 0.01), ('r1.actuator', 'drive'), ('wheelbase', 2.0),
                         ('mode', 'realtime')):
         assert 'cannot change while the plant runs' in pc.runtime_change_error(specs, name, value)

@@ -7,7 +7,9 @@ feeds events in and acts on what these classes answer.
 from dataclasses import dataclass, field
 import math
 
-POLICIES = ('hold', 'stop')
+POLICIES = ('wait', 'hold', 'stop')
+DEFAULT_POLICY = 'wait'
+DEFAULT_STALL_TIMEOUT_S = 30.0
 
 # Verdicts of LockstepGate.offer
 ACCEPTED = 'accepted'
@@ -43,11 +45,38 @@ def _check_timeout(name, value, allow_zero=False):
     return value
 
 
+class LockstepStall(RuntimeError):
+    """The wait policy was asked to step without every robot's command."""
+
+
 def check_policy(policy):
-    """The missing-command policy: 'hold' the last command or 'stop' (brake)."""
+    """The missing-command policy: 'wait' for every command (the default), or step
+    without a late robot's command after lockstep_timeout: 'hold' its last command or
+    'stop' (brake) it."""
     if policy not in POLICIES:
         raise ValueError(f'missing_command_policy must be one of {POLICIES}, got {policy!r}')
     return policy
+
+
+def check_stall_timeout(value):
+    """The stall limit [s of wall time]: finite and > 0."""
+    return _check_timeout('stall_timeout', value)
+
+
+def format_stamp(stamp_ns):
+    """Stamp [ns] -> exact decimal seconds, e.g. 1250000000 -> '1.25', 0 -> '0'."""
+    sec, frac = divmod(int(stamp_ns), 1_000_000_000)
+    text = f'{sec}.{frac:09d}'.rstrip('0').rstrip('.')
+    return text
+
+
+def parse_stamp(text):
+    """Inverse of format_stamp: exact decimal seconds -> integer nanoseconds."""
+    text = text.strip()
+    sec, _, frac = text.partition('.')
+    if not sec.isdigit() or (frac and not frac.isdigit()) or len(frac) > 9:
+        raise ValueError(f'not a stamp in seconds: {text!r}')
+    return int(sec) * 1_000_000_000 + int((frac or '0').ljust(9, '0'))
 
 
 def period_to_ns(period_s):
@@ -72,27 +101,51 @@ class StepDecision:
     resumed: list = field(default_factory=list)     # robots on time again after being late
 
 
+@dataclass(frozen=True)
+class Stall:
+    """The plant waited stall_timeout for the commands answering stamp_ns; robots did
+    not answer."""
+    stamp_ns: int
+    robots: tuple
+    waited_s: float
+
+    def describe(self):
+        t = format_stamp(self.stamp_ns)
+        return (f'no command stamped {t} s from {", ".join(self.robots)} after '
+                f'{self.waited_s:.1f} s of wall time')
+
+
 class LockstepGate:
     """Which robots' commands for stamp t_k are in; what to apply when the wait ends.
 
     Protocol (docs/interfaces.md, Lockstep): the plant publishes the state for t_k and
     calls open(t_k, wall_now); commands arrive through offer(); as soon as ready() the
-    plant calls decide() and steps. If timed_out(wall_now) first, decide() fills the late
-    robots per the policy ('hold' the last applied command, 'stop' = None = brake).
+    plant calls decide() and steps.
+
+    Policy 'wait' (the default): the plant never steps without every command; if
+    stalled(wall_now) (stall_timeout passed with a robot missing) the run ends, stall()
+    names the missing robots, and decide() refuses to step (LockstepStall).
+    Policies 'hold' / 'stop': if timed_out(wall_now) (lockstep_timeout passed), decide()
+    fills the late robots ('hold' the last applied command, 'stop' = None = brake) and
+    the step is recorded in late_steps.
+
     A command with the right stamp but unusable content is offered with command=None
     and reject=True: the robot has answered (waiting longer would not help), it keeps
     its last safe command.
     """
 
-    def __init__(self, robots, timeout_s, policy='hold'):
+    def __init__(self, robots, timeout_s, policy=DEFAULT_POLICY,
+                 stall_timeout_s=DEFAULT_STALL_TIMEOUT_S):
         self._robots = _check_names(robots)
         self._timeout_s = _check_timeout('lockstep_timeout', timeout_s)
+        self._stall_s = check_stall_timeout(stall_timeout_s)
         self._policy = check_policy(policy)
         self._held = {name: None for name in self._robots}   # last applied command
         self._pending = {}
         self._late = set()
         self._stamp_ns = None
         self._opened_at = None
+        self.late_steps = []     # [(stamp_ns, (late robots, ...))], every late step
 
     @property
     def robots(self):
@@ -112,12 +165,29 @@ class LockstepGate:
         self._timeout_s = _check_timeout('lockstep_timeout', value)
 
     @property
+    def stall_timeout_s(self):
+        return self._stall_s
+
+    @stall_timeout_s.setter
+    def stall_timeout_s(self, value):
+        self._stall_s = check_stall_timeout(value)
+
+    @property
     def policy(self):
         return self._policy
 
     @policy.setter
     def policy(self, value):
         self._policy = check_policy(value)
+
+    @property
+    def waits(self):
+        """True if the gate never steps without every command (policy 'wait')."""
+        return self._policy == 'wait'
+
+    @property
+    def is_open(self):
+        return self._opened_at is not None
 
     def held(self, robot):
         """The command last applied to robot (None: braked / never commanded)."""
@@ -156,20 +226,46 @@ class LockstepGate:
         return [name for name in self._robots if name not in self._pending]
 
     def ready(self):
-        return self._stamp_ns is not None and not self.missing()
+        """Every command for t_k is in (and the gate is waiting: between decide() and
+        the next open() nothing is ready, so a repeated command cannot step twice)."""
+        return self._opened_at is not None and not self.missing()
+
+    def waited_s(self, wall_now):
+        """Wall time [s] since the current wait began (0 when not waiting)."""
+        return 0.0 if self._opened_at is None else max(0.0, wall_now - self._opened_at)
 
     def deadline(self):
-        """Wall time [s] at which the wait for t_k ends."""
-        return None if self._opened_at is None else self._opened_at + self._timeout_s
+        """Wall time [s] at which the wait for t_k ends: lockstep_timeout ('hold',
+        'stop': apply the policy) or stall_timeout ('wait': the run has stalled)."""
+        if self._opened_at is None:
+            return None
+        return self._opened_at + (self._stall_s if self.waits else self._timeout_s)
 
     def timed_out(self, wall_now):
-        return self._opened_at is not None and wall_now >= self.deadline()
+        """'hold' / 'stop' only: lockstep_timeout has passed, step with the policy."""
+        return (not self.waits and self._opened_at is not None
+                and wall_now >= self.deadline())
+
+    def stalled(self, wall_now):
+        """'wait' only: a robot is missing and stall_timeout has passed."""
+        return (self.waits and self._opened_at is not None and bool(self.missing())
+                and wall_now >= self.deadline())
+
+    def stall(self, wall_now):
+        """The Stall (stamp, missing robots, wait) of the current wait."""
+        return Stall(self._stamp_ns, tuple(self.missing()), self.waited_s(wall_now))
 
     def decide(self):
-        """The commands to apply for this step (call when ready() or timed_out())."""
+        """The commands to apply for this step (call when ready() or timed_out()).
+
+        With the 'wait' policy a missing robot is never filled in: LockstepStall.
+        """
         if self._stamp_ns is None:
             raise RuntimeError('decide() before open()')
         late = self.missing()
+        if late and self.waits:
+            raise LockstepStall(f'policy wait: no command stamped '
+                                f'{format_stamp(self._stamp_ns)} s from {late}; not stepping')
         commands = {}
         for name in self._robots:
             if name in self._pending:
@@ -182,10 +278,107 @@ class LockstepGate:
         resumed = [name for name in self._robots if name in self._late and name not in late]
         self._late = set(late)
         self._held.update(commands)
+        if late:
+            self.late_steps.append((self._stamp_ns, tuple(late)))
         decision = StepDecision(self._stamp_ns, commands, late, newly_late, resumed)
         self._pending = {}
         self._opened_at = None
         return decision
+
+    def close(self):
+        """Stop waiting without stepping (the run ends)."""
+        self._pending = {}
+        self._opened_at = None
+
+
+OUTCOMES = ('running', 'completed', 'stalled', 'interrupted')
+MAX_LISTED_STAMPS = 1000
+
+
+@dataclass
+class RunReport:
+    """Whether a run was fully lockstep: every step had every robot's command.
+
+    The plant publishes it (docs/interfaces.md, /plant/run_report) as key/value strings
+    (to_key_values); the launcher reads it back (from_key_values) for its summary.
+    """
+    mode: str                     # 'lockstep' or 'realtime'
+    policy: str
+    steps: int
+    late_steps: list              # [(stamp_ns, (robots, ...))]
+    outcome: str = 'running'
+    stall: Stall = None
+    robots: tuple = ()
+    late_total: int = None        # read back from a truncated list: the real count
+
+    @property
+    def late_step_count(self):
+        return len(self.late_steps) if self.late_total is None else self.late_total
+
+    @property
+    def fully_lockstep(self):
+        return self.mode == 'lockstep' and self.late_step_count == 0
+
+    def late_count(self, robot):
+        return sum(1 for _stamp, late in self.late_steps if robot in late)
+
+    def describe(self):
+        """One line for logs and summaries."""
+        if self.mode != 'lockstep':
+            text = 'not lockstep (real time: the plant stepped on the wall clock)'
+        elif self.fully_lockstep:
+            text = (f'fully lockstep: each of the {self.steps} steps had every robot\'s '
+                    f'command')
+        else:
+            stamps = ', '.join(format_stamp(s) for s, _ in self.late_steps[:10])
+            more = (f' and {self.late_step_count - 10} more'
+                    if self.late_step_count > 10 else '')
+            per_robot = ', '.join(f'{r} {self.late_count(r)}' for r in self.robots
+                                  if self.late_count(r))
+            text = (f'NOT fully lockstep: {self.late_step_count} of {self.steps} steps '
+                    f'without every command (policy {self.policy!r}; late: {per_robot}) '
+                    f'at t = {stamps}{more} s')
+        if self.stall is not None:
+            text += f'; stalled: {self.stall.describe()}'
+        return text
+
+    def to_key_values(self):
+        """[(key, value)] strings, stamps exact (decimal seconds)."""
+        listed = self.late_steps[:MAX_LISTED_STAMPS]
+        kv = [('outcome', self.outcome), ('mode', self.mode), ('policy', self.policy),
+              ('fully_lockstep', 'true' if self.fully_lockstep else 'false'),
+              ('steps', str(self.steps)),
+              ('late_steps', str(self.late_step_count)),
+              ('late_stamps', ','.join(format_stamp(s) for s, _ in listed)),
+              ('late_stamps_truncated', 'true' if len(listed) < len(self.late_steps)
+               else 'false'),
+              ('late_robots', ';'.join('+'.join(late) for _, late in listed)),
+              ('robots', ','.join(self.robots))]
+        for robot in self.robots:
+            kv.append((f'late.{robot}', str(self.late_count(robot))))
+        if self.stall is not None:
+            kv += [('stall_stamp', format_stamp(self.stall.stamp_ns)),
+                   ('stall_robots', ','.join(self.stall.robots)),
+                   ('stall_waited_s', f'{self.stall.waited_s:.3f}')]
+        return kv
+
+    @classmethod
+    def from_key_values(cls, pairs):
+        """The report of to_key_values (late steps as listed there)."""
+        d = dict(pairs)
+        stamps = [parse_stamp(t) for t in d.get('late_stamps', '').split(',') if t]
+        late = [tuple(x for x in r.split('+') if x)
+                for r in d.get('late_robots', '').split(';')] if stamps else []
+        stall = None
+        if d.get('stall_stamp'):
+            stall = Stall(parse_stamp(d['stall_stamp']),
+                          tuple(x for x in d.get('stall_robots', '').split(',') if x),
+                          float(d.get('stall_waited_s', 'nan')))
+        return cls(mode=d.get('mode', ''), policy=d.get('policy', ''),
+                   steps=int(d.get('steps', '0')), late_steps=list(zip(stamps, late)),
+                   outcome=d.get('outcome', ''), stall=stall,
+                   robots=tuple(x for x in d.get('robots', '').split(',') if x),
+                   late_total=int(d.get('late_steps', str(len(stamps)))))
 
 
 class CommandWatchdog:

@@ -14,12 +14,12 @@ import math
 import numbers
 
 from sim_bridge import load_schedule, terrain
-from sim_bridge.lockstep import period_to_ns
+from sim_bridge.lockstep import (DEFAULT_POLICY, DEFAULT_STALL_TIMEOUT_S, POLICIES,
+                                period_to_ns)
 from sim_bridge.robot_model import RobotParams
 
 MODES = ('lockstep', 'realtime')
 ACTUATORS = ('effort', 'drive')
-POLICIES = ('hold', 'stop')
 SCHEDULES = load_schedule.KINDS
 INTERPOLATIONS = load_schedule.INTERPOLATIONS
 # Longest first: the suffix stripped from a RobotParams field to name its parameter.
@@ -74,13 +74,14 @@ class NodeSettings:
     lockstep_timeout: float      # [s wall]
     missing_command_policy: str
     command_timeout: float       # [s wall]
+    stall_timeout: float         # [s wall]
     startup_timeout: float       # [s wall]
     duration: float              # [s sim], 0 = until stopped
     progress_period: float       # [s wall], 0 = off
     marker_period: float         # [s sim], 0 = off
     start_paused: bool = False   # lockstep: hold t_0 until /plant/resume
     pause_at: tuple = ()         # [s sim] lockstep: hold before publishing these states
-    pause_timeout: float = 60.0  # [s wall] a pause nobody resumes ends by itself
+    pause_timeout: float = 0.0   # [s wall] a pause nobody resumes ends by itself; 0 = never
 
 
 @dataclass(frozen=True)
@@ -130,16 +131,28 @@ def global_param_specs():
                   'lockstep: step when every command for t_k is in; realtime: wall clock',
                   choices=MODES),
         ParamSpec('lockstep_timeout', 'double', 1.0,
-                  'wall time [s] to wait for a robot\'s command before applying the policy',
+                  'policies hold and stop: wall time [s] to wait for a robot\'s command '
+                  'before applying the policy; policy wait: after this long the plant logs '
+                  'whom it is waiting for',
                   1e-3, 3600.0, runtime=True),
-        ParamSpec('missing_command_policy', 'string', 'hold',
-                  'late robot in lockstep: hold its last command, or stop (brake)',
+        ParamSpec('missing_command_policy', 'string', DEFAULT_POLICY,
+                  'lockstep, a robot\'s command for t_k is late: wait for it (never step '
+                  'without it; the run is fully lockstep), or after lockstep_timeout hold '
+                  'its last command or stop (brake) it and step (the run is reported as '
+                  'not fully lockstep)',
                   choices=POLICIES, runtime=True),
+        ParamSpec('stall_timeout', 'double', DEFAULT_STALL_TIMEOUT_S,
+                  'lockstep, policy wait: wall time [s] without every robot\'s command for '
+                  'the current step after which the run ends with an error naming the '
+                  'robots (exit code 3)',
+                  0.1, 86400.0, runtime=True),
         ParamSpec('command_timeout', 'double', 0.5,
                   'realtime watchdog: brake a robot silent for longer than this [s wall]',
                   1e-3, 3600.0, runtime=True),
         ParamSpec('startup_timeout', 'double', 10.0,
-                  'wall time [s] to wait for every robot\'s command publisher at start-up',
+                  'wall time [s] to wait for every robot\'s command publisher and state '
+                  'reader before publishing t = 0 (the first step still waits for every '
+                  'command under policy wait)',
                   0.0, 3600.0),
         ParamSpec('duration', 'double', 0.0,
                   'simulated time [s] after which the plant logs a summary and exits; '
@@ -160,9 +173,10 @@ def global_param_specs():
         ParamSpec('pause_at', 'double_array', [],
                   'lockstep: simulation times [s] before which the plant holds until '
                   '/plant/resume (deterministic scenario events)', 0.0, 1e7),
-        ParamSpec('pause_timeout', 'double', 60.0,
-                  'wall time [s] after which a pause nobody resumes ends by itself',
-                  0.1, 1e6),
+        ParamSpec('pause_timeout', 'double', 0.0,
+                  'wall time [s] after which a pause nobody resumes ends by itself; '
+                  '0 = never (a scenario event then always lands on its step)',
+                  0.0, 1e6),
         ParamSpec('world.terrain', 'string', 'flat', 'ground: flat or rough',
                   choices=('flat', 'rough')),
     ]
@@ -369,7 +383,8 @@ def _settings(values, specs):
         physics_substeps=v['physics_substeps'], mode=v['mode'],
         lockstep_timeout=v['lockstep_timeout'],
         missing_command_policy=v['missing_command_policy'],
-        command_timeout=v['command_timeout'], startup_timeout=v['startup_timeout'],
+        command_timeout=v['command_timeout'], stall_timeout=v['stall_timeout'],
+        startup_timeout=v['startup_timeout'],
         duration=v['duration'], progress_period=v['progress_period'],
         marker_period=v['marker_period'], start_paused=v['start_paused'],
         pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'])
