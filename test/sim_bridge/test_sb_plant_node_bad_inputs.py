@@ -106,16 +106,20 @@ def test_parameter_changes_at_run_time(tmp_path):
                 ('control_period', D, 'double_value', 0.01),
                 ('lockstep_timeout', D, 'double_value', -1.0),
                 ('missing_command_policy', S, 'string_value', 'coast'),
+                ('stall_timeout', D, 'double_value', 0.0),
                 ('lockstep_timeout', D, 'double_value', 0.2),
+                ('stall_timeout', D, 'double_value', 600.0),
+                ('missing_command_policy', S, 'string_value', 'hold'),
             ])
             reasons = [r.reason for r in results]
-            assert [r.successful for r in results] == [False, False, False, False, True], reasons
+            assert [r.successful for r in results] == [False] * 5 + [True] * 3, reasons
             assert 'robots cannot change while the plant runs' in reasons[0]
             assert 'control_period cannot change' in reasons[1]
             assert 'lockstep_timeout' in reasons[2]
             assert 'missing_command_policy' in reasons[3] and 'hold' in reasons[3]
-            # The accepted timeout is in force: without commands the plant now steps
-            # every 0.2 s instead of waiting 30 s.
+            assert 'stall_timeout' in reasons[4] and '0.1' in reasons[4]     # its range
+            # The accepted policy and timeout are in force: without commands the plant
+            # (policy wait until now: waiting) steps every 0.2 s, holding.
             assert client.spin_until(lambda: client.last_stamp('r1') >= 3 * T_NS, 5.0), \
                 plant.log()
             assert "lockstep: no command stamped 0.000 s from ['r1'] within 0.2 s" in plant.log()
@@ -141,6 +145,7 @@ def test_parameter_changes_at_run_time(tmp_path):
 ])
 def test_bad_configuration_fails_fast_naming_the_parameter(tmp_path, args, names):
     params = {'robots': ['r1', 'r2'], 'startup_timeout': 0.5, 'duration': 0.05,
+              'missing_command_policy': 'hold', 'lockstep_timeout': 0.2,
               'progress_period': 0.0, 'world': {'settle_time': 0.0}}
     code, log = run_plant_to_exit(tmp_path, params, args, timeout=20.0)
     if names is None:         # a valid (if odd) configuration: runs and exits 0

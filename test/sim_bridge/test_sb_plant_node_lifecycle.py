@@ -18,6 +18,7 @@ def test_signal_gives_exit_code_zero(tmp_path, sig, mode):
     params = dict(QUIET, robots=['r1', 'r2'], mode=mode, startup_timeout=0.5,
                   lockstep_timeout=0.05)
     client = PlantClient({'r1': 'effort', 'r2': 'effort'})
+    client.responder = lambda robot, stamp, odom: (0.0, 0.0)
     try:
         with PlantProcess(tmp_path, params) as plant:
             assert client.wait_for_plant(), plant.log()
@@ -29,13 +30,16 @@ def test_signal_gives_exit_code_zero(tmp_path, sig, mode):
 
 
 def test_duration_reached_logs_a_summary_and_exits_zero(tmp_path):
+    # Nobody commands: the explicit policy hold steps every lockstep_timeout anyway.
     params = dict(QUIET, robots=['r1'], startup_timeout=0.2, lockstep_timeout=0.01,
-                  duration=0.25)
+                  missing_command_policy='hold', duration=0.25)
     # use_sim_time:=true (as a scenario's `/**:` section may say) must not make the
     # plant wait for a /clock that only it publishes.
     code, log = run_plant_to_exit(tmp_path, params, ['-p', 'use_sim_time:=true'], timeout=20.0)
     assert code == 0, log
     assert 'duration 0.25 s reached: sim time 0.250 s, 10 steps' in log, log
+    assert ("NOT fully lockstep: 10 of 10 steps without every command (policy 'hold'; "
+            "late: r1 10) at t = 0, 0.025, 0.05") in log, log
     assert 'use_sim_time:=true ignored' in log
 
 

@@ -1,8 +1,15 @@
 """The plant node in lockstep: it waits for commands, steps exactly one period per command
-set, and reports (never hangs on) a robot that stops answering."""
+set; with policy wait it never steps without every command and ends the run, naming the
+robot, when one stops answering for stall_timeout; with hold/stop it steps without it and
+reports the run as not fully lockstep."""
+import time
+
 import pytest
-from rclpy.qos import qos_profile_sensor_data
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from visualization_msgs.msg import MarkerArray
+
+from sim_bridge import lockstep as ls
 
 from plant_fixtures import PlantClient, PlantProcess, T_NS, finite_state, speed
 
@@ -16,6 +23,20 @@ def base_params(robots, **over):
         params[name] = {'actuator': actuator, 'initial_pose': [0.0, -6.0 * index, 0.0]}
     params.update(over)
     return params
+
+
+REPORT_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
+                        durability=DurabilityPolicy.TRANSIENT_LOCAL)
+
+
+def listen_for_report(client):
+    """The plant's /plant/run_report messages, as RunReports (appended as they come)."""
+    reports = []
+    client.node.create_subscription(
+        DiagnosticArray, '/plant/run_report',
+        lambda m: reports.append(ls.RunReport.from_key_values(
+            [(kv.key, kv.value) for kv in m.status[0].values])), REPORT_QOS)
+    return reports
 
 
 @pytest.fixture
@@ -82,6 +103,7 @@ def test_late_robot_is_named_and_the_plant_keeps_stepping(tmp_path, client_facto
     robots = {'r1': 'effort', 'r2': 'drive'}
     client = client_factory(robots)
     params = base_params(robots, lockstep_timeout=0.5, missing_command_policy='stop')
+    reports = listen_for_report(client)
     answering = {'r1', 'r2'}
     client.responder = lambda robot, stamp, odom: (0.0, 0.0) if robot in answering else None
     with PlantProcess(tmp_path, params) as plant:
@@ -104,3 +126,76 @@ def test_late_robot_is_named_and_the_plant_keeps_stepping(tmp_path, client_facto
         assert plant.stop() == 0
         summary = [line for line in plant.log().splitlines() if 'shutting down' in line]
         assert 'r1: 0 late, 0 refused' in summary[0] and 'r2: 0 late' not in summary[0]
+        assert 'NOT fully lockstep' in summary[0] and "policy 'stop'" in summary[0]
+        # The run report (latched, sent before the plant exits) lists every late step.
+        assert client.spin_until(lambda: reports, 10.0)
+        report = reports[-1]
+        assert report.outcome == 'interrupted' and not report.fully_lockstep
+        assert report.late_step_count >= 3 and report.late_count('r1') == 0
+        assert all(late == ('r2',) for _stamp, late in report.late_steps)
+
+
+def test_wait_policy_does_not_step_without_a_silent_robot_and_stalls_naming_it(
+        tmp_path, client_factory):
+    robots = {'r1': 'effort', 'r2': 'drive'}
+    client = client_factory(robots)
+    reports = listen_for_report(client)
+    params = base_params(robots, lockstep_timeout=0.3, stall_timeout=3.0)
+    answering = {'r1', 'r2'}
+    client.responder = lambda robot, stamp, odom: (0.0, 0.0) if robot in answering else None
+    with PlantProcess(tmp_path, params) as plant:
+        assert client.wait_for_plant(), plant.log()
+        assert client.spin_until(lambda: client.last_stamp('r2') >= 40 * T_NS, 15.0), plant.log()
+        answering.discard('r2')
+        code = None
+        deadline = time.monotonic() + 60.0
+        while code is None and time.monotonic() < deadline:
+            client.spin_for(0.1)
+            code = plant.proc.poll()
+        assert code == 3, plant.log()
+        log = plant.log()
+        k = client.last_stamp('r1')
+        # It never stepped past the state r2 did not answer.
+        assert client.last_stamp('r2') == k and client.clock_ns[-1] == k
+        t = ls.format_stamp(k)
+        assert f"lockstep: waiting" in log and f"stamped {t} s from ['r2']" in log, log
+        assert (f'lockstep stalled: no command stamped {t} s from r2 after 3.' in log
+                and 'nothing on /r2/cmd_drive' in log and 'exit code 3' in log), log
+        assert 'late' not in log.replace('0 late', ''), log
+        assert client.spin_until(lambda: reports, 10.0)
+        report = reports[-1]
+        assert report.outcome == 'stalled' and report.fully_lockstep
+        assert report.stall.robots == ('r2',) and report.stall.stamp_ns == k
+        assert report.stall.waited_s >= 3.0
+
+
+def test_wait_policy_rides_out_a_silence_shorter_than_the_stall_limit(tmp_path, client_factory):
+    robots = {'r1': 'effort', 'r2': 'effort'}
+    client = client_factory(robots)
+    reports = listen_for_report(client)
+    params = base_params(robots, lockstep_timeout=0.3, stall_timeout=30.0, duration=2.0)
+    held_back = []
+
+    def responder(robot, stamp, odom):
+        if robot == 'r2' and stamp == 30 * T_NS:
+            held_back.append(stamp)       # answered later, from the test loop
+            return None
+        return (500.0, 0.0)
+    client.responder = responder
+    with PlantProcess(tmp_path, params) as plant:
+        assert client.wait_for_plant(), plant.log()
+        assert client.spin_until(lambda: held_back, 15.0), plant.log()
+        client.spin_for(1.5)                 # r2 silent for longer than lockstep_timeout
+        assert client.last_stamp('r1') == 30 * T_NS
+        client.send('r2', 30 * T_NS, 500.0, 0.0)
+        assert client.spin_until(lambda: plant.proc.poll() is not None, 60.0), plant.log()
+        assert plant.wait(5.0) == 0, plant.log()
+        client.spin_until(lambda: reports, 10.0)
+    log = plant.log()
+    assert "stamped 0.75 s from ['r2']" in log and 'every command stamped 0.75 s is in' in log
+    for robot in robots:
+        assert [client_stamp for client_stamp in
+                (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                 for m in client.odom[robot])] == [k * T_NS for k in range(81)]
+    assert reports and reports[-1].outcome == 'completed' and reports[-1].fully_lockstep
+    assert "fully lockstep: each of the 80 steps had every robot's command" in log

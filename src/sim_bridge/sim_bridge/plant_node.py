@@ -3,8 +3,10 @@
 Thin: parameters (schema and checks in plant_config), topics, timers, message conversion
 (ros_conversions); the lockstep and watchdog decisions live in lockstep.py, the physics in
 plant.PlantSim. Single-threaded: readiness is checked in the command callbacks (the step
-runs as soon as the last command for t_k arrives) and a steady-clock timer, reset at every
-step, ends a wait that lasts lockstep_timeout. Nothing busy-waits.
+runs as soon as the last command for t_k arrives) and a steady-clock timer, re-armed at
+every step, wakes the node when a wait needs attention (policy wait: a note after
+lockstep_timeout, the end of the run after stall_timeout; policies hold/stop: the policy
+after lockstep_timeout). Nothing busy-waits.
 
 Run: ``plant --ros-args --params-file config/plant_example.yaml``.
 """
@@ -29,6 +31,7 @@ from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
 from rosgraph_msgs.msg import Clock as ClockMsg
 from sensor_msgs.msg import JointState
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
@@ -54,6 +57,8 @@ MARKER_QOS = QoSProfile(reliability=ReliabilityPolicy.BEST_EFFORT,
                         history=HistoryPolicy.KEEP_LAST, depth=1)
 WARN_THROTTLE_S = 2.0
 STARTUP_POLL_S = 0.05
+EXIT_STALLED = 3          # lockstep stalled: a robot did not answer within stall_timeout
+REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
 
 _ROS_TYPES = {
     'double': (Parameter.Type.DOUBLE, ParameterType.PARAMETER_DOUBLE),
@@ -119,7 +124,11 @@ class PlantNode(Node):
         self._finished = False
         self._final_wait = False
         self._gate = lockstep.LockstepGate(self.robots, s.lockstep_timeout,
-                                           s.missing_command_policy)
+                                           s.missing_command_policy, s.stall_timeout)
+        self._outcome = 'running'
+        self._stall = None
+        self.exit_code = 0
+        self._wait_noted = False      # policy wait: "still waiting" logged for this step
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
         self._held = {name: None for name in self.robots}     # real-time mode
         self._refused = {name: 0 for name in self.robots}   # commands refused
@@ -134,7 +143,7 @@ class PlantNode(Node):
 
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
-        self._timeout_timer = None
+        self._wait_timer = None
         self._step_timer = None
         self._startup_timer = None
         if s.progress_period > 0.0:
@@ -174,6 +183,10 @@ class PlantNode(Node):
         self._paused_pub = self.create_publisher(Float64, '/plant/paused_at', LATCHED_QOS)
         self._paused_pub.publish(Float64(data=-1.0))
         self.create_service(Trigger, '/plant/resume', self._on_resume)
+        # The run's lockstep record (fully lockstep or not, late steps, stall), published
+        # once when the run ends; latched, so recorders and the launcher have it.
+        self._report_pub = self.create_publisher(DiagnosticArray, '/plant/run_report',
+                                                 LATCHED_QOS)
 
     # ---- parameters -------------------------------------------------------------------
 
@@ -245,13 +258,14 @@ class PlantNode(Node):
         for param in params:
             if param.name == 'lockstep_timeout':
                 self._gate.timeout_s = param.value
-                if self._timeout_timer is not None:
-                    self._timeout_timer.timer_period_ns = round(param.value * 1e9)
-                    self._timeout_timer.reset()
+            elif param.name == 'stall_timeout':
+                self._gate.stall_timeout_s = param.value
             elif param.name == 'missing_command_policy':
                 self._gate.policy = param.value
             elif param.name == 'command_timeout':
                 self._watchdog.timeout_s = param.value
+        if self._wait_timer is not None and not self._finished:
+            self._arm_wait_timer()
         return SetParametersResult(successful=True)
 
     def _make_plant(self, plant_factory):
@@ -320,16 +334,19 @@ class PlantNode(Node):
         if waiting and elapsed < self.settings.startup_timeout:
             return
         if waiting:
+            then = ('the first step waits for every command' if self._gate.waits else
+                    f'policy {self._gate.policy!r} applies after lockstep_timeout')
             self.get_logger().warn(
                 f'start-up: no command publisher (or no state reader) for {waiting} after '
-                f'{self.settings.startup_timeout} s; starting anyway (lockstep_timeout applies)')
+                f'{self.settings.startup_timeout} s; publishing t = 0 anyway ({then})')
         self._startup_timer.cancel()
         self.destroy_timer(self._startup_timer)
         self._startup_timer = None
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
-        self._timeout_timer = self.create_timer(self.settings.lockstep_timeout,
-                                                self._on_lockstep_timeout, clock=self._steady)
+        self._wait_timer = self.create_timer(self.settings.lockstep_timeout,
+                                             self._on_wait_timer, clock=self._steady)
+        self._wait_timer.cancel()
         if self.settings.start_paused:
             self._pause()
         else:
@@ -344,6 +361,7 @@ class PlantNode(Node):
         self._paused_pub.publish(Float64(data=t))
         self.get_logger().info(f'paused before publishing t = {t:.3f} s; waiting for '
                                '/plant/resume')
+        self._arm_wait_timer()
 
     def _on_resume(self, _request, response):
         if self._paused_since is None:
@@ -365,25 +383,90 @@ class PlantNode(Node):
         """Publish the state of the current step and wait for its commands."""
         self._publish_state()
         if not self._finished:
-            self._gate.open(self._step_index * self._period_ns, time.monotonic())
-            self._timeout_timer.reset()
+            self._open_gate()
 
-    def _on_lockstep_timeout(self):
+    def _open_gate(self):
+        self._gate.open(self._step_index * self._period_ns, time.monotonic())
+        self._wait_noted = False
+        self._arm_wait_timer()
+
+    def _arm_wait_timer(self):
+        """Wake when the current wait (or pause) next needs attention; idle otherwise."""
+        now = time.monotonic()
         if self._paused_since is not None:
-            if time.monotonic() - self._paused_since >= self.settings.pause_timeout:
+            due = (self._paused_since + self.settings.pause_timeout
+                   if self.settings.pause_timeout > 0.0 else None)
+        elif self._gate.is_open and not self._finished:
+            waited = self._gate.waited_s(now)
+            if self._gate.waits and not self._wait_noted:
+                due = now + max(0.0, min(self._gate.timeout_s, self._gate.stall_timeout_s)
+                                - waited)
+            else:
+                due = self._gate.deadline()
+        else:
+            due = None
+        if due is None:
+            self._wait_timer.cancel()
+            return
+        period_ns = max(1_000_000, round((due - now) * 1e9))
+        if self._wait_timer.timer_period_ns != period_ns:
+            self._wait_timer.timer_period_ns = period_ns
+        self._wait_timer.reset()
+
+    def _on_wait_timer(self):
+        now = time.monotonic()
+        if self._paused_since is not None:
+            if (self.settings.pause_timeout > 0.0
+                    and now - self._paused_since >= self.settings.pause_timeout):
                 self.get_logger().warn(f'nobody called /plant/resume within '
-                                       f'{self.settings.pause_timeout} s; resuming')
+                                       f'{self.settings.pause_timeout} s (pause_timeout); '
+                                       'resuming')
                 self._resume()
+            else:
+                self._arm_wait_timer()
             return
-        if self._finished or self._gate.ready():
+        if self._finished or not self._gate.is_open or self._gate.ready():
+            self._wait_timer.cancel()
             return
-        self._lockstep_step()
+        if self._gate.stalled(now):
+            self._on_stall(now)
+        elif self._gate.timed_out(now):
+            self._lockstep_step()
+        else:
+            if self._gate.waits and not self._wait_noted:
+                self._wait_noted = True
+                self.get_logger().warn(
+                    f'lockstep: waiting {self._gate.waited_s(now):.1f} s for the commands '
+                    f'stamped {lockstep.format_stamp(self._gate.stamp_ns)} s from '
+                    f'{self._gate.missing()} (policy wait: the plant does not step without '
+                    f'them; the run ends after stall_timeout = '
+                    f'{self._gate.stall_timeout_s:g} s)')
+            self._arm_wait_timer()
+
+    def _on_stall(self, now):
+        stall = self._gate.stall(now)
+        self._stall = stall
+        self._gate.close()
+        topics = ', '.join(f'/{r}/cmd_{self._actuator[r]}' for r in stall.robots)
+        what = 'the last state' if self._final_wait else 'that state'
+        self.get_logger().error(
+            f'lockstep stalled: {stall.describe()} (stall_timeout '
+            f'{self._gate.stall_timeout_s:g} s): nothing on {topics} for t = '
+            f'{lockstep.format_stamp(stall.stamp_ns)} s; the chain of '
+            f'{", ".join(stall.robots)} did not answer {what}. Ending the run '
+            f'(exit code {EXIT_STALLED}); {self.summary()}')
+        self._end('stalled', EXIT_STALLED)
 
     def _lockstep_step(self):
         if self._final_wait:
             # The answers to the last state are in (or late): every node has seen it.
+            self._gate.close()
             self._finish()
             return
+        if self._wait_noted:
+            self.get_logger().info(
+                f'lockstep: every command stamped {lockstep.format_stamp(self._gate.stamp_ns)}'
+                f' s is in after {self._gate.waited_s(time.monotonic()):.1f} s; stepping')
         decision = self._gate.decide()
         for robot in decision.late:
             self._late[robot] += 1
@@ -446,11 +529,11 @@ class PlantNode(Node):
         if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
             self._publish_state()
             if self.settings.mode == 'lockstep':
-                # Wait (bounded by lockstep_timeout) for the commands answering the last
-                # state, so the nodes' outputs for it exist before the plant exits.
+                # Wait (policy wait: bounded by stall_timeout; hold/stop: lockstep_timeout)
+                # for the commands answering the last state, so the nodes' outputs for
+                # it exist before the plant exits.
                 self._final_wait = True
-                self._gate.open(self._step_index * self._period_ns, time.monotonic())
-                self._timeout_timer.reset()
+                self._open_gate()
             else:
                 self._finish()
 
@@ -517,14 +600,58 @@ class PlantNode(Node):
     def _on_progress(self):
         self.get_logger().info(f'progress: {self._stats.format(time.monotonic())}')
 
+    def run_report(self):
+        """The run's lockstep record (lockstep.RunReport)."""
+        return lockstep.RunReport(
+            mode=self.settings.mode, policy=self._gate.policy, steps=self._step_index,
+            late_steps=list(self._gate.late_steps), outcome=self._outcome,
+            stall=self._stall, robots=tuple(self.robots))
+
     def summary(self):
-        """Run figures for the log: stats, and per robot late steps / refused commands."""
+        """Run figures for the log: stats, per robot late steps / refused commands, and
+        whether the run was fully lockstep."""
         faults = ', '.join(f'{r}: {self._late[r]} late, {self._refused[r]} refused'
                            for r in self.robots)
-        return f'{self._stats.format(time.monotonic())} ({faults})'
+        return (f'{self._stats.format(time.monotonic())} ({faults}); '
+                f'{self.run_report().describe()}')
+
+    def publish_run_report(self, outcome=None):
+        """Publish /plant/run_report (latched): once at the end of the run."""
+        if outcome is not None:
+            self._outcome = outcome
+        report = self.run_report()
+        if report.outcome == 'stalled':
+            level = DiagnosticStatus.ERROR
+        elif report.fully_lockstep and report.outcome == 'completed':
+            level = DiagnosticStatus.OK
+        else:
+            level = DiagnosticStatus.WARN
+        status = DiagnosticStatus(level=level, name='plant: lockstep', hardware_id='plant',
+                                  message=report.describe(),
+                                  values=[KeyValue(key=k, value=v)
+                                          for k, v in report.to_key_values()])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = conv.ns_to_time(self._step_index * self._period_ns)
+        self._report_pub.publish(msg)
+
+    def wait_for_report_delivery(self, timeout_s=REPORT_ACK_TIMEOUT_S):
+        """Before exiting: until every reader of /plant/run_report acknowledged it."""
+        from rclpy.duration import Duration
+        try:
+            return self._report_pub.wait_for_all_acked(
+                Duration(nanoseconds=round(timeout_s * 1e9)))
+        except Exception:       # an rmw without the call: nothing to wait for
+            return False
+
+    def _end(self, outcome, code):
+        self._finished = True
+        self.exit_code = code
+        if self._wait_timer is not None:
+            self._wait_timer.cancel()
+        self.publish_run_report(outcome)
 
     def _finish(self):
-        self._finished = True
+        self._end('completed', 0)
         self.get_logger().info(f'duration {self.settings.duration} s reached: {self.summary()}')
 
     @property
@@ -540,7 +667,7 @@ class PlantNode(Node):
 
 def main(args=None):
     """Console script `plant`: 0 on duration reached, Ctrl-C, SIGTERM or external shutdown;
-    2 on an invalid configuration."""
+    2 on an invalid configuration; 3 when lockstep stalled (stall_timeout)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = []
     previous = {sig: signal.signal(sig, lambda signum, frame: stop.append(signum))
@@ -555,7 +682,11 @@ def main(args=None):
         while not stop and not node.finished and rclpy.ok():
             executor.spin_once(timeout_sec=0.1)
         if stop:
+            if not node.finished:
+                node.publish_run_report('interrupted')
             logger.info(f'signal {signal.Signals(stop[0]).name}: shutting down; {node.summary()}')
+        node.wait_for_report_delivery()
+        code = node.exit_code
     except plant_config.ConfigError as err:
         logger.error(f'invalid configuration: {err}')
         code = 2
