@@ -12,10 +12,13 @@ import subprocess
 import sys
 import time
 from pathlib import Path
-from typing import Dict, List
+from typing import Dict, List, Tuple
 
 import rclpy
-from geometry_msgs.msg import Vector3Stamped
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+from sensor_msgs.msg import JointState
 from rclpy.node import Node
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
@@ -27,10 +30,15 @@ from std_srvs.srv import Trigger
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
 from formation_kinematics.node_support import stamp_to_ns
+from sim_bridge import lockstep
+from sim_bridge.launcher import (chain_outputs, configured_stall_timeout,
+                                 header_stamp_ns_from_cdr, silent_link)
 from sim_bridge.scenario import ACTUATOR_FOR_MODE
 
 PROGRESS_PERIOD = 5.0  # [s wall]
-STARTUP_TIMEOUT = 90.0  # [s wall] until the simulation clock must be advancing
+# [s wall] until the plant is up (lockstep: it has said it holds t = 0; real time: the
+# clock advances). Past that point, in lockstep, every wait is bounded by the stall limit.
+STARTUP_TIMEOUT = 90.0
 # Deep enough to hold every formation_error of a few seconds of simulation while the
 # launcher is busy (an event's service call blocks the loop): the summary misses nothing.
 # Transient-local like the kinematic controllers' publishers: what they sent before the
@@ -42,8 +50,9 @@ ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-LISTENER_TIMEOUT = 30.0  # [s wall] for the monitor and the recorder to connect
 DISCOVERY_GRACE = 1.0    # [s wall]
+CHAIN_TYPES = {'virtual_odom': Odometry, 'cmd_vel': TwistStamped, 'cmd_effort': JointState,
+               'cmd_drive': TwistStamped}
 
 
 def chain_links(robot: str, mode: str) -> List[str]:
@@ -52,15 +61,20 @@ def chain_links(robot: str, mode: str) -> List[str]:
             f'/{robot}/cmd_vel', f'/{robot}/cmd_{ACTUATOR_FOR_MODE[mode]}']
 
 
-def wait_for_listeners(monitor, opts, scenario) -> None:
+def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> List[str]:
     """Before t = 0 is published: every link of every robot's chain has its publisher and
     a node listening, the monitor hears every formation_error publisher, and the recorder
-    (if any) subscribes to every published topic, so no one misses the first step."""
-    deadline = time.monotonic() + LISTENER_TIMEOUT
+    (if any) subscribes to every published topic, so no one misses the first step.
+
+    Waits up to limit_s [s wall] (the stall limit), or until a process exits; returns what
+    is still missing (empty: all connected)."""
+    deadline = time.monotonic() + limit_s
     missing = ['?']
     observers = {'recorder', monitor.get_name()}
     while time.monotonic() < deadline:
         spin_pending(monitor, 0.05)
+        if supervisor is not None and supervisor.exited():
+            return ['(a process exited)']
         missing = [f'/{r}/formation_error' for r in scenario.robots
                    if monitor.count_publishers(f'/{r}/formation_error') == 0]
         for robot in scenario.robots:
@@ -81,9 +95,8 @@ def wait_for_listeners(monitor, opts, scenario) -> None:
             end = time.monotonic() + DISCOVERY_GRACE
             while time.monotonic() < end:
                 spin_pending(monitor, 0.05)
-            return
-    _say(f'warning: still not connected after {LISTENER_TIMEOUT:g} s: {missing}; '
-               'starting anyway')
+            return []
+    return missing
 
 
 def spin_pending(node, timeout: float) -> None:
@@ -99,12 +112,23 @@ def spin_pending(node, timeout: float) -> None:
 class LaunchMonitor(Node):
     """Collects /clock and every robot's formation_error (for the summary)."""
 
-    def __init__(self, robots: List[str]):
+    def __init__(self, robots: List[str], chain_topics: List[str] = ()):
         super().__init__('launch_monitor')
         self.sim_time = None            # [s] latest /clock
         self.paused_at = None           # [s] state the plant holds back, -1 = running
+        self.run_report = None          # lockstep.RunReport from /plant/run_report
         self.callbacks_run = 0
         self.create_subscription(Float64, '/plant/paused_at', self._on_paused, LATCHED_QOS)
+        self.create_subscription(DiagnosticArray, '/plant/run_report', self._on_report,
+                                 LATCHED_QOS)
+        # The latest stamp on each link of each chain: which node did not answer a state.
+        # Raw (only the header stamp is read), so listening costs next to nothing.
+        self.chain_stamp_ns: Dict[str, int] = {}
+        for topic in chain_topics:
+            self.create_subscription(
+                CHAIN_TYPES[topic.rsplit('/', 1)[-1]], topic,
+                lambda data, t=topic: self._on_chain(t, data),
+                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.create_subscription(Clock, '/clock', self._on_clock,
@@ -120,6 +144,20 @@ class LaunchMonitor(Node):
     def _on_paused(self, msg: Float64) -> None:
         self.callbacks_run += 1
         self.paused_at = msg.data
+
+    def _on_report(self, msg: DiagnosticArray) -> None:
+        self.callbacks_run += 1
+        if msg.status:
+            self.run_report = lockstep.RunReport.from_key_values(
+                [(kv.key, kv.value) for kv in msg.status[0].values])
+
+    def _on_chain(self, topic: str, data: bytes) -> None:
+        self.callbacks_run += 1
+        try:
+            stamp = header_stamp_ns_from_cdr(data)
+        except ValueError:
+            return
+        self.chain_stamp_ns[topic] = max(stamp, self.chain_stamp_ns.get(topic, -1))
 
     def resume_plant(self, timeout: float = 10.0) -> bool:
         if not self._resume.wait_for_service(timeout_sec=timeout):
@@ -138,6 +176,44 @@ def _say(text: str) -> None:
     print(f'[launch] {text}', flush=True)
 
 
+def _spin_while(monitor, condition, limit_s: float) -> bool:
+    """Spin until condition() is false or limit_s [s wall] passed; True if it became false."""
+    end = time.monotonic() + limit_s
+    while condition():
+        if time.monotonic() >= end:
+            return False
+        spin_pending(monitor, 0.05)
+    return True
+
+
+def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[str]]:
+    """Error lines for a lockstep stall: per robot that did not answer, the node of its
+    chain that has not produced its output for the stalled stamp, with its log tail;
+    (lines, those nodes)."""
+    stall = report.stall
+    t = lockstep.format_stamp(stall.stamp_ns)
+    lines, names = [], []
+    for robot in stall.robots:
+        outputs = chain_outputs(robot, opts.scenario.robots[robot], opts.mode)
+        silent = silent_link(outputs, monitor.chain_stamp_ns, stall.stamp_ns)
+        if silent is None:
+            node, where = outputs[-1][0], (
+                f'every node of its chain published its output for t = {t} s, '
+                f'but the plant did not receive {outputs[-1][1]}')
+        else:
+            node, topic = silent
+            index = [n for n, _ in outputs].index(node)
+            before = (f' (its input {outputs[index - 1][1]} for that stamp was seen)'
+                      if index > 0 else '')
+            where = f'{node} has not published {topic} for t = {t} s{before}'
+        names.append(node)
+        lines.append(f'ERROR: lockstep stalled at t = {t} s: no command from {robot} for '
+                     f'{stall.waited_s:.1f} s of wall time (stall limit '
+                     f'{configured_stall_timeout(opts):g} s); {where}; last lines of '
+                     f'{supervisor.log_path(node)}:\n{supervisor.tail(node)}')
+    return lines, names
+
+
 def run_supervised(opts, specs, supervisor_cls) -> int:
     sc = opts.scenario
     run_dir: Path = opts.run_dir
@@ -146,17 +222,23 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
     env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
     env['PYTHONUNBUFFERED'] = '1'
+    stall_s = configured_stall_timeout(opts)
     _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
     _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
-               f"{'real time' if opts.realtime else 'lockstep'}, ROS_DOMAIN_ID="
-               f"{env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
+               f"{'real time' if opts.realtime else f'lockstep (stall limit {stall_s:g} s)'}, "
+               f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
 
     stop_requested = []
     previous = {s: signal.signal(s, lambda signum, _f: stop_requested.append(signum))
                 for s in (signal.SIGINT, signal.SIGTERM)}
     rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    monitor = LaunchMonitor(list(sc.robots))
-    client = FormationClient(monitor, timeout=5.0)
+    chain_topics = [] if opts.realtime else [
+        topic for robot, role in sc.robots.items()
+        for _node, topic in chain_outputs(robot, role, opts.mode)]
+    monitor = LaunchMonitor(list(sc.robots), chain_topics)
+    # Lockstep: the plant holds the step until the event is applied, so waiting longer
+    # changes nothing but the wall time; an event that cannot be applied fails the run.
+    client = FormationClient(monitor, timeout=5.0 if opts.realtime else stall_s)
     supervisor = supervisor_cls(run_dir / 'logs')
     pending = list(sc.events)
     failures: List[str] = []
@@ -167,6 +249,8 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     started = False
 
     def apply_due_events(t):
+        """True if every due event was applied (or refused by the node, with a reason)."""
+        ok = True
         while pending and t is not None and t >= pending[0].time - 1e-9:
             event = pending.pop(0)
             for robot, changes in event.changes.items():
@@ -175,8 +259,10 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                     line = f't={t:.3f} s (event at {event.time:g} s): {result.describe()}'
                 except TimeoutError as exc:
                     line = f't={t:.3f} s: event {event.label}: {robot}: {exc}'
+                    ok = False
                 event_log.append(line)
                 _say(line)
+        return ok
 
     try:
         for spec in specs:
@@ -194,15 +280,27 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
             exited = supervisor.exited()
             if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
                 # The plant exits 0 on its own only when `duration` is reached (and after
-                # the answers to its last state): the run is complete even if our last
-                # /clock is still in flight.
+                # the answers to its last state): the run is complete. Wait for what is
+                # still in flight to us: its run report and every robot's formation_error
+                # for the last state (bounded by the stall limit, never a fixed grace).
                 outcome = 'completed'
-                end = time.monotonic() + 0.5   # let the last messages arrive
-                while time.monotonic() < end:
-                    spin_pending(monitor, 0.05)
+                if not _spin_while(monitor, lambda: monitor.run_report is None or any(
+                        not monitor.errors[r] or monitor.errors[r][-1][0] < opts.duration - 1e-9
+                        for r in sc.robots), stall_s):
+                    _say(f'warning: after {stall_s:g} s still missing the run report or the '
+                         'last formation errors; the summary may be incomplete')
                 monitor.sim_time = max(monitor.sim_time or 0.0, opts.duration)
                 break
             if exited:
+                if exited.get('plant') == 3:
+                    # A lockstep stall: name the node that did not answer, with its log.
+                    _spin_while(monitor, lambda: monitor.run_report is None, 5.0)
+                    report = monitor.run_report
+                    if report is not None and report.stall is not None:
+                        lines, names = describe_stall(opts, monitor, supervisor, report)
+                        for line in lines:
+                            _say(line)
+                        failures += names
                 for name, code in exited.items():
                     failures.append(name)
                     _say(f'ERROR: {name} exited with code {code} before the end; '
@@ -210,8 +308,11 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                                f'{supervisor.tail(name)}')
                 outcome = 'failed'
                 break
-            if first_clock_wall is None and now - wall_start > STARTUP_TIMEOUT:
-                _say(f'ERROR: the simulation did not start within {STARTUP_TIMEOUT:g} s; see '
+            plant_up = (first_clock_wall is not None if opts.realtime
+                        else monitor.paused_at is not None)
+            if not plant_up and now - wall_start > max(STARTUP_TIMEOUT, stall_s):
+                limit = max(STARTUP_TIMEOUT, stall_s)
+                _say(f'ERROR: the simulation did not start within {limit:g} s; see '
                      f'the logs in {run_dir / "logs"} (plant.log names the robots it waits for)')
                 outcome = 'failed'
                 failures.append('startup')
@@ -223,11 +324,25 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
                 # makes events land on the same step in every run.
                 handled_pause = paused
                 if paused == 0.0 and not started:
-                    wait_for_listeners(monitor, opts, sc)
+                    missing = wait_for_listeners(monitor, opts, sc, stall_s, supervisor)
+                    if missing and not supervisor.exited():
+                        _say(f'ERROR: not connected after {stall_s:g} s (the stall limit): '
+                             f'{missing}')
+                        outcome = 'failed'
+                        failures.append('startup')
+                        break
                     started = True
-                apply_due_events(paused)
-                if not monitor.resume_plant():
-                    _say('warning: /plant/resume did not answer')
+                if not apply_due_events(paused):
+                    _say('ERROR: a scenario event could not be applied; stopping (in '
+                         'lockstep the run would no longer be the scenario)')
+                    outcome = 'failed'
+                    failures.append('event')
+                    break
+                if not monitor.resume_plant(timeout=stall_s) and not supervisor.exited():
+                    _say(f'ERROR: /plant/resume did not answer within {stall_s:g} s')
+                    outcome = 'failed'
+                    failures.append('plant')
+                    break
             elif opts.realtime:
                 apply_due_events(t)
             if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
@@ -239,6 +354,7 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     finally:
         wall = time.monotonic() - wall_start
         codes = supervisor.stop_all()
+        report = monitor.run_report
         monitor.destroy_node()
         rclpy.try_shutdown()
         for s, handler in previous.items():
@@ -250,7 +366,7 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
         _say(f'warning: {name} did not stop cleanly (exit code {code}); see '
                    f'{supervisor.log_path(name)}')
     sim_t = monitor.sim_time or 0.0
-    summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t)
+    summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t, report)
     print(summary, flush=True)
     if opts.record_dir is not None and opts.plots and outcome == 'completed':
         make_figures(opts)
@@ -259,15 +375,32 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     return 130 if outcome == 'interrupted' else 1
 
 
-def write_summary(opts, errors, event_log, outcome, wall, sim_t) -> str:
+def lockstep_lines(opts, report) -> List[str]:
+    """The summary's lines on whether the run was fully lockstep."""
+    if opts.realtime:
+        return ['- lockstep: no (real time: the plant stepped on the wall clock)']
+    if report is None:
+        return ['- lockstep: unknown (the plant sent no run report)']
+    lines = [f'- lockstep: {report.describe()}']
+    if report.late_steps:
+        listed = ', '.join(lockstep.format_stamp(s) for s, _ in report.late_steps)
+        more = (f' (first {len(report.late_steps)} of {report.late_step_count})'
+                if len(report.late_steps) < report.late_step_count else '')
+        lines.append(f'- late steps{more}, t [s]: {listed}')
+    return lines
+
+
+def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None) -> str:
     sc = opts.scenario
     switch_times = tuple(e.time for e in sc.events)
     lines = [f'# Run summary: {sc.name} ({opts.mode})', '',
              f'- outcome: {outcome}',
              f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
              f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
-             f"{'real time' if opts.realtime else 'lockstep'})",
-             f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}']
+             f"{'real time' if opts.realtime else 'lockstep'})"]
+    lines += lockstep_lines(opts, report)
+    lines.append(
+             f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}')
     if opts.record_dir is not None:
         lines.append(f'- bag: {opts.record_dir}')
     lines += [f'- event: {e}' for e in event_log]

@@ -2,13 +2,16 @@
 
     launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
                                 [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
+                                [--stall-timeout S]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop, each with its own log file under the run
 directory; waits until the simulation runs; carries out the scenario's events through the
 parameter services at their simulation time; shows progress (sim time, real-time factor);
 stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
-(with the tail of its log) and makes the launch exit non-zero. The run is recorded as a
+(with the tail of its log) and makes the launch exit non-zero; so does a lockstep stall (a
+robot's chain not answering a state for the stall limit), naming the node that did not
+produce its output for that stamp. The run is recorded as a
 rosbag2 MCAP bag (``<run dir>/bag`` unless ``--record DIR`` or ``--no-record``) and figures
 are drawn from it; at the end it prints the final and peak formation errors per follower
 and writes ``summary.md``.
@@ -19,14 +22,17 @@ import argparse
 import datetime
 import os
 import signal
+import struct
 import subprocess
 import sys
 import time
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import yaml
+
+from sim_bridge.lockstep import DEFAULT_STALL_TIMEOUT_S, check_stall_timeout
 
 from sim_bridge.scenario import (ACTUATOR_FOR_MODE, INNER_LOOP_MODES, Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
@@ -52,6 +58,7 @@ class RunOptions:
     record_dir: Optional[Path]
     plots: bool = True
     quiet: bool = False
+    stall_timeout: Optional[float] = None   # [s wall] None: the scenario's (or the default)
 
 
 def repo_root() -> Path:
@@ -64,6 +71,57 @@ REFERENCE_NODES = {'leader': ('leader_planner.planner_node', 'leader_planner'),
                    'follower': ('formation_kinematics.virtual_robot_node', 'virtual_robot')}
 CONTROLLER_NODES = (('formation_kinematics.kinematic_controller_node', 'kinematic_controller'),
                     ('cm_dynamics.inner_loop_node', 'inner_loop'))
+
+
+def chain_outputs(robot: str, role: str, mode: str) -> List[Tuple[str, str]]:
+    """(node, output topic) along one robot's chain, in the order a step travels: the
+    reference's virtual_odom, the kinematic controller's cmd_vel, the inner loop's
+    command to the plant."""
+    from sim_bridge.scenario import ACTUATOR_FOR_MODE
+    (_, reference), (_, controller), (_, inner) = (REFERENCE_NODES[role],) + CONTROLLER_NODES
+    return [(f'{robot}/{reference}', f'/{robot}/virtual_odom'),
+            (f'{robot}/{controller}', f'/{robot}/cmd_vel'),
+            (f'{robot}/{inner}', f'/{robot}/cmd_{ACTUATOR_FOR_MODE[mode]}')]
+
+
+def silent_link(outputs: List[Tuple[str, str]], last_stamp_ns: Dict[str, Optional[int]],
+                stamp_ns: int) -> Optional[Tuple[str, str]]:
+    """The first (node, topic) of a chain that has not published its output for stamp_ns
+    (last_stamp_ns: the latest stamp seen per topic); None if every output was seen."""
+    for node, topic in outputs:
+        last = last_stamp_ns.get(topic)
+        if last is None or last < stamp_ns:
+            return node, topic
+    return None
+
+
+def header_stamp_ns_from_cdr(data: bytes) -> int:
+    """The header stamp [ns] of a serialized message that starts with std_msgs/Header
+    (Odometry, TwistStamped, JointState): read without deserializing the rest."""
+    if len(data) < 12 or data[1] not in (0, 1):
+        raise ValueError('not a CDR message with a header')
+    endian = '<' if data[1] == 1 else '>'
+    sec, nanosec = struct.unpack_from(endian + 'iI', data, 4)
+    return sec * 1_000_000_000 + nanosec
+
+
+def configured_stall_timeout(opts: 'RunOptions') -> float:
+    """The plant's stall limit for this run [s wall]: --stall-timeout, else the scenario's
+    params file (the plant's entry, else ``/**``), else the plant's default."""
+    if opts.stall_timeout is not None:
+        return opts.stall_timeout
+    try:
+        data = yaml.safe_load(Path(opts.scenario.params_file).read_text()) or {}
+    except (OSError, yaml.YAMLError):
+        data = {}
+    for key in ('/plant', 'plant', '/**'):
+        params = (data.get(key) or {}).get('ros__parameters') or {}
+        if 'stall_timeout' in params:
+            try:
+                return check_stall_timeout(params['stall_timeout'])
+            except ValueError:
+                break       # the plant refuses it and says so
+    return DEFAULT_STALL_TIMEOUT_S
 
 
 def _module(module: str) -> List[str]:
@@ -98,6 +156,8 @@ def launch_overrides(opts: RunOptions) -> dict:
         # and before each event, so events land on the same step in every run.
         plant['start_paused'] = True
         plant['pause_at'] = [float(e.time) for e in sc.events]
+    if opts.stall_timeout is not None:
+        plant['stall_timeout'] = float(opts.stall_timeout)
     overrides = {'/plant': {'ros__parameters': plant}}
     for robot in sc.robots:
         overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {'mode': opts.mode}}
@@ -153,12 +213,16 @@ class Supervisor:
         return '\n'.join('    ' + line for line in text[-lines:])
 
     def stop(self, names: List[str]) -> Dict[str, int]:
-        """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; exit codes."""
+        """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; exit codes.
+
+        Each signal is followed by SIGCONT, so that a stopped (SIGSTOP) node handles it."""
         live = [n for n in names if self.procs[n].poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
             for n in live:
                 try:
                     os.killpg(self.procs[n].pid, sig)
+                    if sig != signal.SIGKILL:
+                        os.killpg(self.procs[n].pid, signal.SIGCONT)
                 except ProcessLookupError:
                     pass
             deadline = time.monotonic() + STOP_GRACE
@@ -197,6 +261,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         '(default: runs/<scenario>-<mode>-<time>)')
     parser.add_argument('--no-plots', action='store_true', help='skip figures from the bag')
     parser.add_argument('--quiet', action='store_true', help='no progress lines')
+    parser.add_argument('--stall-timeout', type=float, metavar='S',
+                        help='lockstep: end the run with an error when a robot\'s chain does '
+                        'not answer a state for S s of wall time (the plant\'s stall_timeout; '
+                        'default: the scenario\'s, else 30)')
     return parser.parse_args(argv)
 
 
@@ -211,12 +279,20 @@ def make_options(args: argparse.Namespace) -> RunOptions:
     stamp = datetime.datetime.now().strftime('%Y%m%d-%H%M%S')
     run_dir = args.run_dir or root / 'runs' / f'{scenario.name}-{mode}-{stamp}'
     record = None if args.no_record else (args.record or run_dir / 'bag')
+    stall_timeout = None
+    if args.stall_timeout is not None:
+        try:
+            stall_timeout = check_stall_timeout(args.stall_timeout)
+        except ValueError as exc:
+            raise ScenarioError(f'--stall-timeout: {exc}') from None
+        if stall_timeout < 0.1:
+            raise ScenarioError(f'--stall-timeout must be >= 0.1 s, got {stall_timeout}')
     if record is not None and record.exists():
         raise ScenarioError(f'--record {record}: already exists; choose a new directory '
                             '(nothing was overwritten)')
     return RunOptions(scenario=scenario, mode=mode, duration=duration,
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
-                      plots=not args.no_plots, quiet=args.quiet)
+                      plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout)
 
 
 def main(argv: Optional[List[str]] = None) -> int:
