@@ -84,8 +84,11 @@ def quiet_run(repo_root, tmp_path_factory):
 
 def test_busy_machine_gives_the_same_run_and_both_say_fully_lockstep(repo_root, tmp_path,
                                                                       quiet_run):
-    hogs = [subprocess.Popen(['timeout', str(HOG_LIMIT_S), sys.executable, '-c',
-                              'while True: pass'])
+    # Each hog spins on its own and ends by itself after HOG_LIMIT_S (no wrapper process
+    # whose death would leave it running); the test kills them when the run is over.
+    hog = ('import time\nend = time.monotonic() + %d\nwhile time.monotonic() < end: pass\n'
+           % HOG_LIMIT_S)
+    hogs = [subprocess.Popen([sys.executable, '-c', hog])
             for _ in range(max(2, min(4, os.cpu_count() or 2)))]
     try:
         time.sleep(0.5)
