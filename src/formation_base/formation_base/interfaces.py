@@ -91,6 +91,7 @@ class ChainNode:
     module: str                  # python -m module that runs it
     subscribes: Tuple[str, ...]
     publishes: Tuple[str, ...]
+    optional: Tuple[str, ...] = ()   # subscriptions that depend on the node's parameters
 
 
 LEADER_ODOM = '<leader>/odom'
@@ -106,7 +107,8 @@ CONTROLLER_NODES = (
     ChainNode('kinematic_controller', 'formation_kinematics.kinematic_controller_node',
               (ODOM, VIRTUAL_ODOM), (CMD_VEL, FORMATION_ERROR)),
     ChainNode('inner_loop', 'cm_dynamics.inner_loop_node',
-              (CMD_VEL, JOINT_STATES, ODOM), (COMMAND, CM_STATE)),
+              (CMD_VEL, JOINT_STATES, ODOM), (COMMAND, CM_STATE),
+              optional=(ODOM,)),   # odom only with speed_measurement: odom (the default)
 )
 # What the plant publishes per robot, and reads.
 PLANT_PUBLISHES = (ODOM, JOINT_STATES, LOAD_MASS)
@@ -125,6 +127,19 @@ def resolve_topic(robot: str, name: str, mode: str, leader: str = '') -> str:
     if name == LEADER_ODOM:
         return robot_topic(leader, ODOM)
     return robot_topic(robot, name)
+
+
+def required_readers(robot: str, role: str, mode: str, leader: str = '') -> Dict[str, set]:
+    """Absolute topic -> the nodes (``/<robot>/<node>``) of this robot's chain that must
+    read it before t = 0 is published (optional subscriptions left out)."""
+    out: Dict[str, set] = {}
+    for node in chain_nodes(role):
+        for name in node.subscribes:
+            if name in node.optional or (name == LEADER_ODOM and not leader):
+                continue
+            topic = resolve_topic(robot, name, mode, leader)
+            out.setdefault(topic, set()).add(f'/{robot}/{node.name}')
+    return out
 
 
 def chain_links(robot: str, mode: str) -> List[str]:

@@ -5,6 +5,7 @@ with one output stamped t_k. Integer nanoseconds keep t_{k+1} - t_k == T to the 
 """
 from __future__ import annotations
 
+import math
 from typing import Any, Dict, Optional, Sequence
 
 from builtin_interfaces.msg import Time as TimeMsg
@@ -26,11 +27,12 @@ def period_to_ns(period_s: float, name: str = 'control_period') -> int:
     """A period [s] as integer nanoseconds; refuses periods off the nanosecond grid."""
     if isinstance(period_s, bool) or not isinstance(period_s, (int, float)):
         raise ValueError(f'{name} must be a number [s], got {period_s!r}')
-    period_ns = round(float(period_s) * 1e9) if period_s == period_s else 0
-    if not (0.0 < period_s < float('inf')) or period_ns < 1 \
-            or abs(period_ns - period_s * 1e9) > 1e-3:
-        raise ValueError(f'{name} must be a positive whole number of nanoseconds [s], '
-                         f'got {period_s!r}')
+    period_s = float(period_s)
+    if not math.isfinite(period_s) or period_s <= 0.0 \
+            or round(period_s * 1e9) < 1 or abs(round(period_s * 1e9) - period_s * 1e9) > 1e-3:
+        raise ValueError(f'{name} must be finite, > 0 and a whole number of nanoseconds '
+                         f'[s], got {period_s!r}')
+    period_ns = round(period_s * 1e9)
     return period_ns
 
 

@@ -61,15 +61,32 @@ class Scenario:
     def followers(self) -> List[str]:
         return [r for r, role in self.robots.items() if role == 'follower']
 
-    def plant_parameter(self, name: str):
-        """A plant parameter as the params file sets it (``/plant`` or ``/**``), else the
-        plant's default: the single source of facts such as the control period."""
-        from sim_bridge.plant.config import global_param_specs   # no rclpy needed
+    def node_parameter(self, node: str, name: str, default=None):
+        """A parameter as the params file sets it for ``node`` (e.g. ``/r2/virtual_robot``,
+        or ``/**``), else ``default``."""
         data = yaml.safe_load(self.params_file.read_text()) or {}
-        for key in ('/plant', 'plant', '/**'):
+        for key in (node, node.lstrip('/'), '/**'):
             section = (data.get(key) or {}).get('ros__parameters') or {}
             if name in section:
                 return section[name]
+        return default
+
+    def initial_leader(self, robot: str) -> str:
+        """Whom a follower follows at t = 0 ('' for the formation leader)."""
+        if self.robots[robot] == 'leader':
+            return ''
+        return str(self.node_parameter(f'/{robot}/virtual_robot', 'leader', self.leader))
+
+    def plant_parameter(self, name: str):
+        """A plant parameter as the params file sets it (``/plant`` or ``/**``), else the
+        plant's default: the single source of facts such as the control period."""
+        value = self.node_parameter('/plant', name)
+        return self.plant_default(name) if value is None else value
+
+    @staticmethod
+    def plant_default(name: str):
+        """The plant's default for one of its own parameters."""
+        from sim_bridge.plant.config import global_param_specs   # no rclpy needed
         return next(spec.default for spec in global_param_specs() if spec.name == name)
 
 
