@@ -5,7 +5,7 @@ import pytest
 import yaml
 
 from sim_bridge.plant import config as pc
-from sim_bridge.physics.robot_model import RobotParams
+from formation_base.robot import RobotParams
 
 
 def flatten(tree, prefix=''):

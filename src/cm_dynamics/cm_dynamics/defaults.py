@@ -24,15 +24,22 @@ Choices, each measured on plants.py (numbers in the test suite):
 """
 from formation_base import checks
 from formation_base.interfaces import AXES, CM_LAWS
+from formation_base.robot import RobotParams, factory_drive_gains
 from cm_dynamics.sliding_mode import minimum_boundary_layer
 
 DEFAULT_PERIOD = 0.025  # [s]
-WHEEL_RADIUS = 0.4  # [m]
-MASS_RANGE = (700.0, 4000.0)  # [kg], 920..2920 kg plus margin
-NOMINAL_MASS = 2920.0  # [kg]
-MAX_DRIVE_TORQUE = 2500.0  # [N m] total, as sim_bridge's RobotParams
-RACK_INERTIA = 4.0  # [kg m^2]
-RACK_DAMPING = 40.0  # [N m s/rad]
+# The robot the defaults are for: the same parameters the plant is built from.
+ROBOT = RobotParams()
+MAX_LOAD = 3000.0  # [kg] heaviest load the speed axis' g0 bounds allow for
+WHEEL_RADIUS = ROBOT.wheel_radius_m  # [m]
+NOMINAL_MASS = ROBOT.effective_translational_mass_kg(ROBOT.nominal_load_kg)  # [kg]
+# [kg]: from 30 % below the empty robot to the heaviest load
+MASS_RANGE = (0.7 * ROBOT.effective_translational_mass_kg(0.0),
+              ROBOT.effective_translational_mass_kg(MAX_LOAD))
+MAX_DRIVE_TORQUE = ROBOT.max_drive_torque_nm  # [N m] total
+MAX_STEERING_TORQUE = ROBOT.max_steering_torque_nm  # [N m]
+RACK_INERTIA = ROBOT.steering_inertia_kg_m2  # [kg m^2]
+RACK_DAMPING = ROBOT.steering_damping_nms_per_rad  # [N m s/rad]
 
 MODES = ('torque', 'compensation')
 KINDS = ('cm', 'pid')
@@ -46,32 +53,33 @@ def speed_g0(period, mass):
 def factory_pid_config(axis, period=DEFAULT_PERIOD):
     """Gains of the robot's own drive module, tuned for the nominal load (PID kwargs).
 
-    The same rule as sim_bridge's drive modules (a critically damped double pole):
-    speed PI kp = 2 w r M, ki = w^2 r M with w = 2 rad/s at 2920 kg; steering PD servo
-    kp = J ws^2, kd = 2 J ws - b with ws = 12 rad/s. ``period`` is the rate the module
-    runs at (sim_bridge runs it every physics step, T / 6).
+    The factory's rule (formation_base.robot.factory_drive_gains, the one the plant's
+    drive modules use): a critically damped double pole, speed PI at 2 rad/s, steering
+    PD servo at 12 rad/s. ``period`` is the rate the module runs at (the plant runs it
+    every physics step, T / 6).
     """
     checks.one_of('axis', axis, AXES)
     period = checks.positive_float('period', period)
+    gains = factory_drive_gains(ROBOT)
     if axis == 'speed':
-        w, rm = 2.0, WHEEL_RADIUS * NOMINAL_MASS
-        return dict(kp=2.0 * w * rm, ki=w * w * rm, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE,
-                    u_max=MAX_DRIVE_TORQUE, derivative_filter_tau=0.0)
-    ws = 12.0
-    return dict(kp=RACK_INERTIA * ws ** 2, ki=0.0, kd=2.0 * RACK_INERTIA * ws - RACK_DAMPING,
-                period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.0)
+        return dict(kp=gains['speed_kp'], ki=gains['speed_ki'], kd=0.0, period=period,
+                    u_min=-MAX_DRIVE_TORQUE, u_max=MAX_DRIVE_TORQUE, derivative_filter_tau=0.0)
+    return dict(kp=gains['steer_kp'], ki=0.0, kd=gains['steer_kd'], period=period,
+                u_min=-MAX_STEERING_TORQUE, u_max=MAX_STEERING_TORQUE,
+                derivative_filter_tau=0.0)
 
 
 def _pid_defaults(axis, period):
-    """Baseline PID of simulation 1 (torque mode), tuned for 2920 kg / the nominal rack."""
+    """Baseline PID of simulation 1 (torque mode), tuned for the nominal load and rack."""
     if axis == 'speed':
-        kp = 4.0 * WHEEL_RADIUS * NOMINAL_MASS  # crossover 4 rad/s at 2920 kg
+        kp = 4.0 * WHEEL_RADIUS * NOMINAL_MASS  # crossover 4 rad/s at the nominal mass
         return dict(kp=kp, ki=kp, kd=0.0, period=period, u_min=-MAX_DRIVE_TORQUE,
                     u_max=MAX_DRIVE_TORQUE, derivative_filter_tau=0.0)
     natural_frequency, damping_ratio = 15.0, 0.8
     return dict(kp=RACK_INERTIA * natural_frequency ** 2, ki=3000.0,
                 kd=2.0 * damping_ratio * natural_frequency * RACK_INERTIA - RACK_DAMPING,
-                period=period, u_min=-400.0, u_max=400.0, derivative_filter_tau=0.01)
+                period=period, u_min=-MAX_STEERING_TORQUE, u_max=MAX_STEERING_TORQUE,
+                derivative_filter_tau=0.01)
 
 
 def _cm_defaults(mode, axis, law, period):
@@ -85,7 +93,8 @@ def _cm_defaults(mode, axis, law, period):
                       f1_init=1.0, f2_init=0.0, g0_init=speed_g0(period, NOMINAL_MASS),
                       g1_init=0.0, dead_zone=1e-5)
     elif mode == 'torque':
-        config = dict(order=12, u_min=-400.0, u_max=400.0, input_scale=100.0,
+        config = dict(order=12, u_min=-MAX_STEERING_TORQUE, u_max=MAX_STEERING_TORQUE,
+                      input_scale=100.0,
                       q=10.0, epsilon=0.05 if law != 'paper' else 0.5,
                       f1_bounds=(1.4331, 2.0), f2_bounds=(-1.0, -0.4331),
                       g0_bounds=(2e-5, 1e-3), g1_bounds=(-1e-3, 1e-3), d_bounds=(-0.05, 0.05),

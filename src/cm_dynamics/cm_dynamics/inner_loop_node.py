@@ -30,6 +30,7 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
+from cm_dynamics.defaults import DEFAULT_PERIOD, ROBOT
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, INNER_LOOP_MODES,
                                        JOINT_NAMES)
 from formation_base.node_main import run_node
@@ -64,17 +65,20 @@ class InnerLoopNode(Node):
                           '"practical-bias" adds the reference and an identified bias to the '
                           'equivalent control, "paper" is eqs. 16-18 as printed',
                           choices=CM_LAWS, read_only=True),
-            ParameterSpec('control_period', 0.025, 'control period T of the plant [s]',
-                          range=(1e-4, 1.0), read_only=True)])
+            ParameterSpec('control_period', DEFAULT_PERIOD, 'control period T of the plant [s]; '
+                          'the launcher sets it to the plant\'s, and inputs whose stamps are '
+                          'not whole periods apart are refused', range=(1e-4, 1.0),
+                          read_only=True)])
         mode = self.params['mode']
         self.kind, family = STRUCTURES[mode]
         self.output = ACTUATOR_FOR_MODE[mode]
         specs = [
-            ParameterSpec('wheelbase', 1.9, 'wheelbase l [m]', range=(0.1, 20.0),
+            ParameterSpec('wheelbase', ROBOT.wheelbase_m, 'wheelbase l [m]', range=(0.1, 20.0),
                           read_only=True),
-            ParameterSpec('wheel_radius', 0.4, 'rear-wheel radius [m]', range=(0.01, 5.0),
-                          read_only=True),
-            ParameterSpec('max_steering_angle', 0.6, 'steering limit [rad]', range=(0.01, 1.5),
+            ParameterSpec('wheel_radius', ROBOT.wheel_radius_m, 'rear-wheel radius [m]',
+                          range=(0.01, 5.0), read_only=True),
+            ParameterSpec('max_steering_angle', ROBOT.max_steering_angle_rad,
+                          'steering limit [rad]', range=(0.01, 1.5),
                           read_only=True),
             ParameterSpec('speed_measurement', 'odom', 'what the speed axis tracks: "odom" = '
                           'the robot\'s forward speed (odom twist), "wheel" = rear-wheel '

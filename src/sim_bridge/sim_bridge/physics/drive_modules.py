@@ -10,6 +10,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 
+from formation_base.robot import tuned_drive_gains
+
 
 @dataclass(frozen=True)
 class DriveGains:
@@ -31,17 +33,10 @@ class DriveGains:
 def tuned_gains(effective_mass_kg: float, wheel_radius_m: float, steering_inertia_kg_m2: float,
                 steering_damping_nms_per_rad: float, speed_bandwidth_rad_s: float = 2.0,
                 steering_bandwidth_rad_s: float = 12.0) -> DriveGains:
-    """Gains that place both loops at a critically damped double pole.
-
-    Speed loop: r M v' = tau, tau = kp e + ki int(e) gives s^2 + (kp / rM) s + ki / rM, so
-    kp = 2 w rM, ki = w^2 rM. Steering: J phi'' + (b + kd) phi' + kp phi = kp phi_ref, so
-    kp = J w^2, kd = 2 J w - b (not below 0).
-    """
-    rm = wheel_radius_m * effective_mass_kg
-    w, ws = speed_bandwidth_rad_s, steering_bandwidth_rad_s
-    return DriveGains(speed_kp=2.0 * w * rm, speed_ki=w * w * rm,
-                      steer_kp=steering_inertia_kg_m2 * ws * ws,
-                      steer_kd=max(0.0, 2.0 * steering_inertia_kg_m2 * ws - steering_damping_nms_per_rad))
+    """DriveGains by the factory's tuning rule (formation_base.robot.tuned_drive_gains)."""
+    return DriveGains(**tuned_drive_gains(effective_mass_kg, wheel_radius_m,
+                                          steering_inertia_kg_m2, steering_damping_nms_per_rad,
+                                          speed_bandwidth_rad_s, steering_bandwidth_rad_s))
 
 
 def saturate(value: float, limit: float) -> float:

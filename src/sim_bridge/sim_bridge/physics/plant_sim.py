@@ -23,8 +23,9 @@ import pybullet as p
 from formation_base.checks import finite_float
 from .drive_modules import DriveGains, SpeedController, SteeringServo, saturate, tuned_gains
 from .load_schedule import LoadSchedule, constant, piecewise, ramp
+from formation_base.robot import RobotParams
 from .robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS, REAR_WHEEL_JOINTS,
-                          RobotParams, SteeringRack, ackermann_wheel_angles,
+                          SteeringRack, ackermann_wheel_angles,
                           chassis_inertia_diagonal, robot_urdf)
 from .terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
                       build_world, friction_at, grid_height)

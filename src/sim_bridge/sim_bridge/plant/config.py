@@ -15,7 +15,7 @@ import math
 from formation_base.interfaces import ACTUATORS
 from formation_base.parameters import ConfigError, ParameterSpec
 from sim_bridge.physics import load_schedule, terrain
-from sim_bridge.physics.robot_model import RobotParams
+from formation_base.robot import RobotParams
 from formation_base.stamps import period_to_ns
 from sim_bridge.plant.lockstep import DEFAULT_POLICY, DEFAULT_STALL_TIMEOUT_S, POLICIES
 
