@@ -97,7 +97,7 @@ def test_piecewise_load():
     ({'world.terrain': 'moon'}, 'world.terrain', 'one of flat, rough'),
     ({'world.rough.resolution': 0.0}, 'world.rough.resolution', 'rough.resolution_m'),
     ({'world.canyon.enabled': True, 'world.canyon.width': -1.0}, 'world.canyon.width',
-     'canyon.width_m must be > 0'),
+     'canyon.width_m must be a finite number > 0'),
     ({'world.friction_patches.friction': [0.5], 'world.friction_patches.centres': [1.0]},
      'world.friction_patches.friction', '2 numbers per patch'),
     ({'r2.actuator': 'drive'}, 'r2.actuator', 'unknown parameter'),

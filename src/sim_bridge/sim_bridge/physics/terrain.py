@@ -13,28 +13,10 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from formation_base.checks import finite_float
+from formation_base.checks import finite_float, float_pair, positive_float
 
 TERRAINS = ('flat', 'rough')
 GROUND_FRICTION = 1.0   # the contact's friction is the wheel's (tyre or patch) value times this
-
-
-
-def _positive(value, what: str) -> float:
-    result = finite_float(what, value)
-    if result <= 0.0:
-        raise ValueError(f'{what} must be > 0, got {value!r}')
-    return result
-
-
-def _pair(value, what: str) -> tuple:
-    try:
-        items = tuple(value)
-    except TypeError:
-        raise ValueError(f'{what} must be a pair of numbers [m], got {value!r}') from None
-    if len(items) != 2:
-        raise ValueError(f'{what} must be a pair of numbers [m], got {value!r}')
-    return tuple(finite_float(f'{what}[{i}]', v) for i, v in enumerate(items))
 
 
 @dataclass(frozen=True)
@@ -53,9 +35,9 @@ class RoughTerrainConfig:
     def validate(self) -> None:
         if finite_float('rough.amplitude_m', self.amplitude_m) < 0.0:
             raise ValueError(f'rough.amplitude_m must be >= 0, got {self.amplitude_m!r}')
-        _positive(self.wavelength_m, 'rough.wavelength_m')
-        extent = _positive(self.extent_m, 'rough.extent_m')
-        res = _positive(self.resolution_m, 'rough.resolution_m')
+        positive_float('rough.wavelength_m', self.wavelength_m)
+        extent = positive_float('rough.extent_m', self.extent_m)
+        res = positive_float('rough.resolution_m', self.resolution_m)
         cells = extent / res
         if cells < 2 or cells > 4096:
             raise ValueError(f'rough.extent_m / rough.resolution_m must be in [2, 4096], got {cells!r}')
@@ -64,7 +46,7 @@ class RoughTerrainConfig:
         if isinstance(self.num_waves, bool) or not isinstance(self.num_waves, numbers.Integral) \
                 or not 1 <= self.num_waves <= 256:
             raise ValueError(f'rough.num_waves must be an integer in [1, 256], got {self.num_waves!r}')
-        _pair(self.centre_xy, 'rough.centre_xy')
+        float_pair('rough.centre_xy', self.centre_xy)
 
     def grid_points(self) -> int:
         """Number of grid points along each side."""
@@ -85,10 +67,10 @@ class CanyonConfig:
     friction: float = 0.3
 
     def validate(self) -> None:
-        _pair(self.centre_xy, 'canyon.centre_xy')
+        float_pair('canyon.centre_xy', self.centre_xy)
         finite_float('canyon.heading_rad', self.heading_rad)
         for name in ('length_m', 'width_m', 'wall_height_m', 'wall_thickness_m', 'friction'):
-            _positive(getattr(self, name), f'canyon.{name}')
+            positive_float(f'canyon.{name}', getattr(self, name))
 
     def wall_boxes(self, ground_depth_m: float) -> list:
         """[(centre (x, y, z) [m], half extents (hx, hy, hz) [m], yaw [rad])] of both walls;
@@ -118,8 +100,8 @@ class FrictionPatch:
     yaw_rad: float = 0.0
 
     def validate(self, index: int = 0) -> None:
-        _pair(self.centre_xy, f'friction_patches[{index}].centre_xy')
-        sx, sy = _pair(self.size_xy, f'friction_patches[{index}].size_xy')
+        float_pair(f'friction_patches[{index}].centre_xy', self.centre_xy)
+        sx, sy = float_pair(f'friction_patches[{index}].size_xy', self.size_xy)
         if sx <= 0.0 or sy <= 0.0:
             raise ValueError(f'friction_patches[{index}].size_xy must be > 0, got {self.size_xy!r}')
         if finite_float(f'friction_patches[{index}].friction', self.friction) < 0.0:
@@ -169,7 +151,7 @@ class WorldConfig:
             if not isinstance(patch, FrictionPatch):
                 raise ValueError(f'world.friction_patches[{i}] must be a FrictionPatch, got {patch!r}')
             patch.validate(i)
-        _positive(self.gravity, 'world.gravity')
+        positive_float('world.gravity', self.gravity)
         if finite_float('world.settle_time_s', self.settle_time_s) < 0.0:
             raise ValueError(f'world.settle_time_s must be >= 0 s, got {self.settle_time_s!r}')
 
