@@ -30,8 +30,9 @@ from rclpy.node import Node
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
-from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, INNER_LOOP_MODES,
-                                       JOINT_NAMES)
+from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, CM_STATE_KEYS,
+                                       INNER_LOOP_MODES, JOINT_NAMES,
+                                       PASSTHROUGH_STATE_KEYS)
 from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
@@ -230,14 +231,15 @@ class InnerLoopNode(Node):
         array.header.stamp = stamp
         for axis in AXES:
             status = DiagnosticStatus(name=f'{self.robot}/{axis}', hardware_id=self.robot)
+            # The keys and their order are formation_base.interfaces' (docs/interfaces.md).
             if axis in self.axes:
                 s = self.axes[axis].state
-                fields = {'mode': s.mode, 'reference': s.reference, 'measured': s.measured,
-                          'e': s.e, 's': s.s, 'u': s.u, 'f1': s.f1, 'f2': s.f2, 'g0': s.g0}
+                fields = {k: getattr(s, k) for k in CM_STATE_KEYS}
             else:
-                fields = {'mode': 'passthrough', 'reference': references[axis],
-                          'measured': measurements[axis], 'u': 0.0,
-                          'e': measurements[axis] - references[axis]}
+                passthrough = {'mode': 'passthrough', 'reference': references[axis],
+                               'measured': measurements[axis], 'u': 0.0,
+                               'e': measurements[axis] - references[axis]}
+                fields = {k: passthrough[k] for k in PASSTHROUGH_STATE_KEYS}
             status.values = [KeyValue(key=k, value=v if isinstance(v, str) else repr(float(v)))
                              for k, v in fields.items()]
             array.status.append(status)
