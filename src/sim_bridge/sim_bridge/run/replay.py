@@ -64,7 +64,7 @@ from sim_bridge.bag.errors import BagError
 from sim_bridge.bag.reader import decode, message_class, open_bag
 from formation_base.interfaces import (CMD_DRIVE, CMD_EFFORT, COMMAND, CONTROLLER_NODES,
                                        REFERENCE_NODES)
-from sim_bridge.run.launcher import robot_node_specs
+from sim_bridge.run.launcher import Supervisor, robot_node_specs
 
 PLANT_INPUTS = ('odom', 'joint_states')           # per robot, plus /clock
 COMPARED = ('virtual_odom', 'cmd_vel', 'formation_error', 'cmd_effort', 'cmd_drive',
@@ -523,6 +523,205 @@ class _Harness:
         self._rclpy.try_shutdown(context=self.context)
 
 
+@dataclass
+class _ReplayPlan:
+    """What a replay needs before any node starts: the recording and the run's setup."""
+    bag: Path
+    run: RecordedRun
+    robots: List[str]
+    chain: Dict[str, str]             # robot -> 'leader' or 'follower'
+    files: List[Path]                 # params files, in the order the nodes read them
+    overrides: Optional[Path]         # the run's launch_overrides.yaml, if it is used
+    log_dir: Path
+    expected: List[str]               # the answers to collect and compare
+
+
+def _plan_replay(bag: Path, robots: Optional[Sequence[str]], roles: Optional[Dict[str, str]],
+                 params_files: Sequence[Path], run_overrides: bool, compared: Sequence[str],
+                 until_s: Optional[float], log_dir: Optional[Path]) -> _ReplayPlan:
+    """Load the recorded run and settle roles, params files and log dir, so that every
+    argument problem is refused (ReplaySetupError) before a node is started."""
+    topics_in_bag = open_bag(bag).topics
+    robots = list(robots) if robots else robots_of_bag(topics_in_bag)
+    run = load_recorded_run(bag, robots, compared, until_s)
+    if roles is None:
+        roles = {r: 'follower' if r in run.followers_in_bag else 'leader' for r in robots}
+    missing_roles = [r for r in robots if roles.get(r) not in REFERENCE_NODES]
+    if missing_roles:
+        raise ReplaySetupError(f'no role (leader/follower) for {missing_roles}')
+    files = [Path(p) for p in params_files]
+    overrides = bag.parent / 'launch_overrides.yaml'
+    if not (run_overrides and overrides.is_file()):
+        overrides = None
+    if overrides is not None:
+        # The scenario's file first, the launch's choices after it (as the launcher does);
+        # extra files given by the caller come from params_files in their own order.
+        files = files[:1] + [overrides] + files[1:]
+    for f in files:
+        if not f.is_file():
+            raise ReplaySetupError(f'params file {f} does not exist')
+    log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix='bag-replay-'))
+    (log_dir / 'logs').mkdir(parents=True, exist_ok=True)
+    expected = [t for t in run.outputs]
+    if not expected:
+        raise ReplaySetupError(f'{bag} holds none of {list(compared)} for {robots}')
+    return _ReplayPlan(bag, run, robots, {r: roles[r] for r in robots}, files, overrides,
+                       log_dir, expected)
+
+
+class _ReplaySession:
+    """The live part of a replay: the harness, the nodes under a Supervisor, the notes.
+
+    Lockstep by hand: each step's inputs are published and the next step waits until
+    every expected answer to it is in, so nothing depends on wall-clock timing.
+    """
+
+    def __init__(self, plan: _ReplayPlan, step_timeout: float, resend_period: float,
+                 startup_timeout: float, first_step_timeout: float, settle_time: float,
+                 start_attempts: int, quiet: bool):
+        self.plan = plan
+        self.step_timeout = step_timeout
+        self.resend_period = resend_period
+        self.startup_timeout = startup_timeout
+        self.first_step_timeout = first_step_timeout
+        self.settle_time = settle_time
+        self.start_attempts = start_attempts
+        self.quiet = quiet
+        self.env = dict(os.environ, ROS_LOG_DIR=str(plan.log_dir / 'ros_logs'),
+                        PYTHONUNBUFFERED='1')
+        self.env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        self.harness: Optional[_Harness] = None
+        self.supervisor = None
+        self.notes: List[str] = []
+        self.restarts = 0
+
+    def say(self, text: str) -> None:
+        if not self.quiet:
+            print(f'[replay] {text}', flush=True)
+
+    def open_harness(self) -> None:
+        """The harness node: publishes the recorded inputs, collects the answers."""
+        self.harness = _Harness(self.plan.run, self.plan.expected)
+
+    def check_alive(self) -> None:
+        """A node that died makes the replay meaningless: say which, with its log."""
+        exited = self.supervisor.exited()
+        if exited:
+            name, code = next(iter(exited.items()))
+            raise ReplaySetupError(f'{name} exited with code {code}; last lines of '
+                                   f'{self.supervisor.log_path(name)}:\n'
+                                   f'{self.supervisor.tail(name)}')
+
+    def run_step(self, step: Step, timeout: float) -> List[str]:
+        """Publish a step, re-send it each resend_period; the topics still unanswered."""
+        harness = self.harness
+        harness.publish(step)
+        start = last_sent = time.monotonic()
+        while harness.answered(step.stamp_ns):
+            now = time.monotonic()
+            if now - start > timeout:
+                break
+            if now - last_sent > self.resend_period:
+                # Nodes ignore a stamp they have answered: a repeat changes nothing.
+                harness.publish(step)
+                last_sent = now
+            harness.spin(0.02)
+        return harness.answered(step.stamp_ns)
+
+    def start_nodes_and_play_first_step(self) -> None:
+        """Start the nodes and play step 0, with fresh nodes again if it is not answered.
+
+        A node answers a stamp once, so an answer lost between two nodes (a discovery
+        match completed just too late) can not be asked for again: then all nodes are
+        restarted, fresh, and step 0 replayed."""
+        for attempt in range(1, self.start_attempts + 1):
+            self._start_nodes(attempt)
+            self._wait_until_connected()
+            late = self.run_step(self.plan.run.steps[0], self.first_step_timeout)
+            if not late:
+                self.restarts = attempt - 1
+                return
+            self.check_alive()
+            self.notes.append(f'attempt {attempt}: step 0 not answered within '
+                              f'{self.first_step_timeout:g} s on {late}; nodes restarted')
+            self.supervisor.stop_all()
+            self.supervisor = None
+            self.harness.reset()
+        raise ReplaySetupError(f'step 0 not answered in {self.start_attempts} attempts: '
+                               + '; '.join(self.notes))
+
+    def _start_nodes(self, attempt: int) -> None:
+        """A fresh set of nodes, logging into logs/ (logs-attemptN/ for a restart)."""
+        log_dir = self.plan.log_dir
+        logs = log_dir / ('logs' if attempt == 1 else f'logs-attempt{attempt}')
+        logs.mkdir(parents=True, exist_ok=True)
+        self.supervisor = Supervisor(logs)
+        for spec in node_specs(self.plan.chain, self.plan.files):
+            self.supervisor.start(spec, self.env)
+        self.say(f'started {len(self.supervisor.procs)} nodes; logs in {logs}')
+
+    def _wait_until_connected(self) -> None:
+        """Until the graph shows every link of the chain, then a settle time for the
+        matches between the nodes themselves, which the harness cannot see finish."""
+        harness, chain = self.harness, self.plan.chain
+        deadline = time.monotonic() + self.startup_timeout
+        while harness.connected(chain):
+            self.check_alive()
+            if time.monotonic() > deadline:
+                raise ReplaySetupError(f'not connected after {self.startup_timeout:g} s: '
+                                       f'{harness.connected(chain)}')
+            harness.spin(0.05)
+        settle = time.monotonic() + self.settle_time
+        while time.monotonic() < settle:
+            harness.spin(0.02)
+
+    def play_remaining_steps(self) -> None:
+        """Steps 1.. in order; a step without its answers is noted, three in a row end
+        the replay (the chain is not answering: a wrong mode or parameters)."""
+        timeouts = 0
+        for index, step in enumerate(self.plan.run.steps[1:], start=1):
+            late = self.run_step(step, self.step_timeout)
+            if late:
+                self.check_alive()
+                timeouts += 1
+                self.notes.append(f'step {index} (t={step.stamp_ns * 1e-9:.3f} s): no answer '
+                                  f'within {self.step_timeout:g} s on {late}')
+                if timeouts >= 3:
+                    self.notes.append('stopped after 3 steps without answers (wrong mode or '
+                                      'parameters? see the node logs)')
+                    break
+            else:
+                timeouts = 0
+
+    def collect_late_answers(self) -> None:
+        """Spin a moment after the last step: a duplicate answer would show up here."""
+        end = time.monotonic() + 0.2
+        while time.monotonic() < end:
+            self.harness.spin(0.02)
+        self.check_alive()
+
+    def close(self) -> None:
+        """Always: the harness's context, then every node."""
+        if self.harness is not None:
+            self.harness.close()
+        if self.supervisor is not None:
+            self.supervisor.stop_all()
+
+
+def _event_notes(overrides: Optional[Path]) -> List[str]:
+    """Scenario events of the run (its pause_at times): the replay does not carry out
+    their parameter changes, so the report warns that answers after them differ."""
+    if overrides is None:
+        return []
+    events = (yaml.safe_load(overrides.read_text()) or {}).get('/plant', {}).get(
+        'ros__parameters', {}).get('pause_at') or []
+    if not events:
+        return []
+    return [f"note: the run had events at t = {', '.join(f'{e:g}' for e in events)}"
+            ' s (parameter changes) that the replay does not carry out: answers '
+            'from the first of them on are expected to differ']
+
+
 def replay(bag, robots: Optional[Sequence[str]] = None,
            roles: Optional[Dict[str, str]] = None,
            params_files: Sequence[Path] = (), run_overrides: bool = True,
@@ -541,135 +740,25 @@ def replay(bag, robots: Optional[Sequence[str]] = None,
     right after that first file (where the launcher has it) unless run_overrides is
     False. Raises ReplaySetupError when the replay cannot be carried out.
     """
-    bag = Path(bag)
     wall_start = time.monotonic()
-    topics_in_bag = open_bag(bag).topics
-    robots = list(robots) if robots else robots_of_bag(topics_in_bag)
-    run = load_recorded_run(bag, robots, compared, until_s)
-    if roles is None:
-        roles = {r: 'follower' if r in run.followers_in_bag else 'leader' for r in robots}
-    missing_roles = [r for r in robots if roles.get(r) not in REFERENCE_NODES]
-    if missing_roles:
-        raise ReplaySetupError(f'no role (leader/follower) for {missing_roles}')
-    files = [Path(p) for p in params_files]
-    overrides = Path(bag).parent / 'launch_overrides.yaml'
-    if run_overrides and overrides.is_file():
-        # The scenario's file first, the launch's choices after it (as the launcher does);
-        # extra files given by the caller come from params_files in their own order.
-        files = files[:1] + [overrides] + files[1:]
-    for f in files:
-        if not f.is_file():
-            raise ReplaySetupError(f'params file {f} does not exist')
-    log_dir = Path(log_dir) if log_dir else Path(tempfile.mkdtemp(prefix='bag-replay-'))
-    (log_dir / 'logs').mkdir(parents=True, exist_ok=True)
-    expected = [t for t in run.outputs]
-    if not expected:
-        raise ReplaySetupError(f'{bag} holds none of {list(compared)} for {robots}')
-
-    from sim_bridge.run.launcher import Supervisor
-    env = dict(os.environ, ROS_LOG_DIR=str(log_dir / 'ros_logs'), PYTHONUNBUFFERED='1')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    chain = {r: roles[r] for r in robots}
-    harness = None
-    supervisor = None
-    notes: List[str] = []
-
-    def say(text):
-        if not quiet:
-            print(f'[replay] {text}', flush=True)
-
-    def check_alive():
-        exited = supervisor.exited()
-        if exited:
-            name, code = next(iter(exited.items()))
-            raise ReplaySetupError(f'{name} exited with code {code}; last lines of '
-                                   f'{supervisor.log_path(name)}:\n{supervisor.tail(name)}')
-
-    def run_step(step, timeout):
-        """Publish a step, re-send it each resend_period; the topics still unanswered."""
-        harness.publish(step)
-        start = last_sent = time.monotonic()
-        while harness.answered(step.stamp_ns):
-            now = time.monotonic()
-            if now - start > timeout:
-                break
-            if now - last_sent > resend_period:
-                # Nodes ignore a stamp they have answered: a repeat changes nothing.
-                harness.publish(step)
-                last_sent = now
-            harness.spin(0.02)
-        return harness.answered(step.stamp_ns)
-
+    plan = _plan_replay(Path(bag), robots, roles, params_files, run_overrides, compared,
+                        until_s, log_dir)
+    session = _ReplaySession(plan, step_timeout, resend_period, startup_timeout,
+                             first_step_timeout, settle_time, start_attempts, quiet)
     try:
-        harness = _Harness(run, expected)
-        # Start the nodes and play the first step. A node answers a stamp once, so an
-        # answer lost between two nodes (a discovery match completed just too late) can
-        # not be asked for again: then all nodes are restarted, fresh, and step 0 replayed.
-        for attempt in range(1, start_attempts + 1):
-            logs = log_dir / ('logs' if attempt == 1 else f'logs-attempt{attempt}')
-            logs.mkdir(parents=True, exist_ok=True)
-            supervisor = Supervisor(logs)
-            for spec in node_specs(chain, files):
-                supervisor.start(spec, env)
-            say(f'started {len(supervisor.procs)} nodes; logs in {logs}')
-            deadline = time.monotonic() + startup_timeout
-            while harness.connected(chain):
-                check_alive()
-                if time.monotonic() > deadline:
-                    raise ReplaySetupError(f'not connected after {startup_timeout:g} s: '
-                                           f'{harness.connected(chain)}')
-                harness.spin(0.05)
-            settle = time.monotonic() + settle_time   # let the nodes' own matches finish
-            while time.monotonic() < settle:
-                harness.spin(0.02)
-            late = run_step(run.steps[0], first_step_timeout)
-            if not late:
-                restarts = attempt - 1
-                break
-            check_alive()
-            notes.append(f'attempt {attempt}: step 0 not answered within '
-                         f'{first_step_timeout:g} s on {late}; nodes restarted')
-            supervisor.stop_all()
-            supervisor = None
-            harness.reset()
-        else:
-            raise ReplaySetupError(f'step 0 not answered in {start_attempts} attempts: '
-                                   + '; '.join(notes))
-        timeouts = 0
-        for index, step in enumerate(run.steps[1:], start=1):
-            late = run_step(step, step_timeout)
-            if late:
-                check_alive()
-                timeouts += 1
-                notes.append(f'step {index} (t={step.stamp_ns * 1e-9:.3f} s): no answer '
-                             f'within {step_timeout:g} s on {late}')
-                if timeouts >= 3:
-                    notes.append('stopped after 3 steps without answers (wrong mode or '
-                                 'parameters? see the node logs)')
-                    break
-            else:
-                timeouts = 0
-        end = time.monotonic() + 0.2      # a duplicate answer would show up here
-        while time.monotonic() < end:
-            harness.spin(0.02)
-        check_alive()
+        session.open_harness()
+        session.start_nodes_and_play_first_step()
+        session.play_remaining_steps()
+        session.collect_late_answers()
     finally:
-        if harness is not None:
-            harness.close()
-        if supervisor is not None:
-            supervisor.stop_all()
-    results, mismatches = compare(run, harness.produced)
-    notes += recording_gaps(run)
-    if run_overrides and overrides.is_file():
-        events = (yaml.safe_load(overrides.read_text()) or {}).get('/plant', {}).get(
-            'ros__parameters', {}).get('pause_at') or []
-        if events:
-            notes.append(f"note: the run had events at t = {', '.join(f'{e:g}' for e in events)}"
-                         ' s (parameter changes) that the replay does not carry out: answers '
-                         'from the first of them on are expected to differ')
-    return ReplayReport(str(bag), robots, len(run.steps), time.monotonic() - wall_start,
-                        results, mismatches, str(log_dir), [str(f) for f in files], notes,
-                        restarts=restarts, recorded=run.outputs, produced=harness.produced,
+        session.close()
+    run, produced = plan.run, session.harness.produced
+    results, mismatches = compare(run, produced)
+    notes = session.notes + recording_gaps(run) + _event_notes(plan.overrides)
+    return ReplayReport(str(plan.bag), plan.robots, len(run.steps),
+                        time.monotonic() - wall_start, results, mismatches,
+                        str(plan.log_dir), [str(f) for f in plan.files], notes,
+                        restarts=session.restarts, recorded=run.outputs, produced=produced,
                         types=run.types)
 
 
