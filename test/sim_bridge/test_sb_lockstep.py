@@ -310,3 +310,102 @@ def test_run_report_caps_the_listed_stamps_but_not_the_count():
 @given(st.integers(min_value=0, max_value=2**62))
 def test_report_stamps_are_exact(stamp_ns):
     assert ls.parse_stamp(ls.format_stamp(stamp_ns)) == stamp_ns
+
+
+# ---- RunPhase: the plant's run phase
+
+def test_run_phase_of_a_normal_lockstep_run_with_a_pause_and_the_final_wait():
+    phase = ls.RunPhase()
+    seen = [phase.phase]
+    phase.pause(wall_now=10.0)            # start_paused: t = 0 held back
+    seen.append(phase.phase)
+    assert phase.is_paused and phase.paused_since == 10.0
+    phase.resume()
+    seen.append(phase.phase)
+    assert not phase.is_paused and phase.paused_since is None
+    phase.pause(wall_now=12.5)            # an event's pause_at
+    assert phase.paused_since == 12.5
+    phase.resume()
+    phase.begin_final_wait()              # duration reached
+    seen.append(phase.phase)
+    assert phase.in_final_wait and not phase.finished and phase.outcome == 'running'
+    phase.finish('completed')
+    seen.append(phase.phase)
+    assert seen == [ls.STARTING, ls.PAUSED, ls.STEPPING, ls.FINAL_WAIT, ls.FINISHED]
+    assert phase.finished and phase.outcome == 'completed' and phase.stall is None
+
+
+def test_run_phase_real_time_run_starts_stepping_and_completes_without_final_wait():
+    phase = ls.RunPhase()
+    phase.start_stepping()
+    assert phase.phase == ls.STEPPING
+    phase.finish('completed')
+    assert phase.finished and phase.outcome == 'completed'
+
+
+def test_run_phase_stall_in_the_final_wait_keeps_the_stall():
+    phase = ls.RunPhase()
+    phase.start_stepping()
+    phase.begin_final_wait()
+    stall = ls.Stall(T_NS, ('r2',), 30.0)
+    phase.finish('stalled', stall)
+    assert phase.outcome == 'stalled' and phase.stall is stall
+
+
+@pytest.mark.parametrize('phase_name', ['starting', 'paused', 'stepping', 'final_wait'])
+def test_run_phase_a_signal_ends_any_unfinished_phase(phase_name):
+    phase = _phase_at(phase_name)
+    phase.finish('interrupted')
+    assert phase.finished and phase.outcome == 'interrupted' and phase.paused_since is None
+
+
+def _phase_at(name):
+    phase = ls.RunPhase()
+    if name == 'paused':
+        phase.pause(1.0)
+    elif name in ('stepping', 'final_wait', 'finished'):
+        phase.start_stepping()
+        if name == 'final_wait':
+            phase.begin_final_wait()
+        elif name == 'finished':
+            phase.finish('completed')
+    assert phase.phase == name
+    return phase
+
+
+ILLEGAL = [
+    ('starting', 'resume'), ('starting', 'final_wait'), ('starting', 'completed'),
+    ('starting', 'stalled'),
+    ('paused', 'pause'), ('paused', 'start'), ('paused', 'final_wait'),
+    ('paused', 'completed'), ('paused', 'stalled'),
+    ('stepping', 'start'), ('stepping', 'resume'),
+    ('final_wait', 'start'), ('final_wait', 'pause'), ('final_wait', 'resume'),
+    ('final_wait', 'final_wait'),
+    ('finished', 'start'), ('finished', 'pause'), ('finished', 'resume'),
+    ('finished', 'final_wait'), ('finished', 'completed'), ('finished', 'stalled'),
+    ('finished', 'interrupted')]
+
+
+@pytest.mark.parametrize('name, transition', ILLEGAL)
+def test_run_phase_refuses_impossible_transitions_and_stays_put(name, transition):
+    phase = _phase_at(name)
+    do = {'start': phase.start_stepping, 'pause': lambda: phase.pause(5.0),
+          'resume': phase.resume, 'final_wait': phase.begin_final_wait,
+          'completed': lambda: phase.finish('completed'),
+          'stalled': lambda: phase.finish('stalled', ls.Stall(0, ('r1',), 1.0)),
+          'interrupted': lambda: phase.finish('interrupted')}[transition]
+    before = (phase.phase, phase.paused_since, phase.outcome)
+    with pytest.raises(ls.PhaseError, match=f'impossible while {name}'):
+        do()
+    assert (phase.phase, phase.paused_since, phase.outcome) == before
+
+
+def test_run_phase_refuses_unknown_outcomes_and_a_stall_without_its_outcome():
+    phase = _phase_at('stepping')
+    with pytest.raises(ls.PhaseError, match='unknown outcome'):
+        phase.finish('running')
+    with pytest.raises(ls.PhaseError, match='stall'):
+        phase.finish('stalled')
+    with pytest.raises(ls.PhaseError, match='stall'):
+        phase.finish('completed', ls.Stall(0, ('r1',), 1.0))
+    assert phase.phase == ls.STEPPING and phase.outcome == 'running'

@@ -1,4 +1,5 @@
-"""Pure bookkeeping for the plant node: lockstep gate, real-time watchdog, run statistics.
+"""Pure bookkeeping for the plant node: lockstep gate, run phase, real-time watchdog, run
+statistics.
 
 No rclpy here: times are plain numbers (stamps in integer nanoseconds so that t_k + T is
 exact; wall times in float seconds from a monotonic clock the caller reads). The node
@@ -368,6 +369,107 @@ class RunReport:
                    outcome=d.get('outcome', ''), stall=stall,
                    robots=tuple(x for x in d.get('robots', '').split(',') if x),
                    late_total=int(d.get('late_steps', str(len(stamps)))))
+
+
+# Phases of RunPhase
+STARTING = 'starting'        # lockstep: before t = 0 goes out (waiting for the nodes)
+PAUSED = 'paused'            # a state held back until /plant/resume (or pause_timeout)
+STEPPING = 'stepping'        # states out, commands in, physics stepped
+FINAL_WAIT = 'final_wait'    # lockstep: duration reached, waiting for the last answers
+FINISHED = 'finished'        # the run has ended, with an outcome
+
+
+class PhaseError(RuntimeError):
+    """A run-phase transition that cannot happen (a bug in the caller, not in the run)."""
+
+
+class RunPhase:
+    """Where the plant's run is, and how it ended.
+
+    starting -> stepping (lockstep start-up done; real time: at once), or starting ->
+    paused (start_paused); paused <-> stepping (pause_at, /plant/resume); stepping ->
+    final_wait (lockstep: duration reached); stepping or final_wait -> finished
+    ('completed' or 'stalled'); any phase but finished -> finished ('interrupted', a
+    signal). Any other transition raises PhaseError, so the node cannot, say, step
+    while paused or end a run twice.
+    """
+
+    _ENDS_FROM = {'completed': (STEPPING, FINAL_WAIT), 'stalled': (STEPPING, FINAL_WAIT),
+                  'interrupted': (STARTING, PAUSED, STEPPING, FINAL_WAIT)}
+
+    def __init__(self):
+        self._phase = STARTING
+        self._paused_since = None
+        self._outcome = 'running'
+        self._stall = None
+
+    @property
+    def phase(self):
+        return self._phase
+
+    @property
+    def is_paused(self):
+        return self._phase == PAUSED
+
+    @property
+    def in_final_wait(self):
+        return self._phase == FINAL_WAIT
+
+    @property
+    def finished(self):
+        return self._phase == FINISHED
+
+    @property
+    def paused_since(self):
+        """Wall time [s] at which the current pause began (None when not paused)."""
+        return self._paused_since
+
+    @property
+    def outcome(self):
+        """'running' until finished, then 'completed', 'stalled' or 'interrupted'."""
+        return self._outcome
+
+    @property
+    def stall(self):
+        """The Stall that ended the run (None unless the outcome is 'stalled')."""
+        return self._stall
+
+    def _move(self, action, allowed, to):
+        if self._phase not in allowed:
+            raise PhaseError(f'{action}: impossible while {self._phase} '
+                             f'(only from {", ".join(allowed)})')
+        self._phase = to
+
+    def start_stepping(self):
+        """The first state goes out without a pause."""
+        self._move('start stepping', (STARTING,), STEPPING)
+
+    def pause(self, wall_now):
+        """Hold the current state back (before t = 0, or at a pause_at time)."""
+        self._move('pause', (STARTING, STEPPING), PAUSED)
+        self._paused_since = float(wall_now)
+
+    def resume(self):
+        """The held state goes out; stepping goes on."""
+        self._move('resume', (PAUSED,), STEPPING)
+        self._paused_since = None
+
+    def begin_final_wait(self):
+        """Duration reached in lockstep: wait for the answers to the last state."""
+        self._move('final wait', (STEPPING,), FINAL_WAIT)
+
+    def finish(self, outcome, stall=None):
+        """End the run: 'completed', 'stalled' (with its Stall) or 'interrupted'."""
+        if outcome not in self._ENDS_FROM:
+            raise PhaseError(f'finish: unknown outcome {outcome!r}, expected one of '
+                             f'{tuple(self._ENDS_FROM)}')
+        if (stall is not None) != (outcome == 'stalled'):
+            raise PhaseError(f'finish: a stall goes with the outcome \'stalled\' only '
+                             f'(got outcome {outcome!r}, stall {stall!r})')
+        self._move(f'finish ({outcome})', self._ENDS_FROM[outcome], FINISHED)
+        self._paused_since = None
+        self._outcome = outcome
+        self._stall = stall
 
 
 class CommandWatchdog:
