@@ -216,165 +216,239 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
     return lines, names
 
 
-def run_supervised(opts, specs, supervisor_cls) -> int:
-    sc = opts.scenario
-    run_dir: Path = opts.run_dir
-    (run_dir / 'logs').mkdir(parents=True, exist_ok=True)
-    env = dict(os.environ)
-    env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
-    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-    env['PYTHONUNBUFFERED'] = '1'
-    stall_s = configured_stall_timeout(opts)
-    _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
-    _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
-               f"{'real time' if opts.realtime else f'lockstep (stall limit {stall_s:g} s)'}, "
-               f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run dir {run_dir}")
+class SupervisedRun:
+    """One launch from start to summary: the processes, the monitor, the scenario's events.
 
-    stop_requested = []
-    previous = {s: signal.signal(s, lambda signum, _f: stop_requested.append(signum))
-                for s in (signal.SIGINT, signal.SIGTERM)}
-    rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-    chain_topics = [] if opts.realtime else [
-        topic for robot, role in sc.robots.items()
-        for _node, topic in chain_outputs(robot, role, opts.mode)]
-    monitor = LaunchMonitor(list(sc.robots), chain_topics)
-    # Lockstep: the plant holds the step until the event is applied, so waiting longer
-    # changes nothing but the wall time; an event that cannot be applied fails the run.
-    client = FormationClient(monitor, timeout=5.0 if opts.realtime else stall_s)
-    supervisor = supervisor_cls(run_dir / 'logs')
-    pending = list(sc.events)
-    failures: List[str] = []
-    outcome = 'interrupted'
-    event_log: List[str] = []
-    wall_start = time.monotonic()
-    handled_pause = None
-    started = False
+    The steps of run_supervised: start (processes and ROS), supervise (progress, events,
+    the plant's pauses, deaths and stalls), stop (always), finish (summary, figures, exit
+    code). The outcome is 'interrupted' until the run completes or fails.
+    """
 
-    def apply_due_events(t):
+    def __init__(self, opts, supervisor_cls):
+        """The environment of the nodes and the announcement of the run; nothing started."""
+        self.opts = opts
+        self.sc = opts.scenario
+        self.run_dir: Path = opts.run_dir
+        (self.run_dir / 'logs').mkdir(parents=True, exist_ok=True)
+        env = dict(os.environ)
+        env['ROS_LOG_DIR'] = str(self.run_dir / 'ros_logs')
+        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+        env['PYTHONUNBUFFERED'] = '1'
+        self.env = env
+        self.stall_s = configured_stall_timeout(opts)
+        self.supervisor_cls = supervisor_cls
+        self.pending = list(self.sc.events)
+        self.failures: List[str] = []
+        self.outcome = 'interrupted'
+        self.event_log: List[str] = []
+        self.handled_pause = None
+        self.started = False              # lockstep: t = 0 released to connected listeners
+        self.first_clock_wall = None
+        self.stop_requested = []
+        sc, stall_s = self.sc, self.stall_s
+        _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
+        _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
+             f"{'real time' if opts.realtime else f'lockstep (stall limit {stall_s:g} s)'}, "
+             f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run dir {self.run_dir}")
+
+    def connect(self) -> None:
+        """Catch Ctrl-C / SIGTERM (a stop request: everything is stopped in order), join
+        ROS with the monitor and the event client, make the supervisor."""
+        opts = self.opts
+        self.previous_handlers = {
+            s: signal.signal(s, lambda signum, _f: self.stop_requested.append(signum))
+            for s in (signal.SIGINT, signal.SIGTERM)}
+        rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
+        chain_topics = [] if opts.realtime else [
+            topic for robot, role in self.sc.robots.items()
+            for _node, topic in chain_outputs(robot, role, opts.mode)]
+        self.monitor = LaunchMonitor(list(self.sc.robots), chain_topics)
+        # Lockstep: the plant holds the step until the event is applied, so waiting longer
+        # changes nothing but the wall time; an event that cannot be applied fails the run.
+        self.client = FormationClient(self.monitor,
+                                      timeout=5.0 if opts.realtime else self.stall_s)
+        self.supervisor = self.supervisor_cls(self.run_dir / 'logs')
+        self.wall_start = time.monotonic()
+
+    def start(self, specs) -> None:
+        """Start every process, each with its own log."""
+        for spec in specs:
+            self.supervisor.start(spec, self.env)
+        _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
+        self.last_progress = time.monotonic()
+
+    def supervise(self) -> None:
+        """Until the run completes or fails, or a stop is requested."""
+        monitor = self.monitor
+        while not self.stop_requested:
+            spin_pending(monitor, 0.05)
+            now = time.monotonic()
+            t = monitor.sim_time
+            if t is not None and t > 0 and self.first_clock_wall is None:
+                self.first_clock_wall = now
+                _say(f'system up after {now - self.wall_start:.1f} s; simulating')
+            exited = self.supervisor.exited()
+            if exited:
+                self._on_exited(exited)
+                return
+            if self._startup_overdue(now):
+                return
+            paused = monitor.paused_at
+            if paused is not None and paused >= 0.0 and paused != self.handled_pause:
+                if not self._on_pause(paused):
+                    return
+            elif self.opts.realtime:
+                self._apply_due_events(t)
+            self._show_progress(now, t)
+
+    def _fail(self, failure: str, message: str) -> None:
+        _say(message)
+        self.outcome = 'failed'
+        self.failures.append(failure)
+
+    def _on_exited(self, exited: Dict[str, int]) -> None:
+        """The plant alone exiting 0 is the end of the run; anything else a failure."""
+        if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
+            self._complete()
+            return
+        if exited.get('plant') == 3:
+            self._describe_stall()
+        for name, code in exited.items():
+            self.failures.append(name)
+            _say(f'ERROR: {name} exited with code {code} before the end; '
+                 f'last lines of {self.supervisor.log_path(name)}:\n'
+                 f'{self.supervisor.tail(name)}')
+        self.outcome = 'failed'
+
+    def _complete(self) -> None:
+        """The plant exits 0 on its own only when `duration` is reached (and after the
+        answers to its last state): the run is complete. Wait for what is still in flight
+        to us: its run report and every robot's formation_error for the last state
+        (bounded by the stall limit, never a fixed grace)."""
+        monitor, opts, stall_s = self.monitor, self.opts, self.stall_s
+        self.outcome = 'completed'
+        if not _spin_while(monitor, lambda: monitor.run_report is None or any(
+                not monitor.errors[r] or monitor.errors[r][-1][0] < opts.duration - 1e-9
+                for r in self.sc.robots), stall_s):
+            _say(f'warning: after {stall_s:g} s still missing the run report or the '
+                 'last formation errors; the summary may be incomplete')
+        monitor.sim_time = max(monitor.sim_time or 0.0, opts.duration)
+
+    def _describe_stall(self) -> None:
+        """A lockstep stall: name the node that did not answer, with its log."""
+        monitor = self.monitor
+        _spin_while(monitor, lambda: monitor.run_report is None, 5.0)
+        report = monitor.run_report
+        if report is not None and report.stall is not None:
+            lines, names = describe_stall(self.opts, monitor, self.supervisor, report)
+            for line in lines:
+                _say(line)
+            self.failures += names
+
+    def _startup_overdue(self, now: float) -> bool:
+        """True (the run failed) if the plant is not up within the start-up limit."""
+        plant_up = (self.first_clock_wall is not None if self.opts.realtime
+                    else self.monitor.paused_at is not None)
+        limit = max(STARTUP_TIMEOUT, self.stall_s)
+        if plant_up or now - self.wall_start <= limit:
+            return False
+        self._fail('startup', f'ERROR: the simulation did not start within {limit:g} s; see '
+                   f'the logs in {self.run_dir / "logs"} (plant.log names the robots it '
+                   'waits for)')
+        return True
+
+    def _on_pause(self, paused: float) -> bool:
+        """The plant holds the state of `paused` back (lockstep): apply what is due, make
+        sure every listener is connected, then let it go on. This makes events land on
+        the same step in every run. False if the run failed."""
+        stall_s = self.stall_s
+        self.handled_pause = paused
+        if paused == 0.0 and not self.started:
+            missing = wait_for_listeners(self.monitor, self.opts, self.sc, stall_s,
+                                         self.supervisor)
+            if missing and not self.supervisor.exited():
+                self._fail('startup', f'ERROR: not connected after {stall_s:g} s (the stall '
+                           f'limit): {missing}')
+                return False
+            self.started = True
+        if not self._apply_due_events(paused):
+            self._fail('event', 'ERROR: a scenario event could not be applied; stopping (in '
+                       'lockstep the run would no longer be the scenario)')
+            return False
+        if not self.monitor.resume_plant(timeout=stall_s) and not self.supervisor.exited():
+            self._fail('plant', f'ERROR: /plant/resume did not answer within {stall_s:g} s')
+            return False
+        return True
+
+    def _apply_due_events(self, t) -> bool:
         """True if every due event was applied (or refused by the node, with a reason)."""
         ok = True
+        pending = self.pending
         while pending and t is not None and t >= pending[0].time - 1e-9:
             event = pending.pop(0)
             for robot, changes in event.changes.items():
                 try:
-                    result = client.switch(robot, changes)
+                    result = self.client.switch(robot, changes)
                     line = f't={t:.3f} s (event at {event.time:g} s): {result.describe()}'
                 except TimeoutError as exc:
                     line = f't={t:.3f} s: event {event.label}: {robot}: {exc}'
                     ok = False
-                event_log.append(line)
+                self.event_log.append(line)
                 _say(line)
         return ok
 
-    try:
-        for spec in specs:
-            supervisor.start(spec, env)
-        _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
-        last_progress = time.monotonic()
-        first_clock_wall = None
-        while not stop_requested:
-            spin_pending(monitor, 0.05)
-            now = time.monotonic()
-            t = monitor.sim_time
-            if t is not None and t > 0 and first_clock_wall is None:
-                first_clock_wall = now
-                _say(f'system up after {now - wall_start:.1f} s; simulating')
-            exited = supervisor.exited()
-            if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
-                # The plant exits 0 on its own only when `duration` is reached (and after
-                # the answers to its last state): the run is complete. Wait for what is
-                # still in flight to us: its run report and every robot's formation_error
-                # for the last state (bounded by the stall limit, never a fixed grace).
-                outcome = 'completed'
-                if not _spin_while(monitor, lambda: monitor.run_report is None or any(
-                        not monitor.errors[r] or monitor.errors[r][-1][0] < opts.duration - 1e-9
-                        for r in sc.robots), stall_s):
-                    _say(f'warning: after {stall_s:g} s still missing the run report or the '
-                         'last formation errors; the summary may be incomplete')
-                monitor.sim_time = max(monitor.sim_time or 0.0, opts.duration)
-                break
-            if exited:
-                if exited.get('plant') == 3:
-                    # A lockstep stall: name the node that did not answer, with its log.
-                    _spin_while(monitor, lambda: monitor.run_report is None, 5.0)
-                    report = monitor.run_report
-                    if report is not None and report.stall is not None:
-                        lines, names = describe_stall(opts, monitor, supervisor, report)
-                        for line in lines:
-                            _say(line)
-                        failures += names
-                for name, code in exited.items():
-                    failures.append(name)
-                    _say(f'ERROR: {name} exited with code {code} before the end; '
-                               f'last lines of {supervisor.log_path(name)}:\n'
-                               f'{supervisor.tail(name)}')
-                outcome = 'failed'
-                break
-            plant_up = (first_clock_wall is not None if opts.realtime
-                        else monitor.paused_at is not None)
-            if not plant_up and now - wall_start > max(STARTUP_TIMEOUT, stall_s):
-                limit = max(STARTUP_TIMEOUT, stall_s)
-                _say(f'ERROR: the simulation did not start within {limit:g} s; see '
-                     f'the logs in {run_dir / "logs"} (plant.log names the robots it waits for)')
-                outcome = 'failed'
-                failures.append('startup')
-                break
-            paused = monitor.paused_at
-            if paused is not None and paused >= 0.0 and paused != handled_pause:
-                # The plant holds the state of `paused` back (lockstep): apply what is
-                # due, make sure every listener is connected, then let it go on. This
-                # makes events land on the same step in every run.
-                handled_pause = paused
-                if paused == 0.0 and not started:
-                    missing = wait_for_listeners(monitor, opts, sc, stall_s, supervisor)
-                    if missing and not supervisor.exited():
-                        _say(f'ERROR: not connected after {stall_s:g} s (the stall limit): '
-                             f'{missing}')
-                        outcome = 'failed'
-                        failures.append('startup')
-                        break
-                    started = True
-                if not apply_due_events(paused):
-                    _say('ERROR: a scenario event could not be applied; stopping (in '
-                         'lockstep the run would no longer be the scenario)')
-                    outcome = 'failed'
-                    failures.append('event')
-                    break
-                if not monitor.resume_plant(timeout=stall_s) and not supervisor.exited():
-                    _say(f'ERROR: /plant/resume did not answer within {stall_s:g} s')
-                    outcome = 'failed'
-                    failures.append('plant')
-                    break
-            elif opts.realtime:
-                apply_due_events(t)
-            if not opts.quiet and now - last_progress >= PROGRESS_PERIOD and t is not None:
-                last_progress = now
-                wall = now - (first_clock_wall or now)
-                rtf = t / wall if wall > 0 else float('nan')
-                _say(f'sim time {t:7.2f} / {opts.duration:g} s, real-time factor '
-                           f'{rtf:.2f}')
-    finally:
-        wall = time.monotonic() - wall_start
-        codes = supervisor.stop_all()
-        report = monitor.run_report
-        monitor.destroy_node()
+    def _show_progress(self, now: float, t) -> None:
+        """Every PROGRESS_PERIOD: sim time and real-time factor (unless --quiet)."""
+        if self.opts.quiet or now - self.last_progress < PROGRESS_PERIOD or t is None:
+            return
+        self.last_progress = now
+        wall = now - (self.first_clock_wall or now)
+        rtf = t / wall if wall > 0 else float('nan')
+        _say(f'sim time {t:7.2f} / {self.opts.duration:g} s, real-time factor {rtf:.2f}')
+
+    def stop(self) -> None:
+        """Always: stop every process, leave ROS, give the signals back."""
+        self.wall = time.monotonic() - self.wall_start
+        self.codes = self.supervisor.stop_all()
+        self.report = self.monitor.run_report
+        self.monitor.destroy_node()
         rclpy.try_shutdown()
-        for s, handler in previous.items():
+        for s, handler in self.previous_handlers.items():
             signal.signal(s, handler)
-    unclean = {n: c for n, c in codes.items() if c not in (0, None) and n not in failures}
-    if outcome == 'interrupted':
-        _say('interrupted: all processes stopped')
-    for name, code in unclean.items():
-        _say(f'warning: {name} did not stop cleanly (exit code {code}); see '
-                   f'{supervisor.log_path(name)}')
-    sim_t = monitor.sim_time or 0.0
-    summary = write_summary(opts, monitor.errors, event_log, outcome, wall, sim_t, report)
-    print(summary, flush=True)
-    if opts.record_dir is not None and opts.plots and outcome == 'completed':
-        make_figures(opts)
-    if outcome == 'completed' and not unclean:
-        return 0
-    return 130 if outcome == 'interrupted' else 1
+
+    def finish(self) -> int:
+        """Summary (printed and written), figures of a completed recorded run; the exit
+        code: 0 completed and every process stopped cleanly, 130 interrupted, else 1."""
+        opts, outcome = self.opts, self.outcome
+        unclean = {n: c for n, c in self.codes.items()
+                   if c not in (0, None) and n not in self.failures}
+        if outcome == 'interrupted':
+            _say('interrupted: all processes stopped')
+        for name, code in unclean.items():
+            _say(f'warning: {name} did not stop cleanly (exit code {code}); see '
+                 f'{self.supervisor.log_path(name)}')
+        sim_t = self.monitor.sim_time or 0.0
+        summary = write_summary(opts, self.monitor.errors, self.event_log, outcome, self.wall,
+                                sim_t, self.report)
+        print(summary, flush=True)
+        if opts.record_dir is not None and opts.plots and outcome == 'completed':
+            make_figures(opts)
+        if outcome == 'completed' and not unclean:
+            return 0
+        return 130 if outcome == 'interrupted' else 1
+
+
+def run_supervised(opts, specs, supervisor_cls) -> int:
+    """Run a launch: start the processes, supervise until the end, stop everything,
+    summarize; the launcher's exit code."""
+    run = SupervisedRun(opts, supervisor_cls)
+    run.connect()
+    try:
+        run.start(specs)
+        run.supervise()
+    finally:
+        run.stop()
+    return run.finish()
 
 
 def lockstep_lines(opts, report) -> List[str]:
