@@ -1,7 +1,8 @@
 """The plant node: one PyBullet world for all robots, the owner of /clock.
 
 Thin: parameters (schema and checks in plant_config), topics, timers, message conversion
-(ros_conversions); the lockstep and watchdog decisions live in lockstep.py, the physics in
+(ros_conversions); the lockstep, run-phase and watchdog bookkeeping lives in lockstep.py (the
+phase of the run: starting, paused, stepping, final wait, finished), the physics in
 plant.PlantSim. Single-threaded: readiness is checked in the command callbacks (the step
 runs as soon as the last command for t_k arrives) and a steady-clock timer, re-armed at
 every step, wakes the node when a wait needs attention (policy wait: a note after
@@ -61,12 +62,9 @@ class PlantNode(Node):
 
         self._period_ns = s.period_ns
         self._step_index = 0
-        self._finished = False
-        self._final_wait = False
+        self._phase = lockstep.RunPhase()   # starting, paused, stepping, final wait, finished
         self._gate = lockstep.LockstepGate(self.robots, s.lockstep_timeout,
                                            s.missing_command_policy, s.stall_timeout)
-        self._outcome = 'running'
-        self._stall = None
         self.exit_code = 0
         self._wait_noted = False      # policy wait: "still waiting" logged for this step
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
@@ -78,7 +76,6 @@ class PlantNode(Node):
                               if s.marker_period > 0.0 else 0)
         self._duration_ns = round(s.duration * 1e9)
         self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
-        self._paused_since = None     # wall time [s] of the current pause, or None
         self._create_topics()
         self._readers_at_publish = {}
 
@@ -165,7 +162,7 @@ class PlantNode(Node):
                 self._gate.policy = value
             elif name == 'command_timeout':
                 self._watchdog.timeout_s = value
-        if self._wait_timer is not None and not self._finished:
+        if self._wait_timer is not None and not self._phase.finished:
             self._arm_wait_timer()
 
     def _make_plant(self, plant_factory):
@@ -182,7 +179,7 @@ class PlantNode(Node):
     # ---- commands ---------------------------------------------------------------------
 
     def _on_command(self, robot, kind, msg):
-        if self._finished:
+        if self._phase.finished:
             return
         if kind != self._actuator[robot]:
             self._warn_throttled((robot, kind, 'actuator'),
@@ -250,13 +247,14 @@ class PlantNode(Node):
         if self.settings.start_paused:
             self._pause()
         else:
+            self._phase.start_stepping()
             self._release_state()
 
     # ---- pausing (lockstep) -------------------------------------------------------------
 
     def _pause(self):
         """Hold the state of the current step back until /plant/resume (or pause_timeout)."""
-        self._paused_since = time.monotonic()
+        self._phase.pause(time.monotonic())
         t = self._step_index * self._period_ns * 1e-9
         self._paused_pub.publish(Float64(data=t))
         self.get_logger().info(f'paused before publishing t = {t:.3f} s; waiting for '
@@ -264,7 +262,7 @@ class PlantNode(Node):
         self._arm_wait_timer()
 
     def _on_resume(self, _request, response):
-        if self._paused_since is None:
+        if not self._phase.is_paused:
             response.success = False
             response.message = 'not paused'
             return response
@@ -275,7 +273,7 @@ class PlantNode(Node):
         return response
 
     def _resume(self):
-        self._paused_since = None
+        self._phase.resume()
         self._paused_pub.publish(Float64(data=-1.0))
         self._release_state()
 
@@ -285,7 +283,7 @@ class PlantNode(Node):
             self._wait_for_matching()
             return
         self._publish_state()
-        if not self._finished:
+        if not self._phase.finished:
             self._open_gate()
 
     def _state_readers(self):
@@ -321,7 +319,7 @@ class PlantNode(Node):
                 self.get_logger().warn(f'start-up: readers of {unmatched} still not matched '
                                        f'after {self.settings.stall_timeout} s; publishing t = 0')
             self._publish_state()
-            if not self._finished:
+            if not self._phase.finished:
                 self._open_gate()
 
         timer = self.create_timer(MATCH_POLL_S, retry, clock=self._steady)
@@ -334,10 +332,10 @@ class PlantNode(Node):
     def _arm_wait_timer(self):
         """Wake when the current wait (or pause) next needs attention; idle otherwise."""
         now = time.monotonic()
-        if self._paused_since is not None:
-            due = (self._paused_since + self.settings.pause_timeout
+        if self._phase.is_paused:
+            due = (self._phase.paused_since + self.settings.pause_timeout
                    if self.settings.pause_timeout > 0.0 else None)
-        elif self._gate.is_open and not self._finished:
+        elif self._gate.is_open and not self._phase.finished:
             waited = self._gate.waited_s(now)
             if self._gate.waits and not self._wait_noted:
                 due = now + max(0.0, min(self._gate.timeout_s, self._gate.stall_timeout_s)
@@ -356,9 +354,9 @@ class PlantNode(Node):
 
     def _on_wait_timer(self):
         now = time.monotonic()
-        if self._paused_since is not None:
+        if self._phase.is_paused:
             if (self.settings.pause_timeout > 0.0
-                    and now - self._paused_since >= self.settings.pause_timeout):
+                    and now - self._phase.paused_since >= self.settings.pause_timeout):
                 self.get_logger().warn(f'nobody called /plant/resume within '
                                        f'{self.settings.pause_timeout} s (pause_timeout); '
                                        'resuming')
@@ -366,7 +364,7 @@ class PlantNode(Node):
             else:
                 self._arm_wait_timer()
             return
-        if self._finished or not self._gate.is_open or self._gate.ready():
+        if self._phase.finished or not self._gate.is_open or self._gate.ready():
             self._wait_timer.cancel()
             return
         if self._gate.stalled(now):
@@ -394,20 +392,20 @@ class PlantNode(Node):
 
     def _on_stall(self, now):
         stall = self._gate.stall(now)
-        self._stall = stall
+        what = 'the last state' if self._phase.in_final_wait else 'that state'
         self._gate.close()
+        self._phase.finish('stalled', stall)
         topics = ', '.join(f'/{r}/cmd_{self._actuator[r]}' for r in stall.robots)
-        what = 'the last state' if self._final_wait else 'that state'
         self.get_logger().error(
             f'lockstep stalled: {stall.describe()} (stall_timeout '
             f'{self._gate.stall_timeout_s:g} s): nothing on {topics} for t = '
             f'{lockstep.format_stamp(stall.stamp_ns)} s; the chain of '
             f'{", ".join(stall.robots)} did not answer {what}. Ending the run '
             f'(exit code {EXIT_STALLED}); {self.summary()}')
-        self._end('stalled', EXIT_STALLED)
+        self._end(EXIT_STALLED)
 
     def _lockstep_step(self):
-        if self._final_wait:
+        if self._phase.in_final_wait:
             # The answers to the last state are in (or late): every node has seen it.
             self._gate.close()
             self._finish()
@@ -432,7 +430,7 @@ class PlantNode(Node):
             self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
         self._apply(decision.commands)
         self._step()
-        if self._finished or self._final_wait:
+        if self._phase.phase != lockstep.STEPPING:    # final wait, or finished
             return
         if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
             while self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
@@ -445,12 +443,13 @@ class PlantNode(Node):
 
     def _start_realtime(self):
         self.get_logger().info('realtime: every robot is braked until its first command')
+        self._phase.start_stepping()
         self._publish_state()
         self._step_timer = self.create_timer(self.settings.control_period,
                                              self._on_realtime_tick, clock=self._steady)
 
     def _on_realtime_tick(self):
-        if self._finished:
+        if self._phase.finished:
             return
         for robot in self._watchdog.check(time.monotonic()):
             self.get_logger().warn(
@@ -481,14 +480,14 @@ class PlantNode(Node):
                 # Wait (policy wait: bounded by stall_timeout; hold/stop: lockstep_timeout)
                 # for the commands answering the last state, so the nodes' outputs for
                 # it exist before the plant exits.
-                self._final_wait = True
+                self._phase.begin_final_wait()
                 self._open_gate()
             else:
                 self._finish()
 
     def _advance(self):
         self._step()
-        if not self._finished:
+        if not self._phase.finished:
             self._publish_state()
 
     def _publish_state(self):
@@ -554,8 +553,8 @@ class PlantNode(Node):
         """The run's lockstep record (lockstep.RunReport)."""
         return lockstep.RunReport(
             mode=self.settings.mode, policy=self._gate.policy, steps=self._step_index,
-            late_steps=list(self._gate.late_steps), outcome=self._outcome,
-            stall=self._stall, robots=tuple(self.robots))
+            late_steps=list(self._gate.late_steps), outcome=self._phase.outcome,
+            stall=self._phase.stall, robots=tuple(self.robots))
 
     def summary(self):
         """Run figures for the log: stats, per robot late steps / refused commands, and
@@ -565,10 +564,8 @@ class PlantNode(Node):
         return (f'{self._stats.format(time.monotonic())} ({faults}); '
                 f'{self.run_report().describe()}')
 
-    def publish_run_report(self, outcome=None):
+    def publish_run_report(self):
         """Publish /plant/run_report (latched): once at the end of the run."""
-        if outcome is not None:
-            self._outcome = outcome
         report = self.run_report()
         if report.outcome == 'stalled':
             level = DiagnosticStatus.ERROR
@@ -593,27 +590,29 @@ class PlantNode(Node):
         except Exception:       # an rmw without the call: nothing to wait for
             return False
 
-    def _end(self, outcome, code):
-        self._finished = True
+    def _end(self, code):
+        """The run has finished (the phase says how): exit code, no more waits, report."""
         self.exit_code = code
         if self._wait_timer is not None:
             self._wait_timer.cancel()
-        self.publish_run_report(outcome)
+        self.publish_run_report()
 
     def _finish(self):
-        self._end('completed', 0)
+        self._phase.finish('completed')
+        self._end(0)
         self.get_logger().info(f'duration {self.settings.duration} s reached: {self.summary()}')
 
     @property
     def finished(self):
-        return self._finished
+        return self._phase.finished
 
     def on_stop(self, reason):
         """Called once when spinning ends: a signal stops the run with a report and a
         summary; either way the run report is delivered before the plant exits."""
         if reason.startswith('signal'):
             if not self.finished:
-                self.publish_run_report('interrupted')
+                self._phase.finish('interrupted')
+                self.publish_run_report()
             self.get_logger().info(f'{reason}: shutting down; {self.summary()}')
         self.wait_for_report_delivery()
 
