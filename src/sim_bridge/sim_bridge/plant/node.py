@@ -39,6 +39,7 @@ from sim_bridge.plant import conversions as conv
 WARN_THROTTLE_S = 2.0
 STARTUP_POLL_S = 0.05
 MATCH_POLL_S = 0.01        # [s wall] first release: how often to look at matching
+READER_RECHECK_S = 0.25    # [s wall] while waiting: how often to look for late readers
 EXIT_STALLED = 3          # lockstep stalled: a robot did not answer within stall_timeout
 REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
 
@@ -340,6 +341,9 @@ class PlantNode(Node):
             if self._gate.waits and not self._wait_noted:
                 due = now + max(0.0, min(self._gate.timeout_s, self._gate.stall_timeout_s)
                                 - waited)
+            elif self._gate.waits:
+                # keep looking for readers that match late until the stall limit
+                due = min(self._gate.deadline(), now + READER_RECHECK_S)
             else:
                 due = self._gate.deadline()
         else:
@@ -380,15 +384,19 @@ class PlantNode(Node):
                     f'{self._gate.missing()} (policy wait: the plant does not step without '
                     f'them; the run ends after stall_timeout = '
                     f'{self._gate.stall_timeout_s:g} s)')
-                late = self._readers_matched_since_publish()
-                if late:
-                    # A reader that matched after the state went out (a node starting
-                    # late, a virtual robot subscribing to a new leader) never gets it:
-                    # publish the same state again; nodes answer each stamp once.
-                    self.get_logger().info(f'lockstep: {late} gained readers after the state '
-                                           'went out; publishing it again')
-                    self._publish_state()
+            if self._gate.waits:
+                self._republish_for_late_readers()
             self._arm_wait_timer()
+
+    def _republish_for_late_readers(self):
+        """A reader that matched after the state went out (a node starting late, a virtual
+        robot subscribing to a new leader) never gets it: publish the same state again.
+        Nodes answer each stamp once, so the others ignore the repeat."""
+        late = self._readers_matched_since_publish()
+        if late:
+            self.get_logger().info(f'lockstep: {late} gained readers after the state went '
+                                   'out; publishing it again')
+            self._publish_state()
 
     def _on_stall(self, now):
         stall = self._gate.stall(now)
