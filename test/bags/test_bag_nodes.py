@@ -4,7 +4,7 @@ import statistics
 
 import pytest
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
+from rclpy.serialization import deserialize_message
 
 from sim_bridge.bag import BagTruncatedError, BagWriter, decode, open_bag, recover_bag
 
@@ -33,12 +33,17 @@ def test_lossless_at_1000_hz_on_three_topics_and_independent_decode(procs, tmp_p
                                                            '/r1/odom': count}
     assert [decode(m.type_name, m.data).data for m in bag.messages('/a')] == [
         float(i) for i in range(count)]
-    # independent reader: mcap + mcap_ros2 decode every message to the published values
+    # independent reader: the mcap package's own reader (its indexes and summary), each
+    # message deserialized by rclpy into the class its schema names
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Float64
+    classes = {'std_msgs/msg/Float64': Float64, 'nav_msgs/msg/Odometry': Odometry}
     seen = {'/a': [], '/b': [], '/r1/odom': []}
     with open(bag.files[0].path, 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, channel, _, msg in reader.iter_decoded_messages():
-            seen[channel.topic].append(msg)
+        reader = make_reader(f)
+        for schema, channel, message in reader.iter_messages():
+            seen[channel.topic].append(deserialize_message(message.data,
+                                                           classes[schema.name]))
         assert reader.get_summary().statistics.message_count == 3 * count
     assert [m.data for m in seen['/b']] == [float(i) for i in range(count)]
     odom = seen['/r1/odom']
@@ -145,26 +150,43 @@ def test_recorder_refuses_existing_bag_dir(procs, tmp_path):
         w.write('/t', float_msgs(1)[0], 1)
     before = open(w.files[0], 'rb').read()
     rec = procs('recorder', recorder_argv(tmp_path / 'bag'))
-    assert rec.wait(timeout=20) == 1
-    assert f'{tmp_path / "bag"}: output bag already exists' in log_text(rec)
+    assert rec.wait(timeout=20) == 2
+    assert f'invalid configuration: {tmp_path / "bag"}: output bag already exists' \
+        in log_text(rec)
+    assert 'Traceback' not in log_text(rec)
     assert open(w.files[0], 'rb').read() == before
 
 
 @pytest.mark.parametrize('params,text', [
+    (["include_regex:=a("], "include_regex: 'a(' is not a valid regular expression"),
+    (["topics:=['/a','b']"], "topics: topics must be absolute names, got ['b']"),
+    (['compression:=bz2'], 'compression: must be one of'),
+    (['queue_depth:=0'], 'queue_depth: must be in [1, 1e+06], got 0')])
+def test_recorder_bad_parameter_exits_2_naming_it(procs, tmp_path, params, text):
+    rec = procs('recorder', recorder_argv(tmp_path / 'bag', *params))
+    assert rec.wait(timeout=20) == 2
+    log = log_text(rec)
+    assert f'invalid configuration: {text}' in log and 'Traceback' not in log
+    assert not (tmp_path / 'bag').exists()
+
+
+@pytest.mark.parametrize('params,text', [
     (["bag:=/nonexistent/bag"], '/nonexistent/bag: no such bag'),
-    (['rate:=0.0'], 'rate'),
-    (["remap:=['/a=/b']"], 'remap rule'),
+    (['rate:=0.0'], 'rate: must be in [0.001, 1000], got 0'),
+    (["remap:=['/a=/b']"], "remap: remap rule '/a=/b' must have the form"),
+    (["bag:=''"], 'bag: parameter is required'),
     (["topics:=['/zzz']"], "['/zzz'] not in bag")])
-def test_player_bad_input_exits_1_with_reason(procs, tmp_path, params, text):
+def test_player_bad_input_exits_2_with_reason(procs, tmp_path, params, text):
     with BagWriter(tmp_path / 'bag') as w:
         w.add_topic('/t', 'std_msgs/msg/Float64')
         w.write('/t', float_msgs(1)[0], 1)
     play = procs('player', player_argv(tmp_path / 'bag', *params))
-    assert play.wait(timeout=20) == 1
-    assert text in log_text(play)
+    assert play.wait(timeout=20) == 2
+    log = log_text(play)
+    assert 'invalid configuration: ' in log and text in log and 'Traceback' not in log
 
 
-def test_player_unknown_type_exits_1_naming_it(procs, tmp_path):
+def test_player_unknown_type_exits_2_naming_it(procs, tmp_path):
     import io
     from mcap.writer import Writer
     buf = io.BytesIO()
@@ -175,8 +197,9 @@ def test_player_unknown_type_exits_1_naming_it(procs, tmp_path):
     w.finish()
     (tmp_path / 'u.mcap').write_bytes(buf.getvalue())
     play = procs('player', player_argv(tmp_path / 'u.mcap'))
-    assert play.wait(timeout=20) == 1
-    assert "unknown message type 'nope_msgs/msg/Thing'" in log_text(play)
+    assert play.wait(timeout=20) == 2
+    assert "invalid configuration: unknown message type 'nope_msgs/msg/Thing'" \
+        in log_text(play)
 
 
 def test_kill_9_mid_stream_leaves_a_recoverable_exact_prefix(procs, tmp_path):

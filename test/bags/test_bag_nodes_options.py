@@ -97,7 +97,7 @@ def test_parameter_changes_are_rejected_with_a_reason(procs, tmp_path, argv_of, 
         executor.spin_until_future_complete(future, timeout_sec=10.0)
         result = future.result().results[0]
         assert not result.successful
-        assert param in result.reason and 'fixed' in result.reason
+        assert result.reason.startswith(f'Trying to set a read-only parameter: {param}')
         node.destroy_node()
     finally:
         rclpy.shutdown(context=context)

@@ -5,32 +5,21 @@ log time. ``clock:=true`` publishes /clock from the bag timeline at ``clock_freq
 unless a played topic already is /clock (then the recorded clock is played as is and no
 second /clock is generated).
 """
-import signal
 import sys
-import threading
 import time
 
-import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
 from rclpy.duration import Duration
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.node import Node
-from rclpy.parameter import Parameter
 from rclpy.qos import QoSProfile, ReliabilityPolicy
-from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
+from formation_base.node_main import run_node
+from formation_base.parameters import ConfigError, ParameterSpec
+from formation_base.ros_parameters import DeclaredParameters
 from sim_bridge.bag import qos as bag_qos
 from sim_bridge.bag.errors import BagError
 from sim_bridge.bag.reader import message_class, open_bag
 from sim_bridge.bag.select import parse_remaps
-
-
-def _float(desc, low, high):
-    return ParameterDescriptor(description=desc, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high)])
 
 
 def play_schedule_s(log_time_ns, origin_ns, rate):
@@ -38,47 +27,66 @@ def play_schedule_s(log_time_ns, origin_ns, rate):
     return (log_time_ns - origin_ns) / 1e9 / rate
 
 
+def _required(value):
+    return None if value else 'parameter is required (a bag directory or .mcap file)'
+
+
+def _absolute(topics):
+    relative = [t for t in topics if not t.startswith('/')]
+    return f'topics must be absolute names, got {relative}' if relative else None
+
+
+def _remap_problem(rules):
+    try:
+        parse_remaps(rules)
+    except ValueError as exc:
+        return str(exc)
+    return None
+
+
+# Every parameter is fixed while playing (bag, publishers and schedule are set up once).
+SPECS = (
+    ParameterSpec('bag', '', 'bag directory or .mcap file to play', read_only=True,
+                  check=_required),
+    ParameterSpec('rate', 1.0, 'playback speed factor', range=(0.001, 1000.0),
+                  read_only=True),
+    ParameterSpec('start_offset', 0.0, 'skip this much of the bag from its start [s]',
+                  range=(0.0, 1e9), read_only=True),
+    ParameterSpec('topics', [], 'topics to play (empty: all)', kind='string_array',
+                  read_only=True, check=_absolute),
+    ParameterSpec('remap', [], "topic remaps, each '/from:=/to'", kind='string_array',
+                  read_only=True, check=_remap_problem),
+    ParameterSpec('loop', False, 'restart at the end, forever', read_only=True),
+    ParameterSpec('clock', False, 'publish /clock from the bag time (not if the bag plays '
+                  'its own /clock)', read_only=True),
+    ParameterSpec('clock_frequency', 100.0, 'rate of the generated /clock [Hz]',
+                  range=(1.0, 10000.0), read_only=True),
+    ParameterSpec('wait_for_subscribers', 0, 'before playing, wait until each topic has '
+                  'this many subscribers', range=(0, 1000), read_only=True),
+    ParameterSpec('wait_timeout', 10.0, 'longest wait for subscribers [s]',
+                  range=(0.0, 3600.0), read_only=True),
+    ParameterSpec('start_delay', 0.0, 'wall-clock delay before the first message [s]',
+                  range=(0.0, 3600.0), read_only=True),
+)
+
+
 class PlayerNode(Node):
     """Opens the bag, creates one publisher per played topic; ``play`` does the rest."""
 
-    def __init__(self, stop):
+    def __init__(self):
         super().__init__('player')
-        self._stop = stop
-        self._started = False
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        d = ParameterDescriptor
-        self.declare_parameter('bag', '', d(description='bag directory or .mcap file to play'))
-        self.declare_parameter('rate', 1.0, _float('playback speed factor', 0.001, 1000.0))
-        self.declare_parameter('start_offset', 0.0, _float(
-            'skip this much of the bag from its start [s]', 0.0, 1e9))
-        topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, d(
-            description='topics to play (empty: all)'))
-        remap = self.declare_parameter('remap', Parameter.Type.STRING_ARRAY, d(
-            description="topic remaps, each '/from:=/to'"))
-        self.declare_parameter('loop', False, d(description='restart at the end, forever'))
-        self.declare_parameter('clock', False, d(
-            description='publish /clock from the bag time (not if the bag plays its own /clock)'))
-        self.declare_parameter('clock_frequency', 100.0, _float(
-            'rate of the generated /clock [Hz]', 1.0, 10000.0))
-        self.declare_parameter('wait_for_subscribers', 0, d(
-            description='before playing, wait until each topic has this many subscribers',
-            integer_range=[IntegerRange(from_value=0, to_value=1000)]))
-        self.declare_parameter('wait_timeout', 10.0, _float(
-            'longest wait for subscribers [s]', 0.0, 3600.0))
-        self.declare_parameter('start_delay', 0.0, _float(
-            'wall-clock delay before the first message [s]', 0.0, 3600.0))
-        p = lambda name: self.get_parameter(name).value  # noqa: E731
-        if not p('bag'):
-            raise ValueError('bag: parameter is required (a bag directory or .mcap file)')
-        self.reader = open_bag(p('bag'))
-        self.rate = p('rate')
-        self.loop = p('loop')
-        self.remaps = parse_remaps(remap.value or [])
-        wanted = list(topics.value or []) or list(self.reader.topics)
+        self._stop = None   # the run's stop event, given by run_in_foreground
+        self.params = DeclaredParameters(self, SPECS)
+        p = self.params
+        self.reader = open_bag(p['bag'])
+        self.rate = p['rate']
+        self.loop = p['loop']
+        self.remaps = parse_remaps(p['remap'])
+        wanted = list(p['topics']) or list(self.reader.topics)
         missing = [t for t in wanted if t not in self.reader.topics]
         if missing:
-            raise ValueError(f'topics: {missing} not in bag {self.reader.path} '
-                             f'(it has {sorted(self.reader.topics)})')
+            raise ConfigError('topics', f'{missing} not in bag {self.reader.path} '
+                                        f'(it has {sorted(self.reader.topics)})')
         self.played = wanted
         self.publishers_by_topic = {}
         for topic in wanted:
@@ -88,31 +96,24 @@ class PlayerNode(Node):
                 message_class(info.type), self.remaps.get(topic, topic), profile)
         outputs = {self.remaps.get(t, t) for t in wanted}
         self.clock_pub = None
-        if p('clock'):
+        if p['clock']:
             if '/clock' in outputs:
                 self.get_logger().info('bag plays its own /clock: not generating one')
             else:
                 self.clock_pub = self.create_publisher(
                     Clock, '/clock', QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE))
-        self.clock_period = 1.0 / p('clock_frequency')
-        self.origin_ns = self.reader.start_ns + int(round(p('start_offset') * 1e9))
-        self._wait_subscribers = p('wait_for_subscribers')
-        self._wait_timeout = p('wait_timeout')
-        self._start_delay = p('start_delay')
-        self._started = True
+        self.clock_period = 1.0 / p['clock_frequency']
+        self.origin_ns = self.reader.start_ns + int(round(p['start_offset'] * 1e9))
+        self._wait_subscribers = p['wait_for_subscribers']
+        self._wait_timeout = p['wait_timeout']
+        self._start_delay = p['start_delay']
 
-    def _on_set_parameters(self, params):
-        for param in params:
-            if self._started and param.name != 'use_sim_time':
-                return SetParametersResult(successful=False, reason=(
-                    f'{param.name}: player parameters are fixed while playing '
-                    f'(restart the player to change them)'))
-            if param.name == 'remap':
-                try:
-                    parse_remaps(param.value or [])
-                except ValueError as exc:
-                    return SetParametersResult(successful=False, reason=f'remap: {exc}')
-        return SetParametersResult(successful=True)
+    def run_in_foreground(self, stop):
+        """Play while the executor spins in a helper thread; ``stop`` is set by
+        SIGINT/SIGTERM or external shutdown and ends playback early."""
+        self._stop = stop
+        count = self.play()
+        self.get_logger().info(f'played {count} messages from {self.reader.path}')
 
     def _wait_for_subscribers(self):
         if self._wait_subscribers == 0:
@@ -175,40 +176,9 @@ class PlayerNode(Node):
 
 
 def main(args=None):
-    """Play the bag; exit 0 when done, on SIGINT/SIGTERM or external shutdown."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        node = PlayerNode(stop)
-    except (BagError, ValueError, ParameterException) as exc:
-        print(f'player: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    spinner = threading.Thread(target=_spin, args=(executor, stop), daemon=True)
-    spinner.start()
-    try:
-        count = node.play()
-        node.get_logger().info(f'played {count} messages from {node.reader.path}')
-    finally:
-        stop.set()
-        spinner.join(timeout=2.0)
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
-
-
-def _spin(executor, stop):
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-    except ExternalShutdownException:
-        pass
-    stop.set()
+    """Play the bag; exit 0 when done, on SIGINT/SIGTERM or external shutdown; 2 on an
+    invalid configuration (a parameter, or a missing, corrupt or unplayable bag)."""
+    return run_node(PlayerNode, args, config_errors=(BagError, ValueError))
 
 
 if __name__ == '__main__':

@@ -5,21 +5,17 @@ with all its publishers and a deep queue; every message is written from its call
 (receive time from the node's clock) and the open chunk is flushed every
 ``flush_period`` so a SIGKILL loses at most that much. SIGINT/SIGTERM finalize the bag.
 """
-import signal
+import re
 import sys
-import threading
 import time
 
 import rclpy
-from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
-                                SetParametersResult)
-from rclpy.exceptions import ParameterException
-from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.clock import Clock, ClockType
 from rclpy.node import Node
-from rclpy.parameter import Parameter
-from rclpy.signals import SignalHandlerOptions
 
+from formation_base.node_main import run_node
+from formation_base.parameters import ParameterSpec
+from formation_base.ros_parameters import DeclaredParameters
 from sim_bridge.bag import qos as bag_qos
 from sim_bridge.bag.errors import BagError, UnknownMessageTypeError
 from sim_bridge.bag.reader import message_class
@@ -27,16 +23,52 @@ from sim_bridge.bag.select import compile_regex, topic_selected
 from sim_bridge.bag.writer import COMPRESSIONS, BagWriter, duration_to_ns
 
 INT64_MAX = 2 ** 63 - 1
+DRAIN_TIMEOUT_S = 2.0   # after a stop, take queued messages for at most this long [s wall]
+DRAIN_IDLE_S = 0.3      # ... and stop once nothing arrived for this long [s wall]
 
 
-def _float(desc, low, high):
-    return ParameterDescriptor(description=desc, floating_point_range=[
-        FloatingPointRange(from_value=low, to_value=high)])
+def regex_problem(pattern):
+    """None if ``pattern`` compiles (or is empty), else why not."""
+    try:
+        re.compile(pattern)
+    except re.error as exc:
+        return f'{pattern!r} is not a valid regular expression: {exc}'
+    return None
 
 
-def _int(desc, low, high):
-    return ParameterDescriptor(description=desc, integer_range=[
-        IntegerRange(from_value=low, to_value=high)])
+def absolute_topics_problem(topics):
+    relative = [t for t in topics if not t.startswith('/')]
+    return f'topics must be absolute names, got {relative}' if relative else None
+
+
+# Every parameter is fixed while recording (the writer and subscriptions are set up once).
+SPECS = (
+    ParameterSpec('output', '', 'bag directory to create (default rosbag2_<date>-<time>)',
+                  read_only=True),
+    ParameterSpec('topics', [], 'topics to record (empty: all, or those matching '
+                  'include_regex)', kind='string_array', read_only=True,
+                  check=absolute_topics_problem),
+    ParameterSpec('include_regex', '', 'record topics whose name matches this regex '
+                  '(re.search)', read_only=True, check=regex_problem),
+    ParameterSpec('exclude_regex', '', 'never record topics whose name matches this regex',
+                  read_only=True, check=regex_problem),
+    ParameterSpec('compression', 'zstd', 'MCAP chunk compression',
+                  choices=tuple(COMPRESSIONS), read_only=True),
+    ParameterSpec('max_bag_size', 0, 'split into a new .mcap file beyond this size '
+                  '[bytes], 0 = never', range=(0, INT64_MAX), read_only=True),
+    ParameterSpec('max_bag_duration', 0.0, 'split into a new .mcap file beyond this '
+                  'duration [s], 0 = never', range=(0.0, 1e9), read_only=True),
+    ParameterSpec('overwrite', False, 'replace an existing bag directory at output',
+                  read_only=True),
+    ParameterSpec('discovery_period', 0.5, 'graph polling period for new topics [s]',
+                  range=(0.01, 60.0), read_only=True),
+    ParameterSpec('queue_depth', 1000, 'keep-last depth of each subscription (messages)',
+                  range=(1, 1_000_000), read_only=True),
+    ParameterSpec('flush_period', 0.5, 'finish the open chunk and write it out this often '
+                  '[s] (bounds SIGKILL loss)', range=(0.01, 3600.0), read_only=True),
+    ParameterSpec('chunk_size', 256 * 1024, 'MCAP chunk size [bytes]',
+                  range=(1024, 1 << 30), read_only=True),
+)
 
 
 class RecorderNode(Node):
@@ -46,76 +78,31 @@ class RecorderNode(Node):
 
     def __init__(self):
         super().__init__('recorder')
-        self._started = False
-        self.add_on_set_parameters_callback(self._on_set_parameters)
-        d = ParameterDescriptor
-        self.declare_parameter('output', '', d(
-            description='bag directory to create (default rosbag2_<date>-<time>)'))
-        topics = self.declare_parameter('topics', Parameter.Type.STRING_ARRAY, d(
-            description='topics to record (empty: all, or those matching include_regex)'))
-        self.declare_parameter('include_regex', '', d(
-            description='record topics whose name matches this regex (re.search)'))
-        self.declare_parameter('exclude_regex', '', d(
-            description='never record topics whose name matches this regex'))
-        self.declare_parameter('compression', 'zstd', d(
-            description='MCAP chunk compression: none, zstd or lz4'))
-        self.declare_parameter('max_bag_size', 0, _int(
-            'split into a new .mcap file beyond this size [bytes], 0 = never', 0, INT64_MAX))
-        self.declare_parameter('max_bag_duration', 0.0, _float(
-            'split into a new .mcap file beyond this duration [s], 0 = never', 0.0, 1e9))
-        self.declare_parameter('overwrite', False, d(
-            description='replace an existing bag directory at output'))
-        self.declare_parameter('discovery_period', 0.5, _float(
-            'graph polling period for new topics [s]', 0.01, 60.0))
-        self.declare_parameter('queue_depth', 1000, _int(
-            'keep-last depth of each subscription (messages)', 1, 1_000_000))
-        self.declare_parameter('flush_period', 0.5, _float(
-            'finish the open chunk and write it out this often [s] (bounds SIGKILL loss)',
-            0.01, 3600.0))
-        self.declare_parameter('chunk_size', 256 * 1024, _int(
-            'MCAP chunk size [bytes]', 1024, 1 << 30))
-        p = self.get_parameter
-        self._topics = list(topics.value or [])
-        self._include = compile_regex('include_regex', p('include_regex').value)
-        self._exclude = compile_regex('exclude_regex', p('exclude_regex').value)
-        self._depth = p('queue_depth').value
-        self._use_sim_time = p('use_sim_time').value
-        output = p('output').value or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
+        self.writer = None
+        self._finalized = False
+        self.params = DeclaredParameters(self, SPECS)
+        p = self.params
+        self._topics = list(p['topics'])
+        self._include = compile_regex('include_regex', p['include_regex'])
+        self._exclude = compile_regex('exclude_regex', p['exclude_regex'])
+        self._depth = p['queue_depth']
+        self._use_sim_time = self.get_parameter('use_sim_time').value
+        output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(
-            output, compression=p('compression').value, chunk_size=p('chunk_size').value,
-            max_bag_size=p('max_bag_size').value,
-            max_bag_duration_ns=duration_to_ns(p('max_bag_duration').value),
-            overwrite=p('overwrite').value)
+            output, compression=p['compression'], chunk_size=p['chunk_size'],
+            max_bag_size=p['max_bag_size'],
+            max_bag_duration_ns=duration_to_ns(p['max_bag_duration']),
+            overwrite=p['overwrite'])
         self._subscriptions_by_topic = {}
         self._skipped = set()
         self._pending = []
-        self._started = True
         # Wall-clock timers: under use_sim_time a sim-time timer would not fire before
         # the first /clock, and nothing would be discovered.
         steady = Clock(clock_type=ClockType.STEADY_TIME)
-        self.create_timer(p('discovery_period').value, self.discover, clock=steady)
-        self.create_timer(p('flush_period').value, self.writer.flush, clock=steady)
+        self.create_timer(p['discovery_period'], self.discover, clock=steady)
+        self.create_timer(p['flush_period'], self.writer.flush, clock=steady)
         self.get_logger().info(f'recording into {self.writer.path}')
         self.discover()
-
-    def _on_set_parameters(self, params):
-        for param in params:
-            if self._started and param.name != 'use_sim_time':
-                return SetParametersResult(successful=False, reason=(
-                    f'{param.name}: recorder parameters are fixed while recording '
-                    f'(restart the recorder to change them)'))
-            try:
-                if param.name == 'compression' and param.value not in COMPRESSIONS:
-                    raise ValueError(f'compression must be one of {sorted(COMPRESSIONS)}, '
-                                     f'got {param.value!r}')
-                if param.name in ('include_regex', 'exclude_regex'):
-                    compile_regex(param.name, param.value)
-                if param.name == 'topics' and any(
-                        not t.startswith('/') for t in (param.value or [])):
-                    raise ValueError(f'topics must be absolute names, got {param.value!r}')
-            except ValueError as exc:
-                return SetParametersResult(successful=False, reason=str(exc))
-        return SetParametersResult(successful=True)
 
     def discover(self):
         """Subscribe to selected topics that have appeared since the last poll."""
@@ -188,8 +175,28 @@ class RecorderNode(Node):
             self.writer.write(topic, data, stamp, stamp)
         self._pending.clear()
 
+    def on_stop(self, reason):
+        """Take what is still queued (messages published just before the stop), then
+        finalize the bag."""
+        deadline = time.monotonic() + DRAIN_TIMEOUT_S
+        idle_since = time.monotonic()
+        while rclpy.ok() and time.monotonic() < deadline \
+                and time.monotonic() - idle_since < DRAIN_IDLE_S:
+            before = self.writer.message_count
+            self.executor.spin_once(timeout_sec=0.05)
+            if self.writer.message_count != before:
+                idle_since = time.monotonic()
+        self.finish()
+
+    def close(self):
+        """Finalize the bag if on_stop did not (external shutdown, an error)."""
+        self.finish()
+
     def finish(self):
-        """Write what is held and finalize the bag (metadata.yaml, summary)."""
+        """Write what is held and finalize the bag (metadata.yaml, summary); idempotent."""
+        if self.writer is None or self._finalized:
+            return
+        self._finalized = True
         if self._pending:
             self.get_logger().warning(
                 f'{len(self._pending)} messages arrived before any /clock: stamped 0')
@@ -200,38 +207,9 @@ class RecorderNode(Node):
 
 
 def main(args=None):
-    """Run until SIGINT/SIGTERM or external shutdown, drain the queues, close the bag."""
-    rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
-    stop = threading.Event()
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        signal.signal(sig, lambda *_: stop.set())
-    try:
-        node = RecorderNode()
-    except (BagError, ValueError, ParameterException) as exc:
-        print(f'recorder: {exc}', file=sys.stderr)
-        rclpy.try_shutdown()
-        return 1
-    executor = SingleThreadedExecutor()
-    executor.add_node(node)
-    try:
-        while not stop.is_set() and rclpy.ok():
-            executor.spin_once(timeout_sec=0.1)
-        deadline = time.monotonic() + 2.0
-        idle_since = time.monotonic()
-        while rclpy.ok() and time.monotonic() < deadline \
-                and time.monotonic() - idle_since < 0.3:
-            before = node.writer.message_count
-            executor.spin_once(timeout_sec=0.05)
-            if node.writer.message_count != before:
-                idle_since = time.monotonic()
-    except ExternalShutdownException:
-        pass
-    finally:
-        node.finish()
-        executor.remove_node(node)
-        node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    """Record until SIGINT/SIGTERM or external shutdown, drain the queues, close the bag.
+    Exit 0; 2 on an invalid configuration (a parameter, or an existing output bag)."""
+    return run_node(RecorderNode, args, config_errors=(BagError, ValueError))
 
 
 if __name__ == '__main__':
