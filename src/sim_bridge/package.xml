@@ -7,7 +7,7 @@
   <maintainer email="maintainers@formation-control.invalid">Formation control maintainers</maintainer>
   <license>Apache-2.0</license>
 
-  <!-- pybullet, mcap and mcap_ros2 have no rosdep keys: pip install them (requirements.txt) -->
+  <!-- pybullet and mcap have no rosdep keys: pip install them (requirements.txt) -->
   <exec_depend>python3-numpy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>

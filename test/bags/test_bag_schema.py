@@ -1,6 +1,7 @@
 """Schema text equals the installed .msg definitions, nested ones included, in rosbag2's order."""
+import re
+
 import pytest
-from mcap_ros2._dynamic import generate_dynamic
 
 from sim_bridge.bag import schema
 from sim_bridge.bag.errors import UnknownMessageTypeError
@@ -34,11 +35,34 @@ def test_field_dependencies_handles_arrays_bounds_constants_comments():
         'geometry_msgs/Point', 'std_msgs/Header']
 
 
-def test_schema_is_parsed_by_independent_mcap_ros2_generator():
-    text = schema.schema_text('sensor_msgs/msg/JointState')
-    classes = generate_dynamic('sensor_msgs/msg/JointState', text)
-    assert 'sensor_msgs/msg/JointState' in classes
-    assert 'std_msgs/msg/Header' in classes or 'std_msgs/Header' in classes
+PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16',
+              'uint16', 'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
+
+
+@pytest.mark.parametrize('type_name', ['sensor_msgs/msg/JointState', 'nav_msgs/msg/Odometry',
+                                       'diagnostic_msgs/msg/DiagnosticArray'])
+def test_schema_is_self_contained_for_a_decoder(type_name):
+    """What a decoder of the schema alone (Foxglove, a dynamic CDR decoder) needs: every nested type
+    has its own 'MSG:' section, once. Parsed here independently of schema.py."""
+    sections = schema.schema_text(type_name).split(SEP)
+    defined = {}
+    for section in sections[1:]:
+        head, body = section.split('\n', 1)
+        assert head.startswith('MSG: ') and head[5:] not in defined
+        defined[head[5:]] = body
+    bodies = [(type_name.split('/')[0], sections[0])] + [
+        (name.split('/')[0], body) for name, body in defined.items()]
+    for package, body in bodies:
+        for line in body.splitlines():
+            line = line.split('#', 1)[0].strip()
+            if not line or re.match(r'^\S+\s+\w+\s*=', line):    # blank, comment, constant
+                continue
+            base = re.sub(r'(<=\d+)?(\[[^\]]*\])?$', '', line.split()[0])
+            if base in PRIMITIVES:
+                continue
+            full = 'std_msgs/Header' if base == 'Header' else (
+                base if '/' in base else f'{package}/{base}')
+            assert full in defined, (type_name, line)
 
 
 @pytest.mark.parametrize('type_name', ['std_msgs/msg/Float64', 'nav_msgs/msg/Odometry',

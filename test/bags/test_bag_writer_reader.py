@@ -1,12 +1,12 @@
 """Writer output is a rosbag2 bag: metadata.yaml v9, ros2 profile, channel metadata, the
-rosbag2 record, Statistics, indexes; read back by our reader and by mcap + mcap_ros2."""
+rosbag2 record, Statistics, indexes; read back by our reader and by the mcap package's
+own reader (messages deserialized by rclpy)."""
 import os
 
 import pytest
 import yaml
 from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
 from sim_bridge.bag import BagExistsError, BagWriter, decode, open_bag
 from sim_bridge.bag import qos as bag_qos
@@ -87,9 +87,12 @@ def test_mcap_records_as_rosbag2_writes_them(tmp_path):
 def test_independent_reader_decodes_the_values_written(tmp_path):
     w = write_bag(tmp_path / 'run', 'lz4')
     floats, odoms = [], []
+    from nav_msgs.msg import Odometry
+    from std_msgs.msg import Float64
+    classes = {'std_msgs/msg/Float64': Float64, 'nav_msgs/msg/Odometry': Odometry}
     with open(w.files[0], 'rb') as f:
-        reader = make_reader(f, decoder_factories=[DecoderFactory()])
-        for _, channel, message, decoded in reader.iter_decoded_messages():
+        for schema_, channel, message in make_reader(f).iter_messages():
+            decoded = deserialize_message(message.data, classes[schema_.name])
             (floats if channel.topic == '/f' else odoms).append((message, decoded))
     assert [d.data for _, d in floats] == [float(i) for i in range(N)]
     assert [m.publish_time for m, _ in floats] == [

@@ -1,72 +1,55 @@
 """scripts/plot_bag.sh on synthetic bags: PNGs written, metrics.csv right, clear errors."""
 import csv
 import math
-import re
 import subprocess
+from pathlib import Path
 
 import numpy as np
 import pytest
-from ament_index_python.packages import get_package_share_directory
-from mcap_ros2.writer import Writer
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+from rcl_interfaces.msg import Parameter, ParameterEvent, ParameterValue
+from rclpy.serialization import serialize_message
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64, Header
 
 from sim_bridge.analysis.bagread import read_bag
 from sim_bridge.analysis.plot_cli import parse_args, resolve_switch_times
+from sim_bridge.bag import BagWriter
 
 T = np.round(np.arange(0.0, 20.0 + 1e-9, 0.1), 10)     # [s], 10 Hz, 201 samples
-PRIMITIVES = {'bool', 'byte', 'char', 'float32', 'float64', 'int8', 'uint8', 'int16', 'uint16',
-              'int32', 'uint32', 'int64', 'uint64', 'string', 'wstring'}
-
-
-def msg_text(pkg_type):
-    pkg, name = pkg_type.split('/')
-    with open(f'{get_package_share_directory(pkg)}/msg/{name}.msg') as stream:
-        return stream.read()
-
-
-def msgdef(datatype):
-    """The ros2msg schema text rosbag2 writes: the type, then each nested type once."""
-    pkg = datatype.split('/')[0]
-    main = msg_text(datatype.replace('/msg/', '/'))
-    seen, order, todo = set(), [], [(pkg, main)]
-    while todo:
-        current_pkg, text = todo.pop(0)
-        for line in text.splitlines():
-            line = line.split('#', 1)[0].strip()
-            if not line or '=' in line.split()[0]:
-                continue
-            ftype = re.sub(r'\[.*\]$', '', line.split()[0])
-            ftype = re.sub(r'<=\d+$', '', ftype)
-            if ftype in PRIMITIVES or re.match(r'^(string|wstring)<=', ftype):
-                continue
-            full = ftype if '/' in ftype else ('std_msgs/Header' if ftype == 'Header'
-                                               else f'{current_pkg}/{ftype}')
-            if full not in seen:
-                seen.add(full)
-                order.append(full)
-                todo.append((full.split('/')[0], msg_text(full)))
-    parts = [main] + [f'{"=" * 80}\nMSG: {t}\n{msg_text(t)}' for t in order]
-    return '\n'.join(parts)
+TYPES = {'/r1/odom': 'nav_msgs/msg/Odometry', '/r1/virtual_odom': 'nav_msgs/msg/Odometry',
+         '/r2/odom': 'nav_msgs/msg/Odometry', '/r2/virtual_odom': 'nav_msgs/msg/Odometry',
+         '/r2/formation_error': 'geometry_msgs/msg/Vector3Stamped',
+         '/r2/cmd_vel': 'geometry_msgs/msg/TwistStamped',
+         '/r2/cmd_drive': 'geometry_msgs/msg/TwistStamped',
+         '/r2/joint_states': 'sensor_msgs/msg/JointState',
+         '/r2/cm_state': 'diagnostic_msgs/msg/DiagnosticArray',
+         '/r2/load_mass': 'std_msgs/msg/Float64',
+         '/parameter_events': 'rcl_interfaces/msg/ParameterEvent'}
 
 
 def header(t):
     sec = int(math.floor(t))
-    return {'stamp': {'sec': sec, 'nanosec': int(round((t - sec) * 1e9))}, 'frame_id': 'world'}
+    h = Header(frame_id='world')
+    h.stamp.sec, h.stamp.nanosec = sec, int(round((t - sec) * 1e9))
+    return h
 
 
 def odometry(t, x, y, theta, v, omega):
-    return {'header': header(t), 'child_frame_id': 'base',
-            'pose': {'pose': {'position': {'x': x, 'y': y, 'z': 0.0},
-                              'orientation': {'x': 0.0, 'y': 0.0, 'z': math.sin(theta / 2),
-                                              'w': math.cos(theta / 2)}},
-                     'covariance': [0.0] * 36},
-            'twist': {'twist': {'linear': {'x': v, 'y': 0.0, 'z': 0.0},
-                                'angular': {'x': 0.0, 'y': 0.0, 'z': omega}},
-                      'covariance': [0.0] * 36}}
+    msg = Odometry(header=header(t), child_frame_id='base')
+    msg.pose.pose.position.x, msg.pose.pose.position.y = x, y
+    msg.pose.pose.orientation.z, msg.pose.pose.orientation.w = math.sin(theta / 2), \
+        math.cos(theta / 2)
+    msg.twist.twist.linear.x, msg.twist.twist.angular.z = v, omega
+    return msg
 
 
 def twist_stamped(t, v, z):
-    return {'header': header(t), 'twist': {'linear': {'x': v, 'y': 0.0, 'z': 0.0},
-                                           'angular': {'x': 0.0, 'y': 0.0, 'z': z}}}
+    msg = TwistStamped(header=header(t))
+    msg.twist.linear.x, msg.twist.angular.z = v, z
+    return msg
 
 
 def errors(scale):
@@ -78,71 +61,68 @@ def errors(scale):
 
 
 def parameter_event(t, node, name):
-    return {'stamp': header(t)['stamp'], 'node': node, 'new_parameters': [],
-            'changed_parameters': [{'name': name, 'value': {'type': 3, 'double_value': 5.0}}],
-            'deleted_parameters': []}
+    return ParameterEvent(stamp=header(t).stamp, node=node, changed_parameters=[
+        Parameter(name=name, value=ParameterValue(type=3, double_value=5.0))])
 
 
 def write_bag(path, scale, events=False):
-    with open(path, 'wb') as stream:
-        writer = Writer(stream)
-        schemas = {name: writer.register_msgdef(name, msgdef(name)) for name in (
-            'nav_msgs/msg/Odometry', 'geometry_msgs/msg/Vector3Stamped',
-            'geometry_msgs/msg/TwistStamped', 'sensor_msgs/msg/JointState',
-            'diagnostic_msgs/msg/DiagnosticArray', 'std_msgs/msg/Float64',
-            'rcl_interfaces/msg/ParameterEvent')}
+    """A bag directory (with metadata.yaml) written by the project's BagWriter."""
+    with BagWriter(path) as writer:
+        for topic, type_name in TYPES.items():
+            if events or topic != '/parameter_events':
+                writer.add_topic(topic, type_name)
         x_e, y_e, th_e = errors(scale)
         for k, t in enumerate(T):
             ns = int(round(t * 1e9))
             a = 0.1 * t
 
-            def put(topic, schema, msg):
-                writer.write_message(topic, schemas[schema], msg, log_time=ns, publish_time=ns)
-            put('/r1/odom', 'nav_msgs/msg/Odometry',
-                odometry(t, 20 * math.cos(a), 20 * math.sin(a), a + math.pi / 2, 2.0, 0.1))
-            put('/r1/virtual_odom', 'nav_msgs/msg/Odometry',
-                odometry(t, 20 * math.cos(a), 20 * math.sin(a), a + math.pi / 2, 2.0, 0.1))
-            put('/r2/odom', 'nav_msgs/msg/Odometry',
-                odometry(t, 15 * math.cos(a), 15 * math.sin(a), a + math.pi / 2, 1.5, 0.1))
-            put('/r2/virtual_odom', 'nav_msgs/msg/Odometry',
-                odometry(t, 15 * math.cos(a), 15 * math.sin(a) + 0.2, a + math.pi / 2, 1.5, 0.1))
-            put('/r2/formation_error', 'geometry_msgs/msg/Vector3Stamped',
-                {'header': header(t), 'vector': {'x': float(x_e[k]), 'y': float(y_e[k]),
-                                                 'z': float(th_e[k])}})
-            put('/r2/cmd_vel', 'geometry_msgs/msg/TwistStamped', twist_stamped(t, 1.6, 0.1))
-            put('/r2/cmd_drive', 'geometry_msgs/msg/TwistStamped', twist_stamped(t, 1.6, 0.12))
-            put('/r2/joint_states', 'sensor_msgs/msg/JointState',
-                {'header': header(t), 'name': ['rear_wheel', 'steering'],
-                 'position': [0.0, 0.11], 'velocity': [3.9, 0.0], 'effort': [10.0, 1.0]})
-            statuses = [{'level': 0, 'name': f'r2/{axis}', 'message': '', 'hardware_id': 'r2',
-                         'values': [{'key': k2, 'value': str(v)} for k2, v in (
-                             ('mode', 'cm'), ('reference', 1.6), ('measured', 1.5), ('e', -0.1),
-                             ('s', 0.0), ('u', 0.2), ('f1', 1.5 + 0.01 * t), ('f2', -0.5),
-                             ('g0', 1e-3 * (1 + t)))]} for axis in ('speed', 'steering')]
-            put('/r2/cm_state', 'diagnostic_msgs/msg/DiagnosticArray',
-                {'header': header(t), 'status': statuses})
-            put('/r2/load_mass', 'std_msgs/msg/Float64', {'data': 2000.0 - 5.0 * t})
+            def put(topic, msg):
+                writer.write(topic, serialize_message(msg), ns, ns)
+            put('/r1/odom', odometry(t, 20 * math.cos(a), 20 * math.sin(a), a + math.pi / 2,
+                                     2.0, 0.1))
+            put('/r1/virtual_odom', odometry(t, 20 * math.cos(a), 20 * math.sin(a),
+                                             a + math.pi / 2, 2.0, 0.1))
+            put('/r2/odom', odometry(t, 15 * math.cos(a), 15 * math.sin(a), a + math.pi / 2,
+                                     1.5, 0.1))
+            put('/r2/virtual_odom', odometry(t, 15 * math.cos(a), 15 * math.sin(a) + 0.2,
+                                             a + math.pi / 2, 1.5, 0.1))
+            error = Vector3Stamped(header=header(t))
+            error.vector.x, error.vector.y, error.vector.z = (float(x_e[k]), float(y_e[k]),
+                                                              float(th_e[k]))
+            put('/r2/formation_error', error)
+            put('/r2/cmd_vel', twist_stamped(t, 1.6, 0.1))
+            put('/r2/cmd_drive', twist_stamped(t, 1.6, 0.12))
+            put('/r2/joint_states', JointState(
+                header=header(t), name=['rear_wheel', 'steering'], position=[0.0, 0.11],
+                velocity=[3.9, 0.0], effort=[10.0, 1.0]))
+            statuses = [DiagnosticStatus(level=b'\x00', name=f'r2/{axis}', hardware_id='r2',
+                                         values=[KeyValue(key=k2, value=str(v)) for k2, v in (
+                                             ('mode', 'cm'), ('reference', 1.6),
+                                             ('measured', 1.5), ('e', -0.1), ('s', 0.0),
+                                             ('u', 0.2), ('f1', 1.5 + 0.01 * t), ('f2', -0.5),
+                                             ('g0', 1e-3 * (1 + t)))])
+                        for axis in ('speed', 'steering')]
+            put('/r2/cm_state', DiagnosticArray(header=header(t), status=statuses))
+            put('/r2/load_mass', Float64(data=2000.0 - 5.0 * t))
             # formation switch at 10 s (r2, and r3 20 ms later: one switch); a gain change
             # of a controller at 5 s is not a formation switch
             for t_event, node, name in ((5.0, '/r2/kinematic_controller', 'k1'),
                                         (10.0, '/r2/virtual_robot', 'rho'),
                                         (10.02, '/r3/virtual_robot', 'phi')):
                 if events and k == round(t_event * 10):
-                    put('/parameter_events', 'rcl_interfaces/msg/ParameterEvent',
-                        parameter_event(t_event, node, name))
-        writer.finish()
+                    put('/parameter_events', parameter_event(t_event, node, name))
+    return writer
 
 
 @pytest.fixture(scope='module')
 def bags(tmp_path_factory):
+    """A bag directory (cm, with formation switches) and a single .mcap file (pid)."""
     root = tmp_path_factory.mktemp('bags')
-    cm_dir = root / 'cm_run'
-    cm_dir.mkdir()
-    write_bag(cm_dir / 'cm_run_0.mcap', scale=1.0, events=True)
-    (cm_dir / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    write_bag(root / 'cm_run', scale=1.0, events=True)
+    pid = write_bag(root / 'pid', scale=2.0)
     pid_file = root / 'pid_run.mcap'
-    write_bag(pid_file, scale=2.0)
-    return cm_dir, pid_file
+    Path(pid.files[0]).rename(pid_file)
+    return root / 'cm_run', pid_file
 
 
 def run_plot(repo_root, *args):
@@ -204,17 +184,50 @@ def test_missing_bag_names_the_path(repo_root, tmp_path):
     missing = tmp_path / 'no_such_bag'
     result = run_plot(repo_root, missing, '--out', tmp_path / 'o')
     assert result.returncode == 2
-    assert f'plot_bag: {missing}: no such file or directory' in result.stderr
+    assert result.stderr == f'plot_bag: {missing}: no such bag directory or file\n'
 
 
-def test_corrupt_bag_names_the_file(repo_root, tmp_path):
-    bad_dir = tmp_path / 'bad'
-    bad_dir.mkdir()
-    (bad_dir / 'bad_0.mcap').write_bytes(b'\x89MCAP0\r\n' + b'garbage' * 100)
-    result = run_plot(repo_root, bad_dir, '--out', tmp_path / 'o')
-    assert result.returncode == 2
-    assert f'plot_bag: {bad_dir / "bad_0.mcap"}: not a readable MCAP bag' in result.stderr
-    empty = tmp_path / 'empty'
-    empty.mkdir()
-    result = run_plot(repo_root, empty, '--out', tmp_path / 'o')
-    assert result.returncode == 2 and 'bag directory has no .mcap file' in result.stderr
+def plot_error(repo_root, tmp_path, bag):
+    """plot_bag's exit code and its one stderr line (no traceback), nothing written."""
+    result = run_plot(repo_root, bag, '--out', tmp_path / 'o')
+    assert result.stderr.count('\n') == 1 and 'Traceback' not in result.stderr, result.stderr
+    assert not (tmp_path / 'o').exists()
+    return result.returncode, result.stderr
+
+
+def test_corrupt_bags_are_one_clear_error(repo_root, tmp_path):
+    write_bag(tmp_path / 'good', scale=1.0)
+    mcap = tmp_path / 'good' / 'good_0.mcap'
+    data = mcap.read_bytes()
+    cases = {}
+    for name, make in {
+            'garbage': lambda d: (d / 'bad_0.mcap').write_bytes(
+                b'\x89MCAP0\r\n' + b'garbage' * 100),
+            'truncated': lambda d: (d / 'cut.mcap').write_bytes(data[:len(data) // 2]),
+            'empty': lambda d: None}.items():
+        (tmp_path / name).mkdir()
+        make(tmp_path / name)
+        cases[name] = plot_error(repo_root, tmp_path, tmp_path / name)
+    assert cases['garbage'][0] == 2 and \
+        f'plot_bag: {tmp_path / "garbage" / "bad_0.mcap"}: truncated or corrupt' in cases['garbage'][1]
+    assert cases['truncated'][0] == 2 and \
+        f'plot_bag: {tmp_path / "truncated" / "cut.mcap"}: truncated' in cases['truncated'][1]
+    assert cases['empty'] == (2, f'plot_bag: {tmp_path / "empty"}: directory holds no .mcap '
+                                 f'file and no metadata.yaml\n')
+
+
+def test_metadata_yaml_is_honoured(repo_root, tmp_path):
+    """As the project reader does: the .mcap files metadata.yaml lists must exist, a bad
+    metadata.yaml is an error, and without one the directory's .mcap files are read."""
+    write_bag(tmp_path / 'bag', scale=1.0)
+    mcap = tmp_path / 'bag' / 'bag_0.mcap'
+    moved = mcap.rename(tmp_path / 'elsewhere.mcap')
+    code, err = plot_error(repo_root, tmp_path, tmp_path / 'bag')
+    assert code == 2 and err == (f'plot_bag: {mcap}: listed in {tmp_path / "bag"}/metadata.yaml '
+                                 f'but missing\n')
+    moved.rename(mcap)
+    (tmp_path / 'bag' / 'metadata.yaml').write_text('rosbag2_bagfile_information: {version: 9}\n')
+    code, err = plot_error(repo_root, tmp_path, tmp_path / 'bag')
+    assert code == 2 and 'metadata.yaml: not a rosbag2 metadata.yaml' in err
+    (tmp_path / 'bag' / 'metadata.yaml').unlink()
+    assert read_bag(tmp_path / 'bag').has('r2', 'formation_error')

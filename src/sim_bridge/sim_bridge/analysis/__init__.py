@@ -1,1 +1,1 @@
-"""Figures and metrics from recorded bags (plain mcap + mcap_ros2 reading, matplotlib Agg)."""
+"""Figures and metrics from recorded bags (read through sim_bridge.bag, matplotlib Agg)."""

@@ -1,7 +1,8 @@
 """Per-robot time series from a rosbag2 MCAP bag (a bag directory or a single .mcap).
 
-Reads with the ``mcap`` reader and the ``mcap_ros2`` decoder directly, only the topics
-the figures use. Times are header stamps [s] where the message has a header, else the
+Reads through the project's bag reader (``sim_bridge.bag``: validated files, metadata.yaml
+honoured, rclpy's deserializer), only the topics the figures use; a bad bag raises its
+``BagError``. Times are header stamps [s] where the message has a header, else the
 log time. Every series is sorted by time. Formation switches are read from
 ``/parameter_events`` when the bag has it (a virtual_robot's rho/phi/leader changing).
 """
@@ -14,10 +15,10 @@ from pathlib import Path
 from typing import Dict, List, Optional
 
 import numpy as np
-from mcap.reader import make_reader
-from mcap_ros2.decoder import DecoderFactory
 
 from formation_base.messages import yaw_from_quaternion
+from sim_bridge.bag.errors import BagError, BagFormatError
+from sim_bridge.bag.reader import decode, open_bag
 
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass)$')
@@ -25,10 +26,6 @@ CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
 PARAMETER_EVENTS = '/parameter_events'
 FORMATION_PARAMETERS = ('rho', 'phi', 'leader')
 SWITCH_MERGE_S = 0.5   # followers switched within this window count as one switch [s]
-
-
-class BagError(RuntimeError):
-    """A bag cannot be read; the message names the file."""
 
 
 @dataclass
@@ -43,19 +40,6 @@ class BagSeries:
 
     def has(self, robot: str, kind: str) -> bool:
         return kind in self.robots.get(robot, {}) and len(self.robots[robot][kind]['t']) > 0
-
-
-def mcap_files(path) -> List[Path]:
-    """The .mcap files of a bag directory (sorted) or the single file given."""
-    path = Path(path)
-    if not path.exists():
-        raise BagError(f'{path}: no such file or directory')
-    if path.is_dir():
-        files = sorted(path.glob('*.mcap'))
-        if not files:
-            raise BagError(f'{path}: bag directory has no .mcap file')
-        return files
-    return [path]
 
 
 def _stamp_s(header) -> float:
@@ -122,39 +106,32 @@ def merge_switch_times(times) -> List[float]:
     return merged
 
 
+def _decoded(bag, message):
+    try:
+        return decode(message.type_name, message.data)
+    except BagError:
+        raise
+    except Exception as error:  # noqa: BLE001 - rclpy raises several types on bad CDR
+        raise BagFormatError(f'{bag.path}: cannot decode a {message.type_name} message on '
+                             f'{message.topic} ({type(error).__name__}: {error})') from error
+
+
 def read_bag(path) -> BagSeries:
     """All plotted series of a bag; BagError naming the file if it cannot be read."""
-    files = mcap_files(path)
+    bag = open_bag(path)
+    topics = [t for t in bag.topics if TOPIC.match(t) or t == PARAMETER_EVENTS]
     collected: Dict[str, Dict[str, List[dict]]] = {}
     switches: List[float] = []
-    for file in files:
-        try:
-            with open(file, 'rb') as stream:
-                reader = make_reader(stream, decoder_factories=[DecoderFactory()])
-                summary = reader.get_summary()
-                if summary is not None:
-                    topics = [c.topic for c in summary.channels.values()
-                              if TOPIC.match(c.topic) or c.topic == PARAMETER_EVENTS]
-                    if not topics:
-                        continue
-                else:
-                    topics = None
-                for _, channel, message, decoded in reader.iter_decoded_messages(
-                        topics=topics, log_time_order=False):   # sorted below by stamp
-                    if channel.topic == PARAMETER_EVENTS:
-                        switch = formation_switch_time(decoded)
-                        if switch is not None:
-                            switches.append(switch)
-                        continue
-                    match = TOPIC.match(channel.topic)
-                    if not match:
-                        continue
-                    robot, kind = match.groups()
-                    for name, row in _row(kind, decoded, message.log_time, robot).items():
-                        collected.setdefault(robot, {}).setdefault(name, []).append(row)
-        except Exception as error:  # the mcap readers raise many types on a bad file
-            raise BagError(f'{file}: not a readable MCAP bag ({type(error).__name__}: '
-                           f'{error})') from error
+    for message in bag.messages(topics) if topics else ():   # sorted below by stamp
+        decoded = _decoded(bag, message)
+        if message.topic == PARAMETER_EVENTS:
+            switch = formation_switch_time(decoded)
+            if switch is not None:
+                switches.append(switch)
+            continue
+        robot, kind = TOPIC.match(message.topic).groups()
+        for name, row in _row(kind, decoded, message.log_time_ns, robot).items():
+            collected.setdefault(robot, {}).setdefault(name, []).append(row)
     series = BagSeries(Path(path), switch_times=merge_switch_times(switches))
     for robot, kinds in sorted(collected.items()):
         series.robots[robot] = {}

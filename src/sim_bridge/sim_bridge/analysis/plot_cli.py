@@ -7,8 +7,9 @@ usage: python -m sim_bridge.analysis.plot_cli BAG [BAG2 ...] --out DIR [--labels
 Writes DIR/paths.png, position_error.png, angle_error.png, inner_loop.png,
 cm_parameters.png, load_mass.png (each only if some bag has its data), metrics.csv and
 metrics.md (per bag, follower and formation segment: final, peak, RMS position/angle
-error and convergence time, from formation_kinematics.metrics). Exit code 2 with a
-message naming the file when a bag is missing or unreadable.
+error and convergence time, from formation_kinematics.metrics). Exit code 2 with one
+line naming the file when a bag is missing, truncated or corrupt (the bag layer's
+BagError) or the scenario file cannot be read.
 """
 from __future__ import annotations
 
@@ -20,11 +21,13 @@ from pathlib import Path
 from typing import List, Optional
 
 import yaml
+from formation_base.parameters import ConfigError
 from formation_kinematics.metrics import (FormationMetrics, summarize_formation_errors,
                                           to_markdown_table)
 
 from sim_bridge.analysis import figures
-from sim_bridge.analysis.bagread import BagError, merge_switch_times, read_bag
+from sim_bridge.analysis.bagread import merge_switch_times, read_bag
+from sim_bridge.bag.errors import BagError
 
 FIGURES = ('paths', 'position_error', 'angle_error', 'inner_loop', 'cm_parameters',
            'load_mass')
@@ -73,7 +76,8 @@ def scenario_switch_times(path) -> List[float]:
         events = (document.get('scenario') or {}).get('events') or []
         return merge_switch_times(float(event['time']) for event in events)
     except (OSError, yaml.YAMLError, AttributeError, KeyError, TypeError, ValueError) as error:
-        raise BagError(f'{path}: cannot read the scenario events ({error})') from error
+        raise ConfigError('--scenario', f'{path}: cannot read the scenario events '
+                                        f'({error})') from error
 
 
 def resolve_switch_times(args, bags) -> List[float]:
@@ -108,7 +112,7 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         bags = [(label, read_bag(path)) for label, path in zip(args.labels, args.bags)]
         args.switch_times = resolve_switch_times(args, bags)
-    except BagError as error:
+    except (BagError, ConfigError) as error:
         print(f'plot_bag: {error}', file=sys.stderr)
         return 2
     out = Path(args.out)
