@@ -9,7 +9,6 @@ physics.
 import contextlib
 import math
 import re
-import threading
 from pathlib import Path
 from types import SimpleNamespace
 
@@ -329,7 +328,7 @@ def facts(tmp_path_factory):
     with in_process(RecorderNode, '-p', f'output:={bag / "out"}') as node:
         out['recorder'] = [read(node)]
         node.writer.close()
-    with in_process(lambda: PlayerNode(threading.Event()), '-p', f'bag:={bag / "in"}') as node:
+    with in_process(PlayerNode, '-p', f'bag:={bag / "in"}') as node:
         out['player'] = [read(node)]
     return out
 
