@@ -11,7 +11,7 @@ from visualization_msgs.msg import MarkerArray
 
 from sim_bridge.plant import lockstep as ls
 
-from plant_fixtures import PlantClient, PlantProcess, T_NS, finite_state, speed
+from plant_fixtures import PlantClient, PlantProcess, T_NS, finite_state, odom_record, speed
 
 pytestmark = pytest.mark.integration
 
@@ -194,8 +194,16 @@ def test_wait_policy_rides_out_a_silence_shorter_than_the_stall_limit(tmp_path, 
     log = plant.log()
     assert "stamped 0.75 s from ['r2']" in log and 'every command stamped 0.75 s is in' in log
     for robot in robots:
-        assert [client_stamp for client_stamp in
-                (m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
-                 for m in client.odom[robot])] == [k * T_NS for k in range(81)]
+        stamps = [m.header.stamp.sec * 10**9 + m.header.stamp.nanosec
+                  for m in client.odom[robot]]
+        # Every state once, in order; the waited-for one may come again (for a reader
+        # that matched late), and only that one, with the same content.
+        assert sorted(set(stamps)) == [k * T_NS for k in range(81)] == \
+            [s for i, s in enumerate(stamps) if i == 0 or s != stamps[i - 1]]
+        repeats = [m for m in client.odom[robot] if m.header.stamp.sec * 10**9
+                   + m.header.stamp.nanosec == 30 * T_NS]
+        assert all(odom_record(m) == odom_record(repeats[0]) for m in repeats)
+        assert len(stamps) - 81 == len(repeats) - 1
     assert reports and reports[-1].outcome == 'completed' and reports[-1].fully_lockstep
+    assert 'published again' in log
     assert "fully lockstep: each of the 80 steps had every robot's command" in log

@@ -39,7 +39,6 @@ from sim_bridge.plant import conversions as conv
 WARN_THROTTLE_S = 2.0
 STARTUP_POLL_S = 0.05
 MATCH_POLL_S = 0.01        # [s wall] first release: how often to look at matching
-READER_RECHECK_S = 0.25    # [s wall] while waiting: how often to look for late readers
 EXIT_STALLED = 3          # lockstep stalled: a robot did not answer within stall_timeout
 REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
 
@@ -78,7 +77,7 @@ class PlantNode(Node):
         self._duration_ns = round(s.duration * 1e9)
         self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
         self._create_topics()
-        self._readers_at_publish = {}
+        self._republished = 0         # states published again for a late reader
 
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
@@ -287,16 +286,6 @@ class PlantNode(Node):
         if not self._phase.finished:
             self._open_gate()
 
-    def _state_readers(self):
-        """Matched readers of each robot's state topics, now."""
-        return {topic: pub.get_subscription_count() for robot in self.robots
-                for topic, pub in ((f'/{robot}/odom', self._odom_pub[robot]),
-                                   (f'/{robot}/joint_states', self._joint_pub[robot]))}
-
-    def _readers_matched_since_publish(self):
-        now = self._state_readers()
-        return [t for t, n in now.items() if n > self._readers_at_publish.get(t, 0)]
-
     def _unmatched_readers(self):
         """State topics that a reader in the graph has not yet matched: the state of t = 0
         is published once, and a volatile reader that matches after it never gets it."""
@@ -342,8 +331,8 @@ class PlantNode(Node):
                 due = now + max(0.0, min(self._gate.timeout_s, self._gate.stall_timeout_s)
                                 - waited)
             elif self._gate.waits:
-                # keep looking for readers that match late until the stall limit
-                due = min(self._gate.deadline(), now + READER_RECHECK_S)
+                # publish the waited-for state again every lockstep_timeout until the stall
+                due = min(self._gate.deadline(), now + self._gate.timeout_s)
             else:
                 due = self._gate.deadline()
         else:
@@ -383,20 +372,16 @@ class PlantNode(Node):
                     f'stamped {lockstep.format_stamp(self._gate.stamp_ns)} s from '
                     f'{self._gate.missing()} (policy wait: the plant does not step without '
                     f'them; the run ends after stall_timeout = '
-                    f'{self._gate.stall_timeout_s:g} s)')
+                    f'{self._gate.stall_timeout_s:g} s); publishing that state again every '
+                    f'{self._gate.timeout_s:g} s meanwhile')
             if self._gate.waits:
-                self._republish_for_late_readers()
+                # A reader that matched after the state went out (a node starting late, a
+                # virtual robot subscribing to a new leader; discovery on its side can lag
+                # the plant's) never gets it: publish the same state again. Nodes answer
+                # each stamp once, so those that have it ignore the repeat.
+                self._republished += 1
+                self._publish_state()
             self._arm_wait_timer()
-
-    def _republish_for_late_readers(self):
-        """A reader that matched after the state went out (a node starting late, a virtual
-        robot subscribing to a new leader) never gets it: publish the same state again.
-        Nodes answer each stamp once, so the others ignore the repeat."""
-        late = self._readers_matched_since_publish()
-        if late:
-            self.get_logger().info(f'lockstep: {late} gained readers after the state went '
-                                   'out; publishing it again')
-            self._publish_state()
 
     def _on_stall(self, now):
         stall = self._gate.stall(now)
@@ -501,7 +486,6 @@ class PlantNode(Node):
     def _publish_state(self):
         stamp_ns = self._step_index * self._period_ns
         stamp = conv.ns_to_time(stamp_ns)
-        self._readers_at_publish = self._state_readers()
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
         for robot in self.robots:
@@ -569,8 +553,10 @@ class PlantNode(Node):
         whether the run was fully lockstep."""
         faults = ', '.join(f'{r}: {self._late[r]} late, {self._refused[r]} refused'
                            for r in self.robots)
+        again = (f'; {self._republished} waited-for state(s) published again'
+                 if self._republished else '')
         return (f'{self._stats.format(time.monotonic())} ({faults}); '
-                f'{self.run_report().describe()}')
+                f'{self.run_report().describe()}{again}')
 
     def publish_run_report(self):
         """Publish /plant/run_report (latched): once at the end of the run."""
