@@ -148,10 +148,10 @@ class DeclaredParameters:
             spec = self.specs.get(p.name)
             if spec is None:
                 continue  # e.g. use_sim_time: rclpy validates its own
-            reason = spec.problem(p.value)
-            if reason:
-                return SetParametersResult(successful=False, reason=reason)
-            changes[p.name] = spec.normalized(p.value)
+            try:
+                changes[p.name] = spec.normalized(p.value)
+            except ConfigError as err:
+                return SetParametersResult(successful=False, reason=str(err))
         if changes and self._on_change is not None:
             reason = self._on_change({**self.values, **changes})
             if reason:

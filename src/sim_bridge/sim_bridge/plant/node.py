@@ -301,13 +301,13 @@ class PlantNode(Node):
 
         def retry():
             unmatched = self._unmatched_readers()
-            if unmatched and time.monotonic() - started < self.settings.stall_timeout:
+            if unmatched and time.monotonic() - started < self._gate.stall_timeout_s:
                 return
             timer.cancel()
             self.destroy_timer(timer)
             if unmatched:
                 self.get_logger().warn(f'start-up: readers of {unmatched} still not matched '
-                                       f'after {self.settings.stall_timeout} s; publishing t = 0')
+                                       f'after {self._gate.stall_timeout_s:g} s; publishing t = 0')
             self._publish_state()
             if not self._phase.finished:
                 self._open_gate()

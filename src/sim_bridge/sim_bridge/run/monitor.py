@@ -65,6 +65,11 @@ def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> Lis
     deadline = time.monotonic() + limit_s
     missing = ['?']
     observers = {'recorder', monitor.get_name()}
+    # Every node of a chain must read what the node graph says it reads: one reader of a
+    # topic does not mean that all of them will get its first message.
+    needed = {robot: required_readers(robot, role, opts.mode,
+                                      leader=scenario.initial_leader(robot))
+              for robot, role in scenario.robots.items()}
     while time.monotonic() < deadline:
         spin_pending(monitor, 0.05)
         if supervisor is not None and supervisor.exited():
@@ -76,11 +81,7 @@ def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> Lis
                 readers = {i.node_name for i in monitor.get_subscriptions_info_by_topic(topic)}
                 if monitor.count_publishers(topic) == 0 or not readers - observers:
                     missing.append(f'link {topic}')
-            # Every node of the chain must read what the node graph says it reads: one
-            # reader of a topic does not mean that all of them will get its first message.
-            needed = required_readers(robot, scenario.robots[robot], opts.mode,
-                                      leader=scenario.initial_leader(robot))
-            for topic, nodes in needed.items():
+            for topic, nodes in needed[robot].items():
                 readers = {f'{i.node_namespace.rstrip("/")}/{i.node_name}'
                            for i in monitor.get_subscriptions_info_by_topic(topic)}
                 missing += [f'{node} on {topic}' for node in sorted(nodes - readers)]

@@ -30,7 +30,6 @@ from formation_kinematics.formation_cli import (FormationError, load_named_forma
                                                 normalize_formation_entry)
 
 
-
 class ScenarioError(ValueError):
     """The scenario is unusable; the message names the file and the field."""
 
