@@ -26,8 +26,8 @@ import warnings
 import pytest
 
 from sim_bridge.bag import decode
-from sim_bridge.run.replay import (RecordedRun, Step, _classify_gaps, load_recorded_run,
-                                   recording_gaps, replay)
+from sim_bridge.run.replay import (RecordedRun, Step, _classify_gaps, compare,
+                                   load_recorded_run, recording_gaps, replay)
 
 pytestmark = [pytest.mark.integration, pytest.mark.slow, pytest.mark.timeout(300)]
 
@@ -221,3 +221,28 @@ def test_gaps_in_a_recording_are_told_apart():
     notes = recording_gaps(run)
     assert len(notes) == 2 and 'skipped' in notes[0] and '0.000' in notes[0]
     assert 'lost' in notes[1] and '/r1/virtual_odom at t = 0.050 s' in notes[1]
+
+
+def test_equal_repeated_answers_count_once_and_different_ones_do_not():
+    """Pure: a node answers a repeated state again with the same message; the comparison
+    counts such repeats once, on either side, but two different answers at one stamp are
+    a mismatch."""
+    from geometry_msgs.msg import TwistStamped
+    from rclpy.serialization import serialize_message
+
+    def cmd(v):
+        msg = TwistStamped()
+        msg.header.stamp.nanosec = 25_000_000
+        msg.twist.linear.x = v
+        return serialize_message(msg)
+    topic, stamp = '/r1/cmd_vel', 25_000_000
+    types = {topic: 'geometry_msgs/msg/TwistStamped'}
+
+    def run_with(recorded):
+        return RecordedRun([Step(stamp)], types, {topic: {stamp: recorded}}, [], ['r1'], [])
+    results, mismatches = compare(run_with([cmd(1.0), cmd(1.0)]), {topic: {stamp: [cmd(1.0)]}})
+    assert mismatches == [] and results[topic].identical == 1
+    results, mismatches = compare(run_with([cmd(1.0)]), {topic: {stamp: [cmd(1.0)] * 3}})
+    assert mismatches == [] and results[topic].identical == 1
+    _, mismatches = compare(run_with([cmd(1.0)]), {topic: {stamp: [cmd(1.0), cmd(2.0)]}})
+    assert [m.kind for m in mismatches] == ['count']

@@ -46,17 +46,23 @@ def _publish_step(pubs, k, v_cmd, omega_cmd, wheel_speed, angle, v_odom, names=N
 def test_passthrough_forms_the_steering_angle_once_per_stamp(start_node, ros_node, spin_until):
     start_node('cm_dynamics.inner_loop_node', '-r', '__ns:=/r2', '-p', 'mode:=passthrough')
     pubs, out, states = _inputs(ros_node, spin_until, '/r2/cmd_drive', TwistStamped)
-    for k in range(1, 4):
+    for k in (1, 2):
         _publish_step(pubs, k, 2.0, 0.1, 5.0, 0.05, 2.0)
-        if k == 2:   # a repeated cmd_vel for the same stamp must not give a second output
-            _publish_step(pubs, k, 2.0, 0.1, 5.0, 0.05, 2.0)
         assert spin_until(ros_node, lambda: len(out) == k and len(states) == k, 10.0)
+    # The inputs of the last answered stamp again (a state the plant publishes again):
+    # the same answer again, once per repeated input (3); an older stamp gets nothing.
+    _publish_step(pubs, 1, 2.0, 0.1, 5.0, 0.05, 2.0)
+    _publish_step(pubs, 2, 2.0, 0.1, 5.0, 0.05, 2.0)
+    assert spin_until(ros_node, lambda: len(out) == 5 and len(states) == 5, 10.0)
+    _publish_step(pubs, 3, 2.0, 0.1, 5.0, 0.05, 2.0)
+    assert spin_until(ros_node, lambda: len(out) == 6 and len(states) == 6, 10.0)
     spin_until(ros_node, lambda: False, 0.3)
-    assert [stamp_to_ns(m.header.stamp) for m in out] == [T_NS, 2 * T_NS, 3 * T_NS]
+    assert [stamp_to_ns(m.header.stamp) for m in out] == [T_NS] + [2 * T_NS] * 4 + [3 * T_NS]
+    assert all(m == out[1] for m in out[2:5]) and all(s == states[1] for s in states[2:5])
     assert out[-1].twist.linear.x == 2.0
     assert out[-1].twist.angular.z == pytest.approx(
         steering_angle_from_yaw_rate(2.0, 0.1, 1.9, 0.6), abs=1e-12)   # atan(l w / v)
-    assert len(states) == 3 and states[-1].status[0].name == 'r2/speed'
+    assert states[-1].status[0].name == 'r2/speed'
 
 
 @pytest.mark.parametrize('mode', ['cm_dynamics', 'pid'])

@@ -31,6 +31,11 @@ def _collect(node, topic, kind):
     return got
 
 
+def _without_repeats(messages):
+    """The messages with each run of equal consecutive ones counted once."""
+    return [m for i, m in enumerate(messages) if i == 0 or m != messages[i - 1]]
+
+
 def test_one_output_per_stamp_matching_the_math(start_node, ros_node, spin_until):
     _follower_nodes(start_node)
     virtual_out = _collect(ros_node, '/r2/virtual_odom', Odometry)
@@ -47,18 +52,31 @@ def test_one_output_per_stamp_matching_the_math(start_node, ros_node, spin_until
     leader = PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1)
     robot = PlanarState(x=25.0, y=-10.0, theta=math.pi / 2, v=0.0, omega=0.0)
     stamps = [k * T_NS for k in range(1, 6)]
+    repeats = 0
     for k, ns in enumerate(stamps):
         stamp = ns_to_stamp(ns)
         leader_pub.publish(odometry_from_planar_state(leader, stamp))
-        if k == 2:   # a re-published state (same stamp) must not give a second output
-            leader_pub.publish(odometry_from_planar_state(leader, stamp))
         robot_pub.publish(odometry_from_planar_state(robot, stamp))
-        assert spin_until(ros_node, lambda: len(cmd_out) == k + 1, 10.0), ros_node.get_name()
+        assert spin_until(ros_node, lambda: len(cmd_out) == k + 1 + repeats, 10.0)
+        if k == 2:
+            # The plant publishing that state again (it waits for a lost answer): each
+            # node sends its answer again, once per repeated input; an older stamp
+            # gets nothing.
+            for old in (stamps[1], ns):
+                leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(old)))
+                robot_pub.publish(odometry_from_planar_state(robot, ns_to_stamp(old)))
+            repeats = 2   # the kinematic controller: one per repeated input
+            assert spin_until(ros_node, lambda: len(cmd_out) == k + 1 + repeats, 10.0)
     spin_until(ros_node, lambda: False, 0.5)   # nothing more may come
 
-    assert [stamp_to_ns(m.header.stamp) for m in virtual_out] == stamps
-    assert [stamp_to_ns(m.header.stamp) for m in cmd_out] == stamps
-    assert [stamp_to_ns(m.header.stamp) for m in err_out] == stamps
+    def stamps_of(messages):
+        return [stamp_to_ns(m.header.stamp) for m in messages]
+    assert stamps_of(virtual_out) == stamps[:3] + [stamps[2]] + stamps[3:]
+    assert stamps_of(cmd_out) == stamps[:3] + [stamps[2]] * 2 + stamps[3:]
+    assert stamps_of(err_out) == stamps[:3] + [stamps[2]] * 2 + stamps[3:]
+    # ... and the repeats are the very same messages
+    for out in (virtual_out, cmd_out, err_out):
+        assert stamps_of(_without_repeats(out)) == stamps
     virtual = paper_virtual_robot(leader, 5.0, 0.0)
     got_virtual = planar_state_from_odometry(virtual_out[-1])
     assert got_virtual.x == pytest.approx(virtual.x, abs=1e-9)
@@ -180,3 +198,41 @@ def test_exact_switch_naming_the_same_leader_stays_smooth(start_node, ros_node, 
     jumps = [b - a for a, b in zip(xs, xs[1:])]
     assert xs[3] == pytest.approx(0.2 - 5.0)                 # 5 m behind before the switch
     assert max(abs(j - 0.05) for j in jumps) < 0.01          # 2 m/s x 25 ms, no 2 m step
+
+
+def test_an_answer_lost_on_the_way_arrives_when_the_state_is_repeated(start_node, ros_node,
+                                                                      spin_until):
+    """The lockstep start-up fault seen in CI: the virtual robot answered t_0 before the
+    kinematic controller read virtual_odom, so the controller never answered t_0. The
+    plant, waiting, publishes t_0 again; the virtual robot sends its answer again and
+    the controller answers, once."""
+    common = ['-r', '__ns:=/r2', '-p', 'robots:=[r1, r2, r3]']
+    start_node('formation_kinematics.virtual_robot_node', *common, '-p', 'rho:=5.0',
+               '-p', 'phi:=0.0')
+    virtual_out = _collect(ros_node, '/r2/virtual_odom', Odometry)
+    cmd_out = _collect(ros_node, '/r2/cmd_vel', TwistStamped)
+    leader_pub = ros_node.create_publisher(Odometry, '/r1/odom', STATE_QOS)
+    robot_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
+    assert spin_until(ros_node, lambda: leader_pub.get_subscription_count() >= 1
+                      and ros_node.count_publishers('/r2/virtual_odom') >= 1, 20.0)
+    spin_until(ros_node, lambda: False, 0.5)   # the graph is seen before the match completes
+    leader = PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1)
+    robot = PlanarState(x=25.0, y=-10.0, theta=math.pi / 2, v=0.0, omega=0.0)
+    t0 = ns_to_stamp(0)
+    leader_pub.publish(odometry_from_planar_state(leader, t0))
+    assert spin_until(ros_node, lambda: len(virtual_out) == 1, 10.0)   # answered, unheard
+
+    start_node('formation_kinematics.kinematic_controller_node', *common)
+    assert spin_until(ros_node, lambda: robot_pub.get_subscription_count() >= 1
+                      and ros_node.count_subscribers('/r2/virtual_odom') >= 2
+                      and ros_node.count_publishers('/r2/cmd_vel') >= 1, 20.0)
+    spin_until(ros_node, lambda: False, 0.5)   # the graph is seen before the match completes
+    robot_pub.publish(odometry_from_planar_state(robot, t0))
+    spin_until(ros_node, lambda: False, 0.5)
+    assert cmd_out == []                       # virtual_odom of t_0 was lost to it
+
+    leader_pub.publish(odometry_from_planar_state(leader, t0))    # the plant's repeat
+    assert spin_until(ros_node, lambda: len(cmd_out) == 1, 10.0)
+    spin_until(ros_node, lambda: False, 0.3)
+    assert len(cmd_out) == 1 and stamp_to_ns(cmd_out[0].header.stamp) == 0
+    assert len(virtual_out) == 2 and virtual_out[0] == virtual_out[1]

@@ -91,7 +91,10 @@ def test_one_reference_per_stamp_and_parameter_checks(planner, probe):
         'leader_planner did not come up'
     stamps = [0, 25_000_000, 3_000_000_001, 3_000_000_001, 2_000_000_000, 12_345_678_901]
     exchange(node, pub, received, stamps)
-    assert [stamp_ns(m) for m in received] == [0, 25_000_000, 3_000_000_001, 12_345_678_901]
+    # the repeated last stamp gets the very same answer again, the older one none
+    assert [stamp_ns(m) for m in received] == [0, 25_000_000, 3_000_000_001, 3_000_000_001,
+                                               12_345_678_901]
+    assert received[2] == received[3]
     expected = make_trajectory(CONFIG)
     for msg in received:
         ref = expected.state(stamp_ns(msg) * 1e-9)

@@ -38,7 +38,7 @@ from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
-from formation_base.stamps import StampPairer, period_to_ns, stamp_to_ns
+from formation_base.stamps import LastAnswer, StampPairer, period_to_ns, stamp_to_ns
 from formation_kinematics.steering import steering_angle_from_yaw_rate
 
 # mode -> (controller kind per axis or None for pass-through, axis config family); the
@@ -114,6 +114,7 @@ class InnerLoopNode(Node):
         self._use_odom = self.params['speed_measurement'] == 'odom'
         inputs = ('cmd_vel', 'joint_states') + (('odom',) if self._use_odom else ())
         self.pairer = StampPairer(inputs)
+        self._answer = LastAnswer()
         if self.output == 'effort':
             self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', OUTPUT_QOS)
         else:
@@ -164,6 +165,8 @@ class InnerLoopNode(Node):
 
     def _offer(self, name, stamp, payload) -> None:
         stamp_ns = stamp_to_ns(stamp)
+        if self._answer.resend(stamp_ns):   # a repeated input: the same answer again
+            return
         previous_ns = self.pairer.last_completed_ns
         ready = self.pairer.add(name, stamp_ns, payload)
         if ready is not None:
@@ -227,8 +230,9 @@ class InnerLoopNode(Node):
             out.twist.linear.x = float(v_ref + u['speed'])
             limit = p['max_steering_angle']
             out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
-        self.cmd_pub.publish(out)
-        self.state_pub.publish(self._diagnostics(stamp, references, measurements, u))
+        diagnostics = self._diagnostics(stamp, references, measurements, u)
+        self._answer.publish(stamp_to_ns(stamp), (self.cmd_pub, out),
+                             (self.state_pub, diagnostics))
 
     def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:
         array = DiagnosticArray()

@@ -71,3 +71,34 @@ class StampPairer:
     def reset(self) -> None:
         self._pending.clear()
         self.last_completed_ns = None
+
+
+class LastAnswer:
+    """The messages a node published for the stamp it answered last, to send again.
+
+    A node answers each stamp once. When an input arrives again with that same stamp,
+    its answer was lost somewhere down the chain (a link whose discovery match completed
+    just after the message went out): the plant, waiting, publishes its state again, and
+    each node that had answered sends the very same messages again, so the repeat travels
+    down to the node that missed it; nodes that had the answer ignore it. Older stamps
+    get nothing.
+    """
+
+    def __init__(self):
+        self.stamp_ns: Optional[int] = None
+        self._sent: tuple = ()
+
+    def publish(self, stamp_ns: int, *sent) -> None:
+        """Publish ``(publisher, message)`` pairs as the answer to ``stamp_ns``."""
+        self.stamp_ns = stamp_ns
+        self._sent = sent
+        for publisher, message in sent:
+            publisher.publish(message)
+
+    def resend(self, stamp_ns: int) -> bool:
+        """Publish the last answer again if ``stamp_ns`` is its stamp; True if so."""
+        if self.stamp_ns is None or stamp_ns != self.stamp_ns:
+            return False
+        for publisher, message in self._sent:
+            publisher.publish(message)
+        return True

@@ -18,7 +18,7 @@ from formation_base.node_main import run_node
 from formation_base.parameters import ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
-from formation_base.stamps import StampPairer, stamp_to_ns
+from formation_base.stamps import LastAnswer, StampPairer, stamp_to_ns
 
 
 class KinematicControllerNode(Node):
@@ -39,6 +39,7 @@ class KinematicControllerNode(Node):
         ], on_change=self._check_gains, on_applied=self._apply_gains)
         self.gains = self._gains_from(self.params.values)
         self.pairer = StampPairer(('odom', 'virtual_odom'))
+        self._answer = LastAnswer()
         self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', OUTPUT_QOS)
         self.error_pub = self.create_publisher(Vector3Stamped, 'formation_error',
                                                OUTPUT_QOS)
@@ -68,7 +69,10 @@ class KinematicControllerNode(Node):
             self.get_logger().warn(f'{name} has non-finite values; skipped',
                                    throttle_duration_sec=5.0)
             return
-        ready = self.pairer.add(name, stamp_to_ns(msg.header.stamp), msg)
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if self._answer.resend(stamp_ns):   # a repeated input: the same answer again
+            return
+        ready = self.pairer.add(name, stamp_ns, msg)
         if ready is not None:
             self._step(ready['odom'], ready['virtual_odom'])
 
@@ -87,8 +91,8 @@ class KinematicControllerNode(Node):
         err.header.stamp = odom.header.stamp
         err.header.frame_id = odom.child_frame_id
         err.vector.x, err.vector.y, err.vector.z = (float(e) for e in error)
-        self.cmd_pub.publish(cmd)
-        self.error_pub.publish(err)
+        self._answer.publish(stamp_to_ns(odom.header.stamp), (self.cmd_pub, cmd),
+                             (self.error_pub, err))
 
 
 def main(args=None):

@@ -27,7 +27,7 @@ from formation_base.node_main import run_node
 from formation_base.parameters import ParameterSpec
 from formation_base.qos import LATCHED_QOS, OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
-from formation_base.stamps import stamp_to_ns
+from formation_base.stamps import LastAnswer, stamp_to_ns
 from formation_kinematics.virtual_robot import make_virtual_robot
 
 VARIANTS = ('paper', 'exact')
@@ -84,6 +84,7 @@ class VirtualRobotNode(Node):
             **({'max_rho_rate': p['max_rho_rate'], 'max_phi_rate': p['max_phi_rate']}
                if p['variant'] == 'exact' else {}))
         self._last_stamp_ns: Optional[int] = None
+        self._answer = LastAnswer()
         self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
         self.leader_pub = self.create_publisher(String, 'formation_leader', LATCHED_QOS)
         for other in p['robots']:
@@ -137,15 +138,16 @@ class VirtualRobotNode(Node):
     def _on_leader_odom(self, msg: Odometry) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
-            return  # one output per stamp
+            self._answer.resend(stamp_ns)   # one output per stamp, the same one if repeated
+            return
         if not odometry_is_finite(msg):
             self.get_logger().warn('leader odometry has non-finite values; skipped',
                                    throttle_duration_sec=5.0)
             return
         self._last_stamp_ns = stamp_ns
         state = self.virtual.update(planar_state_from_odometry(msg), stamp_ns * 1e-9)
-        self.pub.publish(odometry_from_planar_state(state, msg.header.stamp, 'world',
-                                                    f'{self.robot}/virtual'))
+        self._answer.publish(stamp_ns, (self.pub, odometry_from_planar_state(
+            state, msg.header.stamp, 'world', f'{self.robot}/virtual')))
 
 
 def main(args=None):

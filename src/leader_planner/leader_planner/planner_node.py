@@ -2,8 +2,8 @@
 
 Runs in the leader's namespace (``/r1``). For each ``odom`` message stamped t_k it
 publishes ``virtual_odom`` stamped t_k: the reference pose at t_k in frame ``world``,
-``twist.linear.x`` = v, ``twist.angular.z`` = omega. One output per stamp; older or
-repeated stamps are ignored. Parameters (``trajectory.*``, ``start_time``, ``pauses``)
+``twist.linear.x`` = v, ``twist.angular.z`` = omega. One output per stamp; older stamps
+are ignored, a repeat of the last one gets the same output again. Parameters (``trajectory.*``, ``start_time``, ``pauses``)
 are validated on every change; an accepted change continues the reference without a
 jump (see ``leader_planner.config.rebuild_trajectory``).
 """
@@ -21,7 +21,7 @@ from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
-from formation_base.stamps import stamp_to_ns
+from formation_base.stamps import LastAnswer, stamp_to_ns
 from leader_planner.config import TYPE_FIELDS, TYPES, make_trajectory, rebuild_trajectory
 
 NOT_PREFIXED = ('start_time', 'pauses', 'wheelbase', 'max_steering_angle')
@@ -106,6 +106,7 @@ class LeaderPlannerNode(Node):
         self._candidate = None
         self._values = {}
         self._last_stamp_ns: Optional[int] = None
+        self._answer = LastAnswer()
         self.params = DeclaredParameters(self, parameter_specs(), on_change=self._check,
                                          on_applied=self._apply)
         self._apply({})
@@ -143,11 +144,14 @@ class LeaderPlannerNode(Node):
     def _on_odom(self, msg: Odometry) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
-            return  # one output per stamp; late or repeated stamps are not answered
+            # One output per stamp: a repeat of the last one gets the same answer again
+            # (formation_base.stamps.LastAnswer), older stamps none.
+            self._answer.resend(stamp_ns)
+            return
         self._last_stamp_ns = stamp_ns
         ref = self.trajectory.state(stamp_ns * 1e-9)
-        self.pub.publish(odometry_from_planar_state(ref, msg.header.stamp, WORLD_FRAME,
-                                                    f'{self.robot}/virtual'))
+        self._answer.publish(stamp_ns, (self.pub, odometry_from_planar_state(
+            ref, msg.header.stamp, WORLD_FRAME, f'{self.robot}/virtual')))
 
 
 def main(args=None) -> int:

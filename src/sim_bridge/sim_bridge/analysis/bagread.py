@@ -137,6 +137,8 @@ def read_bag(path) -> BagSeries:
         series.robots[robot] = {}
         for name, rows in kinds.items():
             rows.sort(key=lambda r: r['t'])
+            # A node sends its answer again, unchanged, for a repeated state: keep one.
+            rows = [r for i, r in enumerate(rows) if i == 0 or r['t'] != rows[i - 1]['t']]
             series.robots[robot][name] = {k: np.array([r[k] for r in rows], dtype=float)
                                           for k in rows[0]}
     if not series.robots:

@@ -377,8 +377,8 @@ class PlantNode(Node):
             if self._gate.waits:
                 # A reader that matched after the state went out (a node starting late, a
                 # virtual robot subscribing to a new leader; discovery on its side can lag
-                # the plant's) never gets it: publish the same state again. Nodes answer
-                # each stamp once, so those that have it ignore the repeat.
+                # the plant's) never gets it: publish the same state again. A node that
+                # answered it sends the same answer again (LastAnswer), down the chain.
                 self._republished += 1
                 self._publish_state()
             self._arm_wait_timer()

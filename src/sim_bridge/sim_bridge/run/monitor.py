@@ -171,8 +171,11 @@ class LaunchMonitor(Node):
 
     def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
         self.callbacks_run += 1
-        self.errors[robot].append((stamp_to_ns(msg.header.stamp) * 1e-9,
-                                   msg.vector.x, msg.vector.y, msg.vector.z))
+        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        series = self.errors[robot]
+        if series and series[-1][0] == t:
+            return   # the same answer sent again for a repeated state (LastAnswer)
+        series.append((t, msg.vector.x, msg.vector.y, msg.vector.z))
 
 
 def _say(text: str) -> None:

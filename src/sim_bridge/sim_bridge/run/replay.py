@@ -30,11 +30,12 @@ the replay cannot be set up (bad arguments, nodes that do not start or die).
 
 Why it is deterministic: every node of the chain is event-driven and computes from the
 stamps and contents of its inputs only (no wall clock, no "now"); each answers a stamp
-once, and ignores repeats of a stamp it has answered, so the harness may re-send a step's
-inputs (a message lost to a discovery match completed just too late) without changing
-anything. Before the first step the harness waits until the graph shows every link of the
-chain; if step 0 is still not answered in full (an answer between two nodes was lost, and
-a node never answers a stamp twice) the nodes are restarted fresh and step 0 replayed.
+once, and answers a repeat of the stamp it answered last with the very same messages, so the
+harness may re-send a step's inputs (a message lost to a discovery match completed just
+too late) and the repeat travels down the chain to the node that missed it, without
+changing anything; equal repeated answers count as one. Before the first step the harness
+waits until the graph shows every link of the chain; if step 0 is still not answered in
+full, the nodes are restarted fresh and step 0 replayed.
 
 Gaps in the recording (see ``recording_gaps``): answers after a topic's last recorded one
 (the plant does not wait for the answers to its final state) and answers the recorder
@@ -309,6 +310,16 @@ class ReplayReport:
         return '\n'.join(lines)
 
 
+def _distinct(type_name: str, answers: List[bytes]) -> List[bytes]:
+    """The answers at one stamp with repeats of an equal one dropped: a node sends its
+    answer again, unchanged, when its input is repeated (formation_base LastAnswer)."""
+    kept: List[bytes] = []
+    for data in answers:
+        if not any(data == k or not field_differences(type_name, k, data) for k in kept):
+            kept.append(data)
+    return kept
+
+
 def compare(run: RecordedRun, produced: Dict[str, Dict[int, List[bytes]]]) -> Tuple[
         Dict[str, TopicResult], List[Mismatch]]:
     """Per topic and stamp: identical bytes, identical fields, different, missing, unexpected."""
@@ -320,7 +331,8 @@ def compare(run: RecordedRun, produced: Dict[str, Dict[int, List[bytes]]]) -> Tu
         type_name = run.types[topic]
         last_recorded = max(recorded, default=None)
         for stamp in sorted(set(recorded) | set(mine)):
-            rec, rep = recorded.get(stamp, []), mine.get(stamp, [])
+            rec = _distinct(type_name, recorded.get(stamp, []))
+            rep = _distinct(type_name, mine.get(stamp, []))
             if not rec and (last_recorded is None or stamp > last_recorded
                             or stamp in run.dropped.get(topic, ())):
                 # After the topic's last recorded answer: the plant does not wait for the
@@ -622,7 +634,7 @@ class _ReplaySession:
             if now - start > timeout:
                 break
             if now - last_sent > self.resend_period:
-                # Nodes ignore a stamp they have answered: a repeat changes nothing.
+                # A node answers a repeat with the same messages: nothing changes.
                 harness.publish(step)
                 last_sent = now
             harness.spin(0.02)
@@ -631,9 +643,8 @@ class _ReplaySession:
     def start_nodes_and_play_first_step(self) -> None:
         """Start the nodes and play step 0, with fresh nodes again if it is not answered.
 
-        A node answers a stamp once, so an answer lost between two nodes (a discovery
-        match completed just too late) can not be asked for again: then all nodes are
-        restarted, fresh, and step 0 replayed."""
+        A repeated step 0 is answered again down the chain (LastAnswer); should it still
+        go unanswered, all nodes are restarted, fresh, and step 0 replayed."""
         for attempt in range(1, self.start_attempts + 1):
             self._start_nodes(attempt)
             self._wait_until_connected()
