@@ -59,15 +59,25 @@ def test_quick_scenario_converges(repo_root, tmp_path, mode):
     assert 'outcome: completed' in (run_dir / 'summary.md').read_text()
 
 
-def test_lockstep_runs_are_identical(repo_root, tmp_path):
-    streams = []
-    for i in range(2):
-        run_dir = tmp_path / f'run{i}'
-        result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record')
+def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp_path):
+    """Twice one process per node, then one process per robot, then everything in one
+    process: the same formation errors to the last bit."""
+    streams = {}
+    for i, compose in enumerate(('none', 'none', 'robot', 'all')):
+        run_dir = tmp_path / f'run{i}-{compose}'
+        result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record',
+                         '--compose', compose)
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        streams.append((run_dir / 'formation_errors.csv').read_text())
+        assert 'outcome: completed' in (run_dir / 'summary.md').read_text()
+        logs = sorted(p.name for p in (run_dir / 'logs').glob('*.log'))
+        assert logs == {'none': ['plant.log'] + [f'r{r}_{n}.log' for r in (1, 2) for n in (
+                            ('inner_loop', 'kinematic_controller',
+                             'leader_planner' if r == 1 else 'virtual_robot'))],
+                        'robot': ['plant.log', 'r1.log', 'r2.log'],
+                        'all': ['all.log']}[compose], logs
+        streams[i] = (run_dir / 'formation_errors.csv').read_text()
     assert streams[0].count('\n') == 2 * 241 + 1
-    assert streams[0] == streams[1]
+    assert streams[0] == streams[1] == streams[2] == streams[3]
 
 
 def test_bad_scenario_fails_fast_naming_the_problem(repo_root, tmp_path):

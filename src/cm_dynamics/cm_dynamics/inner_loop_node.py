@@ -54,8 +54,8 @@ SPEED_MEASUREMENTS = ('odom', 'wheel')
 
 class InnerLoopNode(Node):
 
-    def __init__(self):
-        super().__init__('inner_loop')
+    def __init__(self, **node_kwargs):
+        super().__init__('inner_loop', **node_kwargs)
         self.robot = self.get_namespace().strip('/')
         self.params = DeclaredParameters(self, [
             ParameterSpec('mode', 'cm_dynamics', 'inner-loop structure',

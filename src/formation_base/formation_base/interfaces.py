@@ -94,6 +94,12 @@ class ChainNode:
     subscribes: Tuple[str, ...]
     publishes: Tuple[str, ...]
     optional: Tuple[str, ...] = ()   # subscriptions that depend on the node's parameters
+    node_class: str = ''         # the Node subclass in ``module`` (hosting in a container)
+
+    @property
+    def component(self) -> str:
+        """``module:Class``, as formation_base.container's ``--node`` takes it."""
+        return f'{self.module}:{self.node_class}'
 
 
 LEADER_ODOM = '<leader>/odom'
@@ -101,16 +107,19 @@ COMMAND = '<command>'
 
 REFERENCE_NODES = {
     'leader': ChainNode('leader_planner', 'leader_planner.planner_node',
-                        (ODOM,), (VIRTUAL_ODOM,)),
+                        (ODOM,), (VIRTUAL_ODOM,), node_class='LeaderPlannerNode'),
     'follower': ChainNode('virtual_robot', 'formation_kinematics.virtual_robot_node',
-                          (LEADER_ODOM,), (VIRTUAL_ODOM, FORMATION_LEADER)),
+                          (LEADER_ODOM,), (VIRTUAL_ODOM, FORMATION_LEADER),
+                          node_class='VirtualRobotNode'),
 }
 CONTROLLER_NODES = (
     ChainNode('kinematic_controller', 'formation_kinematics.kinematic_controller_node',
-              (ODOM, VIRTUAL_ODOM), (CMD_VEL, FORMATION_ERROR)),
+              (ODOM, VIRTUAL_ODOM), (CMD_VEL, FORMATION_ERROR),
+              node_class='KinematicControllerNode'),
     ChainNode('inner_loop', 'cm_dynamics.inner_loop_node',
               (CMD_VEL, JOINT_STATES, ODOM), (COMMAND, CM_STATE),
-              optional=(ODOM,)),   # odom only with speed_measurement: odom (the default)
+              optional=(ODOM,),    # odom only with speed_measurement: odom (the default)
+              node_class='InnerLoopNode'),
 )
 # What the plant publishes per robot, and reads.
 PLANT_PUBLISHES = (ODOM, JOINT_STATES, LOAD_MASS)

@@ -1,25 +1,38 @@
 """The ``main()`` of every node: signals, executor, exit codes, written once.
 
 ``run_node(factory)`` builds the node, spins it until Ctrl-C, SIGTERM, external shutdown
-or the node saying it is done, and returns the process exit code:
+or the node saying it is done, and returns the process exit code; ``run_nodes(factories)``
+does the same for several nodes hosted in one process with one executor (a container, as
+ROS 2's component containers host components: formation_base.container). Exit codes:
 
 - 0: a clean stop (a signal, also one that arrives while the node is being built, or
   the node finished its job);
-- 2: the node's configuration is invalid (ConfigError, or one of ``config_errors``),
+- 2: a node's configuration is invalid (ConfigError, or one of ``config_errors``),
   logged as one readable line;
-- the node's ``exit_code`` attribute, if it sets one.
+- else the first non-zero ``exit_code`` attribute a node sets.
 
 Optional hooks a node may define: ``finished`` (property; True ends the spin),
 ``on_stop(reason)`` (called once after spinning, e.g. to log a summary or drain queues
 and close a file), ``run_in_foreground(stop_event)`` (a job that runs in the main thread
-while the executor spins in a helper thread, e.g. the bag player), ``close()`` (release
-resources; called before ``destroy_node``).
+while the executor spins in a helper thread, e.g. the bag player; one node per process
+only), ``close()`` (release resources; called before ``destroy_node``).
+
+The executor is ``rclpy.experimental.EventsExecutor`` where this rclpy has it: it reacts
+to each event instead of rebuilding a wait set of every entity (subscriptions, timers,
+each node's parameter services) at every wake-up, ~5x less overhead per message in one
+process (docs/design.md, Performance). ``FORMATION_EXECUTOR=single`` selects the
+``SingleThreadedExecutor`` instead (for comparison; results are the same). The bag
+recorder and player keep the ``SingleThreadedExecutor`` (``run_node(..., executor=
+'single')``): the recorder's raw callbacks take the message info (the publisher's source
+timestamp), which the EventsExecutor of these wheels does not pass (the call fails with a
+SystemError), and the player publishes from a second thread.
 """
 from __future__ import annotations
 
+import os
 import signal
 import threading
-from typing import Any, Callable, List, Optional, Tuple, Type
+from typing import Any, Callable, List, Optional, Sequence, Tuple, Type
 
 import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
@@ -28,10 +41,29 @@ from rclpy.signals import SignalHandlerOptions
 from formation_base.parameters import ConfigError
 
 SPIN_PERIOD_S = 0.1   # how often the spin loop looks at the stop flag [s wall]
+EXECUTOR_ENV = 'FORMATION_EXECUTOR'
+EXECUTORS = ('events', 'single')
 
 
-def make_executor(context=None):
+def executor_kind(kind: Optional[str] = None) -> str:
+    """'events' (the default, where available) or 'single': ``kind`` if given, else
+    FORMATION_EXECUTOR."""
+    kind = kind or os.environ.get(EXECUTOR_ENV, 'events') or 'events'
+    if kind not in EXECUTORS:
+        raise ConfigError(EXECUTOR_ENV, f'must be one of {EXECUTORS}, got {kind!r}')
+    if kind == 'events':
+        try:
+            from rclpy.experimental import EventsExecutor  # noqa: F401
+        except ImportError:       # an rclpy without it: the classic executor
+            return 'single'
+    return kind
+
+
+def make_executor(context=None, kind: Optional[str] = None):
     """The executor every node process uses (one place to change it)."""
+    if executor_kind(kind) == 'events':
+        from rclpy.experimental import EventsExecutor
+        return EventsExecutor(context=context)
     return SingleThreadedExecutor(context=context)
 
 
@@ -56,15 +88,19 @@ class _StopFlag:
             signal.signal(sig, handler)
 
 
-def _spin(executor, node, stop: threading.Event) -> None:
-    while not stop.is_set() and not getattr(node, 'finished', False) and rclpy.ok():
+def _any_finished(nodes) -> bool:
+    return any(getattr(node, 'finished', False) for node in nodes)
+
+
+def _spin(executor, nodes, stop: threading.Event) -> None:
+    while not stop.is_set() and not _any_finished(nodes) and rclpy.ok():
         executor.spin_once(timeout_sec=SPIN_PERIOD_S)
 
 
 def _spin_in_background(executor, node, stop: threading.Event) -> None:
     def spin():
         try:
-            _spin(executor, node, stop)
+            _spin(executor, [node], stop)
         except ExternalShutdownException:
             pass
         stop.set()
@@ -79,33 +115,56 @@ def _spin_in_background(executor, node, stop: threading.Event) -> None:
 
 
 def run_node(node_factory: Callable[[], Any], args: Optional[List[str]] = None,
-             config_errors: Tuple[Type[BaseException], ...] = ()) -> int:
+             config_errors: Tuple[Type[BaseException], ...] = (),
+             executor: Optional[str] = None) -> int:
     """Run one node in this process until it is stopped; return the exit code."""
+    return run_nodes([node_factory], args, config_errors, executor)
+
+
+def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[str]] = None,
+              config_errors: Tuple[Type[BaseException], ...] = (),
+              executor: Optional[str] = None) -> int:
+    """Run nodes in this process with one executor until stopped; the exit code.
+
+    The spin ends on a signal, an external shutdown, or when a node that can finish
+    (the plant: its duration is reached) says it is done; then every node stops."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
     stop = _StopFlag()
     stop.install()
     logger = rclpy.logging.get_logger('main')
-    node = None
+    nodes: List[Any] = []
+    kind, executor = executor, None
     code = 0
     try:
-        node = node_factory()
-        logger = node.get_logger()
-        executor = make_executor()
-        executor.add_node(node)
-        if hasattr(node, 'run_in_foreground'):
-            _spin_in_background(executor, node, stop.event)
+        executor = make_executor(kind=kind)
+        for factory in node_factories:
+            logger = rclpy.logging.get_logger(getattr(factory, 'label', 'main'))
+            node = factory()
+            nodes.append(node)
+            logger = node.get_logger()
+            executor.add_node(node)
+        foreground = [n for n in nodes if hasattr(n, 'run_in_foreground')]
+        if foreground:
+            if len(nodes) > 1:
+                raise ValueError('a node with run_in_foreground must have its own process')
+            _spin_in_background(executor, foreground[0], stop.event)
         else:
-            _spin(executor, node, stop.event)
-        if hasattr(node, 'on_stop'):
-            node.on_stop(f'signal {stop.signal_name}' if stop.signal_name else 'done')
-        code = int(getattr(node, 'exit_code', 0) or 0)
+            _spin(executor, nodes, stop.event)
+        reason = f'signal {stop.signal_name}' if stop.signal_name else 'done'
+        for node in nodes:
+            if hasattr(node, 'on_stop'):
+                node.on_stop(reason)
+        code = next((int(c) for c in (getattr(n, 'exit_code', 0) or 0 for n in nodes) if c),
+                    0)
     except (ConfigError,) + tuple(config_errors) as exc:
         logger.error(f'invalid configuration: {exc}')
         code = 2
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if node is not None:
+        if executor is not None:
+            executor.shutdown()
+        for node in reversed(nodes):
             if hasattr(node, 'close'):
                 node.close()
             node.destroy_node()

@@ -23,8 +23,8 @@ from formation_base.stamps import LastAnswer, StampPairer, stamp_to_ns
 
 class KinematicControllerNode(Node):
 
-    def __init__(self):
-        super().__init__('kinematic_controller')
+    def __init__(self, **node_kwargs):
+        super().__init__('kinematic_controller', **node_kwargs)
         self.params = DeclaredParameters(self, [
             ParameterSpec('k1', 1.0, 'gain on the longitudinal error x_e [1/s] (eq. 5)',
                           range=(1e-6, 100.0)),

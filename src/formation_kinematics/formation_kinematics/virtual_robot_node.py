@@ -55,8 +55,8 @@ def find_leader_cycle(robot: str, new_leader: str, leaders: Dict[str, str]) -> O
 
 class VirtualRobotNode(Node):
 
-    def __init__(self):
-        super().__init__('virtual_robot')
+    def __init__(self, **node_kwargs):
+        super().__init__('virtual_robot', **node_kwargs)
         self.robot = self.get_namespace().strip('/')
         self._known_leaders: Dict[str, str] = {}
         self._leader_subs = {}

@@ -98,8 +98,8 @@ def parameter_specs():
 class LeaderPlannerNode(Node):
     """Publishes the leader's reference for each odometry stamp."""
 
-    def __init__(self):
-        super().__init__('leader_planner')
+    def __init__(self, **node_kwargs):
+        super().__init__('leader_planner', **node_kwargs)
         self.robot = self.get_namespace().strip('/') or 'r1'
         self.trajectory = None
         self._config = None

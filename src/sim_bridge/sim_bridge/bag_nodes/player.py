@@ -178,7 +178,8 @@ class PlayerNode(Node):
 def main(args=None):
     """Play the bag; exit 0 when done, on SIGINT/SIGTERM or external shutdown; 2 on an
     invalid configuration (a parameter, or a missing, corrupt or unplayable bag)."""
-    return run_node(PlayerNode, args, config_errors=(BagError, ValueError))
+    return run_node(PlayerNode, args, config_errors=(BagError, ValueError),
+                    executor='single')
 
 
 if __name__ == '__main__':

@@ -209,7 +209,8 @@ class RecorderNode(Node):
 def main(args=None):
     """Record until SIGINT/SIGTERM or external shutdown, drain the queues, close the bag.
     Exit 0; 2 on an invalid configuration (a parameter, or an existing output bag)."""
-    return run_node(RecorderNode, args, config_errors=(BagError, ValueError))
+    return run_node(RecorderNode, args, config_errors=(BagError, ValueError),
+                    executor='single')
 
 
 if __name__ == '__main__':

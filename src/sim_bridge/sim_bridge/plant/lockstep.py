@@ -12,6 +12,7 @@ import math
 POLICIES = ('wait', 'hold', 'stop')
 DEFAULT_POLICY = 'wait'
 DEFAULT_STALL_TIMEOUT_S = 30.0
+EXIT_STALLED = 3           # the plant's exit code when a run stalls (a robot did not answer)
 
 # Verdicts of LockstepGate.offer
 ACCEPTED = 'accepted'

@@ -39,7 +39,7 @@ from sim_bridge.plant import conversions as conv
 WARN_THROTTLE_S = 2.0
 STARTUP_POLL_S = 0.05
 MATCH_POLL_S = 0.01        # [s wall] first release: how often to look at matching
-EXIT_STALLED = 3          # lockstep stalled: a robot did not answer within stall_timeout
+EXIT_STALLED = lockstep.EXIT_STALLED
 REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
 
 class PlantNode(Node):

@@ -2,11 +2,13 @@
 
     launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
                                 [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
-                                [--stall-timeout S]
+                                [--stall-timeout S] [--compose none|robot|all]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
-kinematic_controller and its inner_loop, each with its own log file under the run
-directory; waits until the simulation runs; carries out the scenario's events through the
+kinematic_controller and its inner_loop: one process per node (``--compose none``, the
+default), one process per robot hosting its three nodes (``robot``), or the plant and
+every robot's nodes in one process (``all``), each process with its own log file under the
+run directory (the recorder always has a process of its own); waits until the simulation runs; carries out the scenario's events through the
 parameter services at their simulation time; shows progress (sim time, real-time factor);
 stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
 (with the tail of its log) and makes the launch exit non-zero; so does a lockstep stall (a
@@ -41,12 +43,22 @@ from sim_bridge.run.scenario import (Scenario, ScenarioError,
 STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
 
 
+PLANT_NODE = 'plant'
+PLANT_COMPONENT = 'sim_bridge.plant.node:PlantNode'
+COMPOSE_MODES = ('none', 'robot', 'all')
+
+
 @dataclass
 class ProcessSpec:
-    name: str                     # e.g. r2/virtual_robot
+    name: str                     # e.g. r2/virtual_robot, r2 (composed), plant
     argv: List[str]
     essential: bool = True        # its death before the end is a failure
     stop_last: bool = False       # the recorder: stopped after everything else
+    nodes: Tuple[str, ...] = ()   # the nodes it hosts (default: the one named like it)
+
+    @property
+    def hosted(self) -> Tuple[str, ...]:
+        return self.nodes or (self.name,)
 
 
 @dataclass
@@ -60,6 +72,7 @@ class RunOptions:
     plots: bool = True
     quiet: bool = False
     stall_timeout: Optional[float] = None   # [s wall] None: the scenario's (or the default)
+    compose: str = 'none'         # hosting: one process per node, per robot, or one for all
 
 
 def repo_root() -> Path:
@@ -120,6 +133,23 @@ def robot_node_specs(robot: str, role: str, params: List[str]) -> List[ProcessSp
             for node in chain_nodes(role)]
 
 
+def container_spec(name: str, hosted: List[Tuple[str, str, str]],
+                   params: List[str]) -> ProcessSpec:
+    """One process hosting nodes (formation_base.container); hosted: (node name,
+    namespace, module:Class). The chain nodes run on simulation time; the plant, which
+    owns /clock, refuses it in its own entry of the launch overrides."""
+    argv = _module('formation_base.container')
+    for _node, namespace, component in hosted:
+        argv += ['--node', namespace, component]
+    argv += ['--ros-args'] + params + ['-p', 'use_sim_time:=true']
+    return ProcessSpec(name, argv, nodes=tuple(node for node, _ns, _c in hosted))
+
+
+def robot_components(robot: str, role: str) -> List[Tuple[str, str, str]]:
+    return [(f'{robot}/{node.name}', f'/{robot}', node.component)
+            for node in chain_nodes(role)]
+
+
 def overrides_path(opts: RunOptions) -> Path:
     return opts.run_dir / 'launch_overrides.yaml'
 
@@ -162,9 +192,17 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
         specs.append(ProcessSpec('recorder', _module('sim_bridge.bag_nodes.recorder') + [
             '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
             stop_last=True))
+    if opts.compose == 'all':
+        hosted = [c for robot, role in sc.robots.items() for c in robot_components(robot, role)]
+        specs.append(container_spec('all', hosted + [(PLANT_NODE, '/', PLANT_COMPONENT)],
+                                    params))
+        return specs
     for robot, role in sc.robots.items():
-        specs += robot_node_specs(robot, role, params)
-    specs.append(ProcessSpec('plant', _module('sim_bridge.plant.node') + ['--ros-args']
+        if opts.compose == 'robot':
+            specs.append(container_spec(robot, robot_components(robot, role), params))
+        else:
+            specs += robot_node_specs(robot, role, params)
+    specs.append(ProcessSpec(PLANT_NODE, _module('sim_bridge.plant.node') + ['--ros-args']
                              + params))
     return specs
 
@@ -177,11 +215,19 @@ class Supervisor:
         self.procs: Dict[str, subprocess.Popen] = {}
         self.specs: Dict[str, ProcessSpec] = {}
         self._logs = {}
+        self._host: Dict[str, str] = {}      # node name -> the process hosting it
+
+    def host(self, name: str) -> str:
+        """The process that hosts node ``name`` (a process name stands for itself)."""
+        return self._host.get(name, name)
 
     def log_path(self, name: str) -> Path:
-        return self.log_dir / (name.replace('/', '_') + '.log')
+        """The log of a process, or of the process hosting node ``name``."""
+        return self.log_dir / (self.host(name).replace('/', '_') + '.log')
 
     def start(self, spec: ProcessSpec, env: Dict[str, str]) -> None:
+        for node in spec.hosted:
+            self._host[node] = spec.name
         log = open(self.log_path(spec.name), 'w')
         self._logs[spec.name] = log
         self.specs[spec.name] = spec
@@ -195,6 +241,7 @@ class Supervisor:
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
 
     def tail(self, name: str, lines: int = 12) -> str:
+        """The last lines of the log of a process (or of the one hosting node name)."""
         try:
             text = self.log_path(name).read_text(errors='replace').splitlines()
         except OSError:
@@ -254,6 +301,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='lockstep: end the run with an error when a robot\'s chain does '
                         'not answer a state for S s of wall time (the plant\'s stall_timeout; '
                         'default: the scenario\'s, else 30)')
+    parser.add_argument('--compose', choices=COMPOSE_MODES, default='none',
+                        help='host the nodes one per process (none, the default), one '
+                        'process per robot (robot), or all with the plant in one process '
+                        '(all); the nodes, topics and results are the same')
     return parser.parse_args(argv)
 
 
@@ -281,7 +332,8 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                             '(nothing was overwritten)')
     return RunOptions(scenario=scenario, mode=mode, duration=duration,
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
-                      plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout)
+                      plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
+                      compose=args.compose)
 
 
 def main(argv: Optional[List[str]] = None) -> int:

@@ -32,7 +32,7 @@ from formation_kinematics.metrics import summarize_formation_errors, to_markdown
 from formation_base.interfaces import chain_links, required_readers
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
-from sim_bridge.run.launcher import (chain_outputs, configured_stall_timeout,
+from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
                                      header_stamp_ns_from_cdr, silent_link)
 
 PROGRESS_PERIOD = 5.0  # [s wall]
@@ -312,10 +312,11 @@ class SupervisedRun:
 
     def _on_exited(self, exited: Dict[str, int]) -> None:
         """The plant alone exiting 0 is the end of the run; anything else a failure."""
-        if 'plant' in exited and exited['plant'] == 0 and len(exited) == 1:
+        plant = self.supervisor.host(PLANT_NODE)
+        if plant in exited and exited[plant] == 0 and len(exited) == 1:
             self._complete()
             return
-        if exited.get('plant') == 3:
+        if exited.get(plant) == lockstep.EXIT_STALLED:
             self._describe_stall()
         for name, code in exited.items():
             self.failures.append(name)

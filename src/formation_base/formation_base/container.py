@@ -1,0 +1,63 @@
+"""container: several nodes in one process, one executor, as a ROS 2 component container.
+
+    python -m formation_base.container --node NS MODULE:CLASS [--node NS MODULE:CLASS ...]
+                                       [--ros-args ...]
+
+Each ``--node`` builds ``CLASS(namespace=NS)`` from ``MODULE`` (e.g. ``--node /r2
+cm_dynamics.inner_loop_node:InnerLoopNode``); the ``--ros-args`` apply to every node as
+they would to a process of its own: params files (node-specific entries by full name,
+``/**`` for all), ``-p`` (all nodes), logging. The nodes are the same classes as in one
+process each, with their parameter services and topics; only the hosting differs, so
+results in lockstep are the same (docs/design.md, Hosting). Exit codes as
+formation_base.node_main.run_nodes; 2 also for a bad ``--node``.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Callable, List, Optional, Tuple
+
+from rclpy.utilities import remove_ros_args
+
+from formation_base.node_main import run_nodes
+
+
+def node_factory(namespace: str, target: str) -> Callable[[], object]:
+    """A factory for ``MODULE:CLASS`` in ``namespace``; ValueError saying what is wrong."""
+    module_name, _, class_name = target.partition(':')
+    if not module_name or not class_name:
+        raise ValueError(f'--node {namespace} {target}: expected MODULE:CLASS')
+    if not namespace.startswith('/'):
+        raise ValueError(f'--node {namespace} {target}: the namespace must start with /')
+    try:
+        cls = getattr(importlib.import_module(module_name), class_name)
+    except (ImportError, AttributeError) as exc:
+        raise ValueError(f'--node {namespace} {target}: {exc}') from None
+
+    def build():
+        return cls(namespace=namespace)
+    build.label = f'{namespace.rstrip("/")}/{class_name}'
+    return build
+
+
+def parse_args(argv: List[str]) -> List[Tuple[str, str]]:
+    parser = argparse.ArgumentParser(prog='container', description=__doc__.split('\n')[0])
+    parser.add_argument('--node', nargs=2, action='append', required=True,
+                        metavar=('NAMESPACE', 'MODULE:CLASS'), help='a node to host')
+    return [tuple(n) for n in parser.parse_args(argv).node]
+
+
+def main(argv: Optional[List[str]] = None) -> int:
+    argv = list(sys.argv if argv is None else argv)
+    try:
+        factories = [node_factory(ns, target) for ns, target in
+                     parse_args(remove_ros_args(argv)[1:])]
+    except ValueError as exc:
+        print(f'container: {exc}', file=sys.stderr)
+        return 2
+    return run_nodes(factories, argv)
+
+
+if __name__ == '__main__':
+    sys.exit(main())
