@@ -158,8 +158,12 @@ def test_period_to_ns_is_exact_and_refuses_bad_periods():
         period_to_ns(0.0250000004)
 
 
-def test_run_stats():
-    s = ls.RunStats(T_NS, wall_start=5.0)
+def test_run_stats_count_from_the_first_state_with_start_up_apart():
+    s = ls.RunStats(T_NS, created_wall=2.0)
+    assert s.startup_s is None
+    s.start(5.0)
+    s.start(6.0)                 # the first state went out at 5.0: later calls change nothing
+    assert s.startup_s == pytest.approx(3.0)
     for _ in range(400):
         s.count_step()
     out = s.summary(wall_now=7.0)
@@ -167,6 +171,15 @@ def test_run_stats():
     assert out['real_time_factor'] == pytest.approx(5.0)
     assert out['steps_per_s'] == pytest.approx(200.0)
     assert '400 steps' in s.format(7.0)
+
+
+def test_run_report_round_trips_its_timing():
+    report = ls.RunReport(mode='lockstep', policy='wait', steps=400, late_steps=[],
+                          outcome='completed', robots=('r1',),
+                          timing={'startup_s': 1.5, 'sim_time_s': 10.0, 'wall_s': 2.0,
+                                  'real_time_factor': 5.0})
+    back = ls.RunReport.from_key_values(report.to_key_values())
+    assert back.timing == report.timing and back.fully_lockstep
 
 
 @given(st.integers(min_value=0, max_value=2**62))

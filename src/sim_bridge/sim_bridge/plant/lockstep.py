@@ -301,6 +301,7 @@ class RunReport:
     stall: Stall = None
     robots: tuple = ()
     late_total: int = None        # read back from a truncated list: the real count
+    timing: dict = None           # RunStats figures: sim_time_s, wall_s (stepping), startup_s
 
     @property
     def late_step_count(self):
@@ -347,6 +348,8 @@ class RunReport:
               ('robots', ','.join(self.robots))]
         for robot in self.robots:
             kv.append((f'late.{robot}', str(self.late_count(robot))))
+        for key, value in (self.timing or {}).items():
+            kv.append((f'timing.{key}', f'{value:.6g}'))
         if self.stall is not None:
             kv += [('stall_stamp', format_stamp(self.stall.stamp_ns)),
                    ('stall_robots', ','.join(self.stall.robots)),
@@ -365,11 +368,14 @@ class RunReport:
             stall = Stall(parse_stamp(d['stall_stamp']),
                           tuple(x for x in d.get('stall_robots', '').split(',') if x),
                           float(d.get('stall_waited_s', 'nan')))
+        timing = {k[len('timing.'):]: float(v) for k, v in d.items()
+                  if k.startswith('timing.')}
         return cls(mode=d.get('mode', ''), policy=d.get('policy', ''),
                    steps=int(d.get('steps', '0')), late_steps=list(zip(stamps, late)),
                    outcome=d.get('outcome', ''), stall=stall,
                    robots=tuple(x for x in d.get('robots', '').split(',') if x),
-                   late_total=int(d.get('late_steps', str(len(stamps)))))
+                   late_total=int(d.get('late_steps', str(len(stamps)))),
+                   timing=timing or None)
 
 
 # Phases of RunPhase
@@ -523,12 +529,27 @@ class CommandWatchdog:
 
 
 class RunStats:
-    """Progress figures: sim time, steps, real-time factor, steps per wall second."""
+    """Progress figures: sim time, steps, real-time factor, steps per wall second.
 
-    def __init__(self, period_ns, wall_start):
+    The wall time counts from ``start()``: the plant's first state going out (start-up,
+    the nodes coming up and connecting, is counted apart, see ``startup_s``).
+    """
+
+    def __init__(self, period_ns, created_wall):
         self._period_ns = int(period_ns)
-        self._wall_start = float(wall_start)
+        self._created = float(created_wall)
+        self._wall_start = None
         self.steps = 0
+
+    def start(self, wall_now):
+        """Stepping begins (the first state goes out); later calls change nothing."""
+        if self._wall_start is None:
+            self._wall_start = float(wall_now)
+
+    @property
+    def startup_s(self):
+        """Wall time [s] from the plant's creation to its first state (None before)."""
+        return None if self._wall_start is None else self._wall_start - self._created
 
     def count_step(self):
         self.steps += 1
@@ -537,7 +558,8 @@ class RunStats:
         return self.steps * self._period_ns * 1e-9
 
     def summary(self, wall_now):
-        wall = max(float(wall_now) - self._wall_start, 1e-9)
+        start = float(wall_now) if self._wall_start is None else self._wall_start
+        wall = max(float(wall_now) - start, 1e-9)
         sim = self.sim_time_s()
         return {
             'sim_time_s': sim,

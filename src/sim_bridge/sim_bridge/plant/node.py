@@ -80,7 +80,7 @@ class PlantNode(Node):
         self._republished = 0         # states published again for a late reader
 
         self._wall_start = time.monotonic()
-        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
+        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)  # from t = 0 out
         self._wait_timer = None
         self._step_timer = None
         self._startup_timer = None
@@ -239,8 +239,6 @@ class PlantNode(Node):
         self._startup_timer.cancel()
         self.destroy_timer(self._startup_timer)
         self._startup_timer = None
-        self._wall_start = time.monotonic()
-        self._stats = lockstep.RunStats(self._period_ns, self._wall_start)
         self._wait_timer = self.create_timer(self.settings.lockstep_timeout,
                                              self._on_wait_timer, clock=self._steady)
         self._wait_timer.cancel()
@@ -485,6 +483,7 @@ class PlantNode(Node):
 
     def _publish_state(self):
         stamp_ns = self._step_index * self._period_ns
+        self._stats.start(time.monotonic())      # the run's wall time counts from t = 0 out
         stamp = conv.ns_to_time(stamp_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
@@ -546,7 +545,14 @@ class PlantNode(Node):
         return lockstep.RunReport(
             mode=self.settings.mode, policy=self._gate.policy, steps=self._step_index,
             late_steps=list(self._gate.late_steps), outcome=self._phase.outcome,
-            stall=self._phase.stall, robots=tuple(self.robots))
+            stall=self._phase.stall, robots=tuple(self.robots), timing=self.timing())
+
+    def timing(self):
+        """Start-up [s wall] (plant created -> t = 0 out), then the stepping: sim time [s],
+        wall time [s], real-time factor (for the summary and benchmarks)."""
+        s = self._stats.summary(time.monotonic())
+        return {'startup_s': self._stats.startup_s or 0.0, 'sim_time_s': s['sim_time_s'],
+                'wall_s': s['wall_s'], 'real_time_factor': s['real_time_factor']}
 
     def summary(self):
         """Run figures for the log: stats, per robot late steps / refused commands, and

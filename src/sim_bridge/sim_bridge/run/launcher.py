@@ -74,6 +74,11 @@ class RunOptions:
     stall_timeout: Optional[float] = None   # [s wall] None: the scenario's (or the default)
     compose: str = 'none'         # hosting: one process per node, per robot, or one for all
 
+    @property
+    def compose_label(self) -> str:
+        return {'none': 'one process per node', 'robot': 'one process per robot',
+                'all': 'all nodes in one process'}[self.compose]
+
 
 def repo_root() -> Path:
     return Path(os.environ.get('REPO_ROOT', Path.cwd()))

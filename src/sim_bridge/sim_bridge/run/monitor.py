@@ -30,6 +30,7 @@ from std_srvs.srv import Trigger
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
 from formation_base.interfaces import chain_links, required_readers
+from formation_base.qos import OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
@@ -51,6 +52,7 @@ ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
 DISCOVERY_GRACE = 1.0    # [s wall]
+CHAIN_READ_S = 3.0       # [s wall] at a stall: for the chain outputs' histories to arrive
 CHAIN_TYPES = {'virtual_odom': Odometry, 'cmd_vel': TwistStamped, 'cmd_effort': JointState,
                'cmd_drive': TwistStamped}
 
@@ -115,7 +117,7 @@ def spin_pending(node, timeout: float) -> None:
 class LaunchMonitor(Node):
     """Collects /clock and every robot's formation_error (for the summary)."""
 
-    def __init__(self, robots: List[str], chain_topics: List[str] = ()):
+    def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
         self.sim_time = None            # [s] latest /clock
         self.paused_at = None           # [s] state the plant holds back, -1 = running
@@ -124,14 +126,9 @@ class LaunchMonitor(Node):
         self.create_subscription(Float64, '/plant/paused_at', self._on_paused, LATCHED_QOS)
         self.create_subscription(DiagnosticArray, '/plant/run_report', self._on_report,
                                  LATCHED_QOS)
-        # The latest stamp on each link of each chain: which node did not answer a state.
-        # Raw (only the header stamp is read), so listening costs next to nothing.
+        # The latest stamp on each link of a chain, read only when a run stalls
+        # (read_chain_stamps): which node did not answer a state.
         self.chain_stamp_ns: Dict[str, int] = {}
-        for topic in chain_topics:
-            self.create_subscription(
-                CHAIN_TYPES[topic.rsplit('/', 1)[-1]], topic,
-                lambda data, t=topic: self._on_chain(t, data),
-                QoSProfile(depth=10, reliability=ReliabilityPolicy.RELIABLE), raw=True)
         self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.create_subscription(Clock, '/clock', self._on_clock,
@@ -161,6 +158,24 @@ class LaunchMonitor(Node):
         except ValueError:
             return
         self.chain_stamp_ns[topic] = max(stamp, self.chain_stamp_ns.get(topic, -1))
+
+    def read_chain_stamps(self, topics: List[str], limit_s: float = CHAIN_READ_S) -> None:
+        """The latest stamp each chain output has published (into chain_stamp_ns).
+
+        Read at a stall only, not during the run (a subscription to every link would
+        cost the launcher a wake-up per message per step): the outputs are published
+        transient-local with a deep history, so a late reader gets their last messages.
+        A node that cannot answer (stopped, dead) delivers nothing: it has not answered.
+        Raw: only the header stamp is read."""
+        qos = QoSProfile(depth=OUTPUT_DEPTH, reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.TRANSIENT_LOCAL)
+        subs = [self.create_subscription(CHAIN_TYPES[t.rsplit('/', 1)[-1]], t,
+                                         lambda data, t=t: self._on_chain(t, data), qos,
+                                         raw=True) for t in topics]
+        _spin_while(self, lambda: any(t not in self.chain_stamp_ns for t in topics),
+                    limit_s)
+        for sub in subs:
+            self.destroy_subscription(sub)
 
     def resume_plant(self, timeout: float = 10.0) -> bool:
         if not self._resume.wait_for_service(timeout_sec=timeout):
@@ -199,6 +214,8 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
     stall = report.stall
     t = lockstep.format_stamp(stall.stamp_ns)
     lines, names = [], []
+    monitor.read_chain_stamps([topic for robot in stall.robots for _node, topic in
+                               chain_outputs(robot, opts.scenario.robots[robot], opts.mode)])
     for robot in stall.robots:
         outputs = chain_outputs(robot, opts.scenario.robots[robot], opts.mode)
         silent = silent_link(outputs, monitor.chain_stamp_ns, stall.stamp_ns)
@@ -248,6 +265,8 @@ class SupervisedRun:
         self.handled_pause = None
         self.started = False              # lockstep: t = 0 released to connected listeners
         self.first_clock_wall = None
+        self.first_clock_sim = None
+        self.plant_end_wall = None        # [s wall] since launch, when the plant ended
         self.stop_requested = []
         sc, stall_s = self.sc, self.stall_s
         _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
@@ -263,10 +282,7 @@ class SupervisedRun:
             s: signal.signal(s, lambda signum, _f: self.stop_requested.append(signum))
             for s in (signal.SIGINT, signal.SIGTERM)}
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        chain_topics = [] if opts.realtime else [
-            topic for robot, role in self.sc.robots.items()
-            for _node, topic in chain_outputs(robot, role, opts.mode)]
-        self.monitor = LaunchMonitor(list(self.sc.robots), chain_topics)
+        self.monitor = LaunchMonitor(list(self.sc.robots))
         # Lockstep: the plant holds the step until the event is applied, so waiting longer
         # changes nothing but the wall time; an event that cannot be applied fails the run.
         self.client = FormationClient(self.monitor,
@@ -289,7 +305,7 @@ class SupervisedRun:
             now = time.monotonic()
             t = monitor.sim_time
             if t is not None and t > 0 and self.first_clock_wall is None:
-                self.first_clock_wall = now
+                self.first_clock_wall, self.first_clock_sim = now, t
                 _say(f'system up after {now - self.wall_start:.1f} s; simulating')
             exited = self.supervisor.exited()
             if exited:
@@ -330,6 +346,7 @@ class SupervisedRun:
         answers to its last state): the run is complete. Wait for what is still in flight
         to us: its run report and every robot's formation_error for the last state
         (bounded by the stall limit, never a fixed grace)."""
+        self.plant_end_wall = time.monotonic() - self.wall_start
         monitor, opts, stall_s = self.monitor, self.opts, self.stall_s
         self.outcome = 'completed'
         if not _spin_while(monitor, lambda: monitor.run_report is None or any(
@@ -407,8 +424,10 @@ class SupervisedRun:
         if self.opts.quiet or now - self.last_progress < PROGRESS_PERIOD or t is None:
             return
         self.last_progress = now
+        # From the first clock this launcher saw (in real time the plant may have run a
+        # while before it connected: counting from t = 0 would overstate the factor).
         wall = now - (self.first_clock_wall or now)
-        rtf = t / wall if wall > 0 else float('nan')
+        rtf = (t - (self.first_clock_sim or 0.0)) / wall if wall > 0 else float('nan')
         _say(f'sim time {t:7.2f} / {self.opts.duration:g} s, real-time factor {rtf:.2f}')
 
     def stop(self) -> None:
@@ -434,7 +453,7 @@ class SupervisedRun:
                  f'{self.supervisor.log_path(name)}')
         sim_t = self.monitor.sim_time or 0.0
         summary = write_summary(opts, self.monitor.errors, self.event_log, outcome, self.wall,
-                                sim_t, self.report)
+                                sim_t, self.report, self.plant_end_wall)
         print(summary, flush=True)
         if opts.record_dir is not None and opts.plots and outcome == 'completed':
             make_figures(opts)
@@ -471,14 +490,30 @@ def lockstep_lines(opts, report) -> List[str]:
     return lines
 
 
-def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None) -> str:
+def timing_line(report, plant_end_wall) -> List[str]:
+    """The summary's line on where the wall time went: start-up (launch until the
+    plant's first state), then stepping, with the real-time factor over the stepping."""
+    timing = (report.timing if report is not None else None) or {}
+    if 'wall_s' not in timing:
+        return []
+    line = (f"- timing: stepping {timing['wall_s']:.2f} s wall for "
+            f"{timing['sim_time_s']:.2f} s simulated (real-time factor "
+            f"{timing['real_time_factor']:.2f} from t = 0)")
+    if plant_end_wall is not None:
+        line += f'; start-up {max(0.0, plant_end_wall - timing["wall_s"]):.2f} s'
+    return [line]
+
+
+def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
+                  plant_end_wall=None) -> str:
     sc = opts.scenario
     switch_times = tuple(e.time for e in sc.events)
     lines = [f'# Run summary: {sc.name} ({opts.mode})', '',
              f'- outcome: {outcome}',
              f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
              f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
-             f"{'real time' if opts.realtime else 'lockstep'})"]
+             f"{'real time' if opts.realtime else 'lockstep'}, {opts.compose_label})"]
+    lines += timing_line(report, plant_end_wall)
     lines += lockstep_lines(opts, report)
     lines.append(
              f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}')
