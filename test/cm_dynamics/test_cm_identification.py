@@ -147,3 +147,14 @@ def test_predict_is_eq12():
     estimate = CharacteristicModelEstimate(f1=1.5, f2=-0.6, g0=0.1, g1=0.05, d=0.01)
     assert estimate.predict(2.0, 1.0, 3.0, 4.0) == pytest.approx(
         1.5 * 2 - 0.6 * 1 + 0.1 * 3 + 0.05 * 4 + 0.01)
+
+
+def test_the_estimate_checks_every_one_of_its_fields():
+    """__post_init__ validates the fields listed in _COEFFICIENTS (not dataclasses.fields,
+    for speed): the list must be the dataclass's fields, and each is checked."""
+    from dataclasses import fields
+    from cm_dynamics.identification import _COEFFICIENTS, CharacteristicModelEstimate
+    assert tuple(f.name for f in fields(CharacteristicModelEstimate)) == _COEFFICIENTS
+    for name in _COEFFICIENTS:
+        with pytest.raises(ValueError, match=f'estimate.{name}'):
+            CharacteristicModelEstimate(**{'f1': 1.5, 'f2': -0.5, 'g0': 1.0, name: math.nan})

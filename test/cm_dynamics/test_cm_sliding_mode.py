@@ -1,5 +1,7 @@
 """The sliding-mode law (eqs. 16-20), its conditions (eq. 19) and closed-loop behaviour."""
 
+import math
+
 import numpy as np
 import pytest
 
@@ -148,3 +150,13 @@ def test_incremental_equivalent_control_reaches_next_reference_on_the_incrementa
     loaded = CharacteristicModelEstimate(f1=1.7, f2=-0.75, g0=3e-4, g1=1e-4, d=0.02)
     assert sm.incremental_equivalent_control(
         x, x_prev, x_prev2, u_prev, u_prev2, 0.35, loaded) == pytest.approx(u)
+
+
+def test_sgn_and_saturation_are_numpys_to_the_bit():
+    """sgn and sat replace np.sign and np.clip (speed): the same values, zeros' signs too."""
+    import numpy as np
+    from cm_dynamics.sliding_mode import saturation, sgn
+    for v in (-2.5, -1.0, -1e-300, -0.0, 0.0, 1e-300, 0.3, 1.0, 7.0, math.inf, -math.inf):
+        assert repr(sgn(v)) == repr(float(np.sign(v))), v
+        assert repr(saturation(v)) == repr(float(np.clip(v, -1.0, 1.0))), v
+    assert math.isnan(sgn(math.nan))

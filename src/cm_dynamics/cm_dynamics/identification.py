@@ -31,7 +31,7 @@ below ``covariance_trace_min``, so a long exciting run cannot make the estimator
 a later drift). The estimate is projected into the configured bounds after every update,
 which keeps g0 away from zero with its sign fixed.
 """
-from dataclasses import dataclass, fields, replace
+from dataclasses import dataclass, replace
 
 import numpy as np
 
@@ -39,7 +39,8 @@ from formation_base import checks
 
 PRACTICE_F1_BOUNDS = (1.4331, 2.0)
 PRACTICE_F2_BOUNDS = (-1.0, -0.4331)
-_COEFFICIENTS = ('f1', 'f2', 'g0', 'g1', 'd')
+_COEFFICIENTS = ('f1', 'f2', 'g0', 'g1', 'd')   # CharacteristicModelEstimate's fields
+_ESTIMATE_LABELS = tuple(f'estimate.{name}' for name in _COEFFICIENTS)
 
 
 @dataclass(frozen=True)
@@ -53,9 +54,9 @@ class CharacteristicModelEstimate:
     d: float = 0.0
 
     def __post_init__(self):
-        for item in fields(self):
-            object.__setattr__(self, item.name, checks.finite_float(f'estimate.{item.name}',
-                                                                getattr(self, item.name)))
+        # The fields, named once (dataclasses.fields is slow, and this runs every period).
+        for name, label in zip(_COEFFICIENTS, _ESTIMATE_LABELS):
+            object.__setattr__(self, name, checks.finite_float(label, getattr(self, name)))
 
     def predict(self, x, x_prev, u, u_prev=0.0):
         """One-step prediction x(k+1) of eq. 12 (plus bias)."""
@@ -95,10 +96,10 @@ class CharacteristicModelBounds:
         The ratio bound keeps the model's zero -g1/g0 inside the unit circle, so that
         inverting eq. 12 for u(k) (which feeds back -g1/g0 u(k-1)) stays stable.
         """
-        clipped = {name: float(np.clip(getattr(estimate, name), *getattr(self, name)))
+        clipped = {name: float(checks.clamp(getattr(estimate, name), *getattr(self, name)))
                    for name in _COEFFICIENTS}
         g1_max = self.g1_over_g0_max * abs(clipped['g0'])
-        clipped['g1'] = float(np.clip(clipped['g1'], -g1_max, g1_max))
+        clipped['g1'] = float(checks.clamp(clipped['g1'], -g1_max, g1_max))
         return replace(estimate, **clipped)
 
     def check_contains(self, estimate, name='initial_estimate'):

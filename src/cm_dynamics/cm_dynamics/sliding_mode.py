@@ -26,19 +26,24 @@ Three forms of the equivalent control are provided:
   speed-measurement noise it lost the speed loop (0.45 m/s rms). Kept for comparison
   only.
 """
-import numpy as np
+import math
 
 from formation_base import checks
 
 
 def sgn(value):
-    """Sign function of eq. 18 with sgn(0) = 0."""
-    return float(np.sign(value))
+    """Sign function of eq. 18 with sgn(0) = 0 (as numpy's sign, NaN stays NaN; plain
+    comparisons: this runs every period)."""
+    if value > 0.0:
+        return 1.0
+    if value < 0.0:
+        return -1.0
+    return 0.0 if value == 0.0 else math.nan
 
 
 def saturation(value):
     """sat(v) = v clipped to [-1, 1], the boundary-layer replacement for sgn."""
-    return float(np.clip(value, -1.0, 1.0))
+    return float(checks.clamp(value, -1.0, 1.0))
 
 
 def switching_function(e, boundary_layer=None):

@@ -18,6 +18,8 @@ class WrongTypeError(ValueError, TypeError):
 
 def real_float(name: str, value) -> float:
     """``value`` as a float; it must be a real number (not bool; 0-d arrays are fine)."""
+    if type(value) is float:      # the common case, checked first: it runs every period
+        return value
     if isinstance(value, np.ndarray) and value.ndim == 0:
         value = value.item()
     if isinstance(value, (bool, np.bool_)) or not isinstance(value, numbers.Real):
@@ -28,10 +30,17 @@ def real_float(name: str, value) -> float:
 
 def finite_float(name: str, value) -> float:
     """``value`` as a float; it must be a real number and finite."""
-    value = real_float(name, value)
+    if type(value) is not float:
+        value = real_float(name, value)
     if not math.isfinite(value):
         raise ValueError(f'{name} must be a finite number, got {value!r}')
     return value
+
+
+def clamp(value: float, low: float, high: float) -> float:
+    """``value`` limited to [low, high] (a scalar np.clip, without numpy's overhead;
+    the same result for finite numbers)."""
+    return min(max(value, low), high)
 
 
 def positive_float(name: str, value) -> float:

@@ -123,12 +123,14 @@ def _from_parameter_value(pv):
 class FormationClient:
     """Parameter-service client for the followers' ``virtual_robot`` nodes.
 
-    Uses the node it is given; ``switch`` blocks (spinning that node) up to ``timeout``.
+    Uses the node it is given; ``switch`` blocks (spinning that node, with ``executor``
+    if the node has one of its own, else rclpy's global one) up to ``timeout``.
     """
 
-    def __init__(self, node, timeout: float = 5.0):
+    def __init__(self, node, timeout: float = 5.0, executor=None):
         self.node = node
         self.timeout = timeout
+        self.executor = executor
         self._clients = {}
 
     def _client(self, robot: str, kind: str):
@@ -148,7 +150,10 @@ class FormationClient:
             raise TimeoutError(f'/{robot}/virtual_robot is not running (no {client.srv_name} '
                                f'service within {self.timeout:g} s)')
         future = client.call_async(request)
-        rclpy.spin_until_future_complete(self.node, future, timeout_sec=self.timeout)
+        if self.executor is not None:
+            self.executor.spin_until_future_complete(future, timeout_sec=self.timeout)
+        else:
+            rclpy.spin_until_future_complete(self.node, future, timeout_sec=self.timeout)
         if not future.done():
             raise TimeoutError(f'{client.srv_name} did not answer within {self.timeout:g} s')
         return future.result()

@@ -30,6 +30,7 @@ from std_srvs.srv import Trigger
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
 from formation_base.interfaces import chain_links, required_readers
+from formation_base.node_main import make_executor
 from formation_base.qos import OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
@@ -105,11 +106,14 @@ def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> Lis
 
 
 def spin_pending(node, timeout: float) -> None:
-    """Wait up to ``timeout`` [s] for work, then run every callback that is ready."""
-    rclpy.spin_once(node, timeout_sec=timeout)
+    """Wait up to ``timeout`` [s] for work, then run every callback that is ready.
+
+    With the node's own executor (added once): rclpy.spin_once(node) would add and
+    remove the node from the global executor at every call, milliseconds per step."""
+    node.executor.spin_once(timeout_sec=timeout)
     for _ in range(10_000):
         before = node.callbacks_run
-        rclpy.spin_once(node, timeout_sec=0.0)
+        node.executor.spin_once(timeout_sec=0.0)
         if node.callbacks_run == before:
             return
 
@@ -181,7 +185,7 @@ class LaunchMonitor(Node):
         if not self._resume.wait_for_service(timeout_sec=timeout):
             return False
         future = self._resume.call_async(Trigger.Request())
-        rclpy.spin_until_future_complete(self, future, timeout_sec=timeout)
+        self.executor.spin_until_future_complete(future, timeout_sec=timeout)
         return future.done() and future.result().success
 
     def _on_error(self, robot: str, msg: Vector3Stamped) -> None:
@@ -283,10 +287,13 @@ class SupervisedRun:
             for s in (signal.SIGINT, signal.SIGTERM)}
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = LaunchMonitor(list(self.sc.robots))
+        self.executor = make_executor()          # monitor.executor (a weak reference)
+        self.executor.add_node(self.monitor)
         # Lockstep: the plant holds the step until the event is applied, so waiting longer
         # changes nothing but the wall time; an event that cannot be applied fails the run.
         self.client = FormationClient(self.monitor,
-                                      timeout=5.0 if opts.realtime else self.stall_s)
+                                      timeout=5.0 if opts.realtime else self.stall_s,
+                                      executor=self.executor)
         self.supervisor = self.supervisor_cls(self.run_dir / 'logs')
         self.wall_start = time.monotonic()
 
@@ -435,6 +442,7 @@ class SupervisedRun:
         self.wall = time.monotonic() - self.wall_start
         self.codes = self.supervisor.stop_all()
         self.report = self.monitor.run_report
+        self.executor.shutdown()
         self.monitor.destroy_node()
         rclpy.try_shutdown()
         for s, handler in self.previous_handlers.items():
