@@ -52,7 +52,7 @@ ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-DISCOVERY_GRACE = 1.0    # [s wall]
+DISCOVERY_GRACE = 0.25   # [s wall] (see wait_for_listeners)
 CHAIN_READ_S = 3.0       # [s wall] at a stall: for the chain outputs' histories to arrive
 CHAIN_TYPES = {'virtual_odom': Odometry, 'cmd_vel': TwistStamped, 'cmd_effort': JointState,
                'cmd_drive': TwistStamped}
@@ -97,7 +97,11 @@ def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> Lis
                     missing.append(f'recorder on {topic}')
         if not missing:
             # Seeing a publisher's endpoint does not prove it has matched our reader yet:
-            # give discovery a moment to finish on the other side too.
+            # give discovery a moment to finish on the other side too. Short: nothing is
+            # lost if it is not enough. The monitor's and the recorder's readers are
+            # transient-local (they get the history), the plant publishes t = 0 only
+            # once its publishers matched every reader, and under policy wait it repeats
+            # a state whose answer went missing, which the chain answers again.
             end = time.monotonic() + DISCOVERY_GRACE
             while time.monotonic() < end:
                 spin_pending(monitor, 0.05)
