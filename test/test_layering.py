@@ -13,7 +13,7 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
-ROS_MODULES = {'node_main', 'ros_parameters', 'qos', 'messages', 'stamps'}
+ROS_MODULES = {'node_main', 'container', 'ros_parameters', 'qos', 'messages', 'stamps'}
 NODE_SUFFIXES = ('_node.py', '_cli.py')
 
 
