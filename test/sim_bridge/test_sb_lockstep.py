@@ -422,3 +422,19 @@ def test_run_phase_refuses_unknown_outcomes_and_a_stall_without_its_outcome():
     with pytest.raises(ls.PhaseError, match='stall'):
         phase.finish('completed', ls.Stall(0, ('r1',), 1.0))
     assert phase.phase == ls.STEPPING and phase.outcome == 'running'
+
+
+def test_run_stats_count_real_time_ticks_later_than_one_and_a_half_periods():
+    s = ls.RunStats(T_NS, created_wall=0.0)
+    assert s.tick_figures() == {}            # lockstep: no ticks, no figures
+    for wall in (1.0, 1.025, 1.0501, 1.0875, 1.1125, 1.2):   # gaps 25, 25, 37.4, 25, 87.5 ms
+        s.note_tick(wall)
+    figures = s.tick_figures()
+    assert figures['late_ticks'] == 1
+    assert figures['max_tick_gap_s'] == pytest.approx(0.0875)
+    assert '1 late ticks of 6' in s.format(1.2)
+    report = ls.RunReport(mode='realtime', policy='wait', steps=6, late_steps=[],
+                          timing={'wall_s': 0.2, 'sim_time_s': 0.15, 'real_time_factor': 0.75,
+                                  **figures})
+    back = ls.RunReport.from_key_values(report.to_key_values())
+    assert back.timing['late_ticks'] == 1

@@ -528,6 +528,11 @@ class CommandWatchdog:
         return self._tripped[robot] or not self._heard[robot]
 
 
+# Real time: a step tick later than this many control periods after the previous one
+# is counted late (timer jitter stays well below half a period).
+LATE_TICK_PERIODS = 1.5
+
+
 class RunStats:
     """Progress figures: sim time, steps, real-time factor, steps per wall second.
 
@@ -540,6 +545,10 @@ class RunStats:
         self._created = float(created_wall)
         self._wall_start = None
         self.steps = 0
+        self.ticks = 0                # real time: timer ticks noted (note_tick)
+        self.late_ticks = 0           # ... that came > LATE_TICK_PERIODS after the previous
+        self.max_tick_gap_s = 0.0     # [s wall] longest gap between two ticks
+        self._last_tick = None
 
     def start(self, wall_now):
         """Stepping begins (the first state goes out); later calls change nothing."""
@@ -553,6 +562,26 @@ class RunStats:
 
     def count_step(self):
         self.steps += 1
+
+    def note_tick(self, wall_now):
+        """Real time: a step timer tick at wall_now [s]. A tick more than
+        LATE_TICK_PERIODS control periods after the previous one is late: the plant
+        overran a period (its own stepping or a busy machine), the robots got their
+        state late and the simulation fell behind the wall clock."""
+        now = float(wall_now)
+        if self._last_tick is not None:
+            gap = now - self._last_tick
+            self.max_tick_gap_s = max(self.max_tick_gap_s, gap)
+            if gap > LATE_TICK_PERIODS * self._period_ns * 1e-9:
+                self.late_ticks += 1
+        self._last_tick = now
+        self.ticks += 1
+
+    def tick_figures(self):
+        """{'late_ticks', 'max_tick_gap_s'} once ticks were noted (real time), else {}."""
+        if not self.ticks:
+            return {}
+        return {'late_ticks': self.late_ticks, 'max_tick_gap_s': self.max_tick_gap_s}
 
     def sim_time_s(self):
         return self.steps * self._period_ns * 1e-9
@@ -571,6 +600,8 @@ class RunStats:
 
     def format(self, wall_now):
         s = self.summary(wall_now)
+        late = (f', {self.late_ticks} late ticks of {self.ticks} (longest gap '
+                f'{self.max_tick_gap_s * 1e3:.0f} ms)' if self.ticks else '')
         return (f"sim time {s['sim_time_s']:.3f} s, {s['steps']} steps, "
                 f"real-time factor {s['real_time_factor']:.2f}, "
-                f"{s['steps_per_s']:.1f} steps/s")
+                f"{s['steps_per_s']:.1f} steps/s{late}")

@@ -442,6 +442,7 @@ class PlantNode(Node):
     def _on_realtime_tick(self):
         if self._phase.finished:
             return
+        self._stats.note_tick(time.monotonic())
         for robot in self._watchdog.check(time.monotonic()):
             self.get_logger().warn(
                 f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
@@ -549,10 +550,12 @@ class PlantNode(Node):
 
     def timing(self):
         """Start-up [s wall] (plant created -> t = 0 out), then the stepping: sim time [s],
-        wall time [s], real-time factor (for the summary and benchmarks)."""
+        wall time [s], real-time factor; in real time also the late ticks and the longest
+        gap between ticks [s] (for the summary and benchmarks)."""
         s = self._stats.summary(time.monotonic())
         return {'startup_s': self._stats.startup_s or 0.0, 'sim_time_s': s['sim_time_s'],
-                'wall_s': s['wall_s'], 'real_time_factor': s['real_time_factor']}
+                'wall_s': s['wall_s'], 'real_time_factor': s['real_time_factor'],
+                **self._stats.tick_figures()}
 
     def summary(self):
         """Run figures for the log: stats, per robot late steps / refused commands, and

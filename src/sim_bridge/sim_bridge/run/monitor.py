@@ -501,6 +501,10 @@ def timing_line(report, plant_end_wall) -> List[str]:
             f"{timing['real_time_factor']:.2f} from t = 0)")
     if plant_end_wall is not None:
         line += f'; start-up {max(0.0, plant_end_wall - timing["wall_s"]):.2f} s'
+    if 'late_ticks' in timing:
+        line += (f"; late ticks {timing['late_ticks']:.0f} (more than "
+                 f"{lockstep.LATE_TICK_PERIODS:g} periods after the previous; longest gap "
+                 f"{timing.get('max_tick_gap_s', float('nan')) * 1e3:.0f} ms)")
     return [line]
 
 
