@@ -24,12 +24,23 @@ def _specs(count: int) -> list:
             for i in range(count)]
 
 
-def _time_plant(sim: PlantSim, steps: int) -> float:
-    """Wall seconds for ``steps`` periods, each with a set_drive and a state() per robot."""
+EFFORT_DRIVE_NM = 1000.0   # [N m] an 'effort' robot's drive torque while timed
+
+
+def _command(sim: PlantSim, name: str, actuator: str) -> None:
+    """What the plant node applies each period: a command in the robot's actuator."""
+    if actuator == 'effort':
+        sim.set_effort(name, EFFORT_DRIVE_NM, 0.0)
+    else:
+        sim.set_drive(name, 2.0, 0.2)
+
+
+def _time_plant(sim: PlantSim, steps: int, actuators: dict) -> float:
+    """Wall seconds for ``steps`` periods, each with a command and a state() per robot."""
     t0 = time.perf_counter()
     for _ in range(steps):
         for name in sim.robot_names:
-            sim.set_drive(name, 2.0, 0.2)
+            _command(sim, name, actuators[name])
         sim.step()
         for name in sim.robot_names:
             sim.state(name)
@@ -44,27 +55,36 @@ def _time_raw(sim: PlantSim, substeps: int) -> float:
     return time.perf_counter() - t0
 
 
-def measure(terrain: str, count: int, steps: int, repeats: int = 2) -> dict:
-    """One row: setup time, raw stepSimulation rate, PlantSim.step rate with a command and
-    a state read per robot per period (what the plant node does). The two are timed in
-    turn ``repeats`` times and the best of each kept (the machine is shared)."""
-    world = WorldConfig(terrain=terrain, rough=RoughTerrainConfig())
+def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
+                  **plant_kwargs) -> dict:
+    """Setup time [s], raw stepSimulation rate [sub-steps/s], PlantSim.step rate
+    [periods/s] and real-time factor of one world, with a command and a state read per
+    robot per period (what the plant node does). The two rates are timed in turn
+    ``repeats`` times and the best of each kept (the machine is shared). plant_kwargs go
+    to PlantSim (control_period, physics_substeps): the system benchmark times the
+    world of a scenario with the plant's own settings."""
+    actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
-    with PlantSim(world, _specs(count)) as sim:
+    with PlantSim(world, specs, **plant_kwargs) as sim:
         setup = time.perf_counter() - t0
-        for name in sim.robot_names:
-            sim.set_drive(name, 2.0, 0.2)
         for _ in range(20):                       # warm up, get moving
+            for name in sim.robot_names:
+                _command(sim, name, actuators[name])
             sim.step()
         raw_steps = steps * sim.physics_substeps
         plant_s, raw_s = math.inf, math.inf
         for _ in range(repeats):
-            plant_s = min(plant_s, _time_plant(sim, steps))
+            plant_s = min(plant_s, _time_plant(sim, steps, actuators))
             raw_s = min(raw_s, _time_raw(sim, raw_steps))
         period = sim.control_period
-    return {'terrain': terrain, 'robots': count, 'setup_s': setup,
-            'raw_hz': raw_steps / raw_s, 'steps_per_s': steps / plant_s,
-            'rtf': steps * period / plant_s}
+    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_steps / raw_s,
+            'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
+
+
+def measure(terrain: str, count: int, steps: int, repeats: int = 2) -> dict:
+    """One row of this benchmark: ``count`` 'drive' robots on a grid, default ground."""
+    world = WorldConfig(terrain=terrain, rough=RoughTerrainConfig())
+    return {'terrain': terrain, **measure_world(world, _specs(count), steps, repeats)}
 
 
 def table(rows: list) -> str:

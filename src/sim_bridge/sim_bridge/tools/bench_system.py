@@ -1,0 +1,740 @@
+"""Benchmark of the whole system (not a test): 1 to 10 robots in a wedge, every hosting
+mode; lockstep real-time factor against the plant's physics alone, start-up, memory; in
+real time, late periods and odom -> command latency.
+
+    python -m sim_bridge.tools.bench_system [--robots 1,2,3,5,10] [--rough 3]
+        [--compose none,robot,all] [--duration 20] [--skip-realtime]
+        [--realtime-robots 2,10] [--realtime-duration 60] [--out bench/system.md]
+
+Lockstep rows: the launch of a generated wedge scenario, and just before it the plant's
+physics alone on the same world (bench_physics.measure_world): their ratio does not
+depend on how fast the machine is. Real-time rows: the launch in real time with a probe
+node in this process that notes when every robot's odom and command arrive; the bench
+measures a window of --realtime-duration wall seconds once every robot's chain answers,
+then stops the launch (Ctrl-C, as a user would).
+"""
+from __future__ import annotations
+
+import argparse
+import datetime
+import math
+import os
+import platform
+import re
+import signal
+import subprocess
+import sys
+import threading
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Dict, List, Optional, Tuple
+
+import numpy as np
+import yaml
+
+from formation_base.interfaces import ACTUATOR_FOR_MODE, command_topic, robot_topic
+from formation_base.planar import PlanarState
+from formation_kinematics.virtual_robot import virtual_position
+from sim_bridge.plant import config as plant_config
+from sim_bridge.plant.lockstep import LATE_TICK_PERIODS
+from sim_bridge.run.launcher import COMPOSE_MODES, header_stamp_ns_from_cdr, repo_root
+from sim_bridge.run.scenario import Scenario, load_scenario
+from sim_bridge.tools import bench_physics
+
+MODE = 'cm_dynamics'             # inner loop of every robot (torques: the plant's effort input)
+SPEED_M_S = 2.0                  # leader's cruise speed
+RANK_RHO_M = 7.0                 # follower of rank k stands rho = 7 k m behind the leader
+WEDGE_PHI_RAD = math.radians(30.0)   # alternately right (+) and left (-) of the leader
+LOAD_KG = 2000.0                 # constant load of every robot
+ROUGH_SOURCE = 'sim2_canyon'     # rough rows use this scenario's rough ground (no canyon)
+ROUGH_MARGIN_M = 10.0            # rough: last follower this far inside the heightfield
+SAMPLE_PERIOD_S = 1.0            # [s wall] between memory samples
+CHAINS_UP_TIMEOUT_S = 180.0      # [s wall] real time: until every robot's command is seen
+SETTLE_S = 2.0                   # [s wall] real time: after that, before the window opens
+RT_EXTRA_DURATION_S = 900.0      # real time: the plant's duration beyond the window
+STOP_TIMEOUT_S = 60.0            # [s wall] for the launch to stop after Ctrl-C
+
+
+# ---- scenarios ----------------------------------------------------------------------
+
+def wedge_formation(count: int) -> Dict[str, Tuple[float, float]]:
+    """Follower -> (rho [m], phi [rad]): r2 rank 1 right, r3 rank 1 left, r4 rank 2
+    right, ...; rho grows with the rank so that no two robots share a place."""
+    places = {}
+    for index in range(2, count + 1):
+        rank = index // 2
+        sign = 1.0 if index % 2 == 0 else -1.0
+        places[f'r{index}'] = (RANK_RHO_M * rank, sign * WEDGE_PHI_RAD)
+    return places
+
+
+def rough_ground(root: Path) -> dict:
+    """The rough ground of ROUGH_SOURCE (one source for it), without its canyon."""
+    doc = yaml.safe_load((root / 'config' / ROUGH_SOURCE / 'params.yaml').read_text())
+    return dict(doc['/plant']['ros__parameters']['world']['rough'])
+
+
+def leader_start(count: int, rough: Optional[dict]) -> Tuple[float, float]:
+    """Flat: the origin. Rough: near the heightfield's -x edge, with the last follower
+    ROUGH_MARGIN_M inside it, so that the wedge drives ~(extent - 2 rho_max) m on it."""
+    if rough is None:
+        return 0.0, 0.0
+    rho_max = max((rho for rho, _ in wedge_formation(count).values()), default=0.0)
+    cx, cy = (float(v) for v in rough['centre_xy'])
+    return cx - 0.5 * float(rough['extent']) + ROUGH_MARGIN_M + rho_max, cy
+
+
+def wedge_params(count: int, rough: Optional[dict] = None) -> dict:
+    """The params file of a wedge of ``count`` robots: the leader r1 on a straight line
+    along +x at SPEED_M_S, every follower starting at its place in the formation (the
+    run is steady from t = 0), constant load; flat ground unless ``rough`` is given."""
+    robots = [f'r{i}' for i in range(1, count + 1)]
+    x0, y0 = leader_start(count, rough)
+    world = {'terrain': 'flat'} if rough is None else {'terrain': 'rough', 'rough': rough}
+    plant = {'control_period': 0.025, 'world': world,
+             'r1': {'initial_pose': [x0, y0, 0.0],
+                    'load': {'schedule': 'constant', 'initial': LOAD_KG}}}
+    doc = {'/**': {'ros__parameters': {'robots': robots, 'wheelbase': 1.9,
+                                       'wheel_radius': 0.4, 'max_steering_angle': 0.6}},
+           '/plant': {'ros__parameters': plant},
+           '/r1/leader_planner': {'ros__parameters': {'trajectory': {
+               'type': 'straight', 'start': [x0, y0], 'heading': 0.0, 'speed': SPEED_M_S}}}}
+    leader = PlanarState(x0, y0, 0.0, 0.0, 0.0)
+    for robot, (rho, phi) in wedge_formation(count).items():
+        x, y = virtual_position(leader, rho, phi)
+        plant[robot] = {'initial_pose': [round(x, 4), round(y, 4), 0.0],
+                        'load': {'schedule': 'constant', 'initial': LOAD_KG}}
+        doc[f'/{robot}/virtual_robot'] = {'ros__parameters': {
+            'leader': 'r1', 'rho': rho, 'phi': phi, 'variant': 'paper'}}
+    doc['/**/kinematic_controller'] = {'ros__parameters': {'k1': 1.0, 'k2': 0.5, 'k3': 1.0}}
+    return doc
+
+
+def write_wedge_scenario(directory: Path, count: int, terrain: str, duration_s: float,
+                         root: Optional[Path] = None) -> Path:
+    """scenario.yaml and params.yaml of a wedge in ``directory``; the scenario.yaml."""
+    rough = rough_ground(root or repo_root()) if terrain == 'rough' else None
+    directory.mkdir(parents=True, exist_ok=True)
+    (directory / 'params.yaml').write_text(
+        '# Generated by sim_bridge.tools.bench_system\n'
+        + yaml.safe_dump(wedge_params(count, rough), sort_keys=False))
+    roles = {f'r{i}': {'role': 'leader' if i == 1 else 'follower'} for i in range(1, count + 1)}
+    scenario = {'scenario': {
+        'description': f'Benchmark: wedge of {count} robot(s) on {terrain} ground, '
+                       f'leader straight at {SPEED_M_S:g} m/s, constant load',
+        'duration': float(duration_s), 'mode': MODE, 'params': 'params.yaml',
+        'robots': roles}}
+    path = directory / 'scenario.yaml'
+    path.write_text(yaml.safe_dump(scenario, sort_keys=False))
+    return path
+
+
+def _flatten(mapping: dict, prefix: str = '') -> dict:
+    out = {}
+    for key, value in mapping.items():
+        if isinstance(value, dict):
+            out.update(_flatten(value, f'{prefix}{key}.'))
+        else:
+            out[f'{prefix}{key}'] = value
+    return out
+
+
+def plant_config_for(scenario: Scenario, mode: str = MODE):
+    """The PlantConfig the plant node builds from this scenario's params file (its
+    '/**' and '/plant' entries, the launch's actuator): physics alone times this world."""
+    doc = yaml.safe_load(scenario.params_file.read_text()) or {}
+    values = {}
+    for key in ('/**', '/plant'):
+        values.update(_flatten((doc.get(key) or {}).get('ros__parameters') or {}))
+    robots = list(scenario.robots)
+    known = set(plant_config.all_param_specs(robots))
+    values = {k: v for k, v in values.items() if k in known}
+    values['robots'] = robots
+    values.update({f'{r}.actuator': ACTUATOR_FOR_MODE[mode] for r in robots})
+    return plant_config.build_config(values)
+
+
+def physics_alone(scenario: Scenario, steps: int) -> dict:
+    """bench_physics.measure_world on the scenario's world, robots and plant settings."""
+    cfg = plant_config_for(scenario)
+    return bench_physics.measure_world(cfg.world, cfg.robots, steps,
+                                       control_period=cfg.settings.control_period,
+                                       physics_substeps=cfg.settings.physics_substeps)
+
+
+# ---- what a launch reports ------------------------------------------------------------
+
+_SIMULATED = re.compile(r'- simulated ([\d.]+) s in ([\d.]+) s wall')
+_TIMING = re.compile(r'- timing: stepping ([\d.]+) s wall for ([\d.]+) s simulated '
+                     r'\(real-time factor ([\d.]+) from t = 0\)(?:; start-up ([\d.]+) s)?'
+                     r'(?:; late ticks (\d+))?')
+_OUTCOME = re.compile(r'- outcome: (\w+)')
+
+
+def parse_timing(text: str) -> dict:
+    """From summary.md (or the same lines elsewhere): outcome, sim_s, wall_s (launch to
+    end), stepping_s, rtf (stepping only), startup_s, late_ticks; what is absent is left
+    out."""
+    out = {}
+    if m := _OUTCOME.search(text):
+        out['outcome'] = m.group(1)
+    if m := _SIMULATED.search(text):
+        out['sim_s'], out['wall_s'] = float(m.group(1)), float(m.group(2))
+    if m := _TIMING.search(text):
+        out['stepping_s'], out['rtf'] = float(m.group(1)), float(m.group(3))
+        out['sim_s'] = float(m.group(2))
+        if m.group(4) is not None:
+            out['startup_s'] = float(m.group(4))
+        if m.group(5) is not None:
+            out['late_ticks'] = int(m.group(5))
+    return out
+
+
+_PLANT_TICKS = re.compile(r'\[(\d+\.\d+)\] \[plant\]: .*?(\d+) late ticks of (\d+)')
+
+
+def late_ticks_since(log_text: str, since_epoch_s: float) -> Optional[int]:
+    """Real time: the plant's late ticks after ``since_epoch_s`` [s, wall clock]: its last
+    count minus the count of its last log line (progress every 5 s) before that time;
+    None if the log has no count."""
+    counts = [(float(t), int(late)) for t, late, _ticks in _PLANT_TICKS.findall(log_text)]
+    if not counts:
+        return None
+    before = [late for t, late in counts if t <= since_epoch_s]
+    return counts[-1][1] - (before[-1] if before else 0)
+
+
+# ---- processes and memory -----------------------------------------------------------
+
+def processes_with(marker: str) -> List[int]:
+    """PIDs whose command line contains ``marker`` (as pgrep -f), this one excepted."""
+    pids = []
+    needle = marker.encode()
+    for entry in os.listdir('/proc'):
+        if not entry.isdigit() or int(entry) == os.getpid():
+            continue
+        try:
+            if needle in Path(f'/proc/{entry}/cmdline').read_bytes():
+                pids.append(int(entry))
+        except OSError:
+            pass
+    return pids
+
+
+def _proc_kib(path: str, key: str) -> int:
+    try:
+        for line in Path(path).read_text().splitlines():
+            if line.startswith(key):
+                return int(line.split()[1])
+    except (OSError, ValueError, IndexError):
+        pass
+    return 0
+
+
+def memory_mib(pids: List[int]) -> Tuple[float, float]:
+    """(RSS, PSS) [MiB] summed over pids. RSS counts shared pages (the Python and ROS
+    libraries) once per process; PSS shares them out."""
+    rss = sum(_proc_kib(f'/proc/{p}/status', 'VmRSS:') for p in pids)
+    pss = sum(_proc_kib(f'/proc/{p}/smaps_rollup', 'Pss:') for p in pids)
+    return rss / 1024.0, pss / 1024.0
+
+
+class MemorySampler:
+    """Samples the launch's processes every SAMPLE_PERIOD_S in a thread; keeps the last
+    sample with the most node processes (= near the end, before they are stopped)."""
+
+    def __init__(self, marker: str, launcher_pid: int):
+        self.marker, self.launcher_pid = marker, launcher_pid
+        self.processes, self.rss_mib, self.pss_mib = 0, math.nan, math.nan
+        self._stop = threading.Event()
+        self._thread = threading.Thread(target=self._run, daemon=True)
+        self._thread.start()
+
+    def sample(self) -> None:
+        pids = processes_with(self.marker)
+        nodes = [p for p in pids if p != self.launcher_pid]
+        if nodes and len(nodes) >= self.processes:
+            self.processes = len(nodes)
+            self.rss_mib, self.pss_mib = memory_mib(pids)
+
+    def _run(self) -> None:
+        while not self._stop.wait(SAMPLE_PERIOD_S):
+            self.sample()
+
+    def stop(self) -> None:
+        self._stop.set()
+        self._thread.join()
+
+
+# ---- real time: the probe and its figures ---------------------------------------------
+
+class ChainProbe:
+    """A node in its own rclpy context, spun in a thread: per robot, the receive time
+    [ns, wall clock] of each stamp of its odom and of its command. The time is the
+    middleware's reception timestamp where it has one (not the probe's callback, which
+    may run late), else time.time_ns()."""
+
+    def __init__(self, robots: List[str], mode: str = MODE):
+        import rclpy
+        from rclpy.executors import SingleThreadedExecutor
+        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+        from rclpy.signals import SignalHandlerOptions
+        from sim_bridge.run.monitor import CHAIN_TYPES
+        from nav_msgs.msg import Odometry
+        self._rclpy = rclpy
+        self.context = rclpy.Context()
+        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
+        self.node = rclpy.create_node('bench_probe', context=self.context)
+        # Volatile: only what is sent from now on (the outputs' transient-local history
+        # would arrive late and look like latency); deep, so a busy probe loses nothing.
+        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
+                         reliability=ReliabilityPolicy.RELIABLE,
+                         durability=DurabilityPolicy.VOLATILE)
+        cmd = command_topic(mode)
+        self.odom: Dict[str, Dict[int, int]] = {r: {} for r in robots}
+        self.cmd: Dict[str, Dict[int, int]] = {r: {} for r in robots}
+        self._lock = threading.Lock()
+        for robot in robots:
+            self.node.create_subscription(
+                Odometry, robot_topic(robot, 'odom'),
+                lambda data, info, r=robot: self._note(self.odom[r], data, info), qos, raw=True)
+            self.node.create_subscription(
+                CHAIN_TYPES[cmd], robot_topic(robot, cmd),
+                lambda data, info, r=robot: self._note(self.cmd[r], data, info), qos, raw=True)
+        self.executor = SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self._thread = threading.Thread(target=self._spin, daemon=True)
+        self._thread.start()
+
+    def _spin(self) -> None:
+        try:
+            self.executor.spin()
+        except Exception:          # shut down under it
+            pass
+
+    def _note(self, series: Dict[int, int], data: bytes, info) -> None:
+        received = (info or {}).get('received_timestamp') or time.time_ns()
+        try:
+            stamp = header_stamp_ns_from_cdr(data)
+        except ValueError:
+            return
+        with self._lock:
+            series.setdefault(stamp, received)
+
+    def every_chain_answers(self) -> bool:
+        with self._lock:
+            return all(self.cmd.values())
+
+    def snapshot(self) -> Tuple[Dict[str, Dict[int, int]], Dict[str, Dict[int, int]]]:
+        with self._lock:
+            return ({r: dict(s) for r, s in self.odom.items()},
+                    {r: dict(s) for r, s in self.cmd.items()})
+
+    def close(self) -> None:
+        self.executor.shutdown()
+        self.node.destroy_node()
+        self._rclpy.try_shutdown(context=self.context)
+        self._thread.join(timeout=5.0)
+
+
+def percentile(values, q: float) -> float:
+    """The q-th percentile (linear interpolation); NaN for no values."""
+    return float(np.percentile(values, q)) if len(values) else math.nan
+
+
+def robot_chain_figures(odom: Dict[int, int], cmd: Dict[int, int], period_ns: int,
+                        window_ns: Tuple[int, int]) -> dict:
+    """One robot, the states whose odom arrived inside window_ns [ns, wall clock]:
+    latencies [ms] (command stamped t received - odom stamped t received), odom gaps
+    longer than LATE_TICK_PERIODS periods (a late or missed period on the way to the
+    robot), commands late or missing (not in before the next state's odom), states."""
+    start, end = window_ns
+    stamps = sorted(s for s, recv in odom.items() if start <= recv <= end)
+    latencies = [(cmd[s] - odom[s]) * 1e-6 for s in stamps if s in cmd]
+    gaps = sum(1 for a, b in zip(stamps, stamps[1:])
+               if odom[b] - odom[a] > LATE_TICK_PERIODS * period_ns)
+    unanswered = sum(1 for a, b in zip(stamps, stamps[1:])
+                     if a not in cmd or cmd[a] > odom[b])
+    return {'latencies_ms': latencies, 'odom_gaps': gaps, 'commands_late': unanswered,
+            'states': len(stamps)}
+
+
+def window_rtf(odom: Dict[int, int], window_ns: Tuple[int, int]) -> float:
+    """Simulated time over wall time between the first and last odom in the window."""
+    inside = sorted((recv, stamp) for stamp, recv in odom.items()
+                    if window_ns[0] <= recv <= window_ns[1])
+    if len(inside) < 2 or inside[-1][0] == inside[0][0]:
+        return math.nan
+    return (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
+
+
+def chain_figures(odom: Dict[str, Dict[int, int]], cmd: Dict[str, Dict[int, int]],
+                  period_ns: int, window_ns: Tuple[int, int]) -> dict:
+    """Every robot of a real-time run: latency median and p99 [ms] over all robots'
+    states, odom gaps, commands late or missing, states, real-time factor (r1's odom)."""
+    per_robot = [robot_chain_figures(odom[r], cmd.get(r, {}), period_ns, window_ns)
+                 for r in odom]
+    latencies = [v for f in per_robot for v in f['latencies_ms']]
+    first = next(iter(odom), None)
+    return {'latency_median_ms': percentile(latencies, 50.0),
+            'latency_p99_ms': percentile(latencies, 99.0),
+            'latency_max_ms': max(latencies) if latencies else math.nan,
+            'odom_gaps': sum(f['odom_gaps'] for f in per_robot),
+            'commands_late': sum(f['commands_late'] for f in per_robot),
+            'states': sum(f['states'] for f in per_robot),
+            'rtf': window_rtf(odom[first], window_ns) if first else math.nan}
+
+
+# ---- runs -----------------------------------------------------------------------------
+
+@dataclass
+class Case:
+    robots: int
+    terrain: str
+    compose: str
+    realtime: bool
+
+    @property
+    def name(self) -> str:
+        return (f"{self.robots}r-{self.terrain}-{self.compose}-"
+                f"{'realtime' if self.realtime else 'lockstep'}")
+
+    def describe(self) -> str:
+        return (f"{self.robots} robot{'s' if self.robots > 1 else ''} {self.terrain}, "
+                f"compose {self.compose}{', real time' if self.realtime else ''}")
+
+
+@dataclass
+class Row:
+    case: Case
+    exit_code: Optional[int] = None
+    wall_s: float = math.nan
+    processes: int = 0
+    rss_mib: float = math.nan
+    pss_mib: float = math.nan
+    timing: dict = field(default_factory=dict)
+    physics: dict = field(default_factory=dict)
+    chains: dict = field(default_factory=dict)
+    note: str = ''
+
+
+def _launch_argv(scenario_path: Path, case: Case, duration_s: float, run_dir: Path) -> list:
+    argv = [sys.executable, '-m', 'sim_bridge.run.launcher', str(scenario_path),
+            '--compose', case.compose, '--duration', f'{duration_s:g}', '--no-record',
+            '--no-plots', '--quiet', '--run-dir', str(run_dir)]
+    return argv + (['--realtime'] if case.realtime else [])
+
+
+def _start(argv: list, out_path: Path) -> subprocess.Popen:
+    with open(out_path, 'w') as out:
+        return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
+                                stdin=subprocess.DEVNULL, cwd=repo_root())
+
+
+def _last_line(path: Path) -> str:
+    try:
+        lines = [ln for ln in path.read_text(errors='replace').splitlines() if ln.strip()]
+    except OSError:
+        return ''
+    return lines[-1][:160] if lines else ''
+
+
+def run_lockstep(case: Case, scenario_path: Path, duration_s: float, run_dir: Path) -> Row:
+    """One lockstep launch to its end; timing from its summary.md, memory sampled."""
+    row = Row(case)
+    out = run_dir.parent / f'{run_dir.name}.out'
+    start = time.monotonic()
+    proc = _start(_launch_argv(scenario_path, case, duration_s, run_dir), out)
+    sampler = MemorySampler(str(run_dir), proc.pid)
+    try:
+        row.exit_code = proc.wait()
+    finally:
+        sampler.stop()
+        if proc.poll() is None:
+            proc.kill()
+    row.wall_s = time.monotonic() - start
+    row.processes, row.rss_mib, row.pss_mib = sampler.processes, sampler.rss_mib, sampler.pss_mib
+    try:
+        row.timing = parse_timing((run_dir / 'summary.md').read_text())
+    except OSError:
+        pass
+    if row.exit_code != 0:
+        row.note = _last_line(out)
+    return row
+
+
+def _plant_log(run_dir: Path) -> str:
+    for name in ('plant.log', 'all.log'):
+        path = run_dir / 'logs' / name
+        if path.is_file():
+            return path.read_text(errors='replace')
+    return ''
+
+
+def run_realtime(case: Case, scenario: Scenario, window_s: float, run_dir: Path) -> Row:
+    """One real-time launch: once every robot's command is seen (start-up), SETTLE_S,
+    then a window of window_s wall seconds measured by the probe; then Ctrl-C."""
+    row = Row(case)
+    out = run_dir.parent / f'{run_dir.name}.out'
+    probe = ChainProbe(list(scenario.robots))
+    start = time.monotonic()
+    proc = _start(_launch_argv(scenario.path, case, window_s + RT_EXTRA_DURATION_S, run_dir),
+                  out)
+    sampler = MemorySampler(str(run_dir), proc.pid)
+    try:
+        while not probe.every_chain_answers() and proc.poll() is None:
+            if time.monotonic() - start > CHAINS_UP_TIMEOUT_S:
+                break
+            time.sleep(0.1)
+        if probe.every_chain_answers() and proc.poll() is None:
+            row.timing['startup_s'] = time.monotonic() - start
+            time.sleep(SETTLE_S)
+            window = (time.time_ns(), None)
+            window_start_s = time.time()
+            time.sleep(window_s)
+            window = (window[0], time.time_ns())
+            sampler.sample()
+            odom, cmd = probe.snapshot()
+            period_ns = round(float(scenario.plant_parameter('control_period')) * 1e9)
+            row.chains = chain_figures(odom, cmd, period_ns, window)
+            row.chains['window_s'] = (window[1] - window[0]) * 1e-9
+        else:
+            row.note = (f'not every chain answered within {CHAINS_UP_TIMEOUT_S:g} s'
+                        if proc.poll() is None else _last_line(out))
+    finally:
+        if proc.poll() is None:
+            proc.send_signal(signal.SIGINT)     # the launcher stops every node in order
+            try:
+                proc.wait(timeout=STOP_TIMEOUT_S)
+            except subprocess.TimeoutExpired:
+                proc.kill()
+                proc.wait()
+        sampler.stop()
+        probe.close()
+    row.exit_code = proc.returncode
+    row.wall_s = time.monotonic() - start
+    row.processes, row.rss_mib, row.pss_mib = sampler.processes, sampler.rss_mib, sampler.pss_mib
+    if row.chains:
+        late = late_ticks_since(_plant_log(run_dir), window_start_s)
+        row.chains['plant_late_ticks'] = math.nan if late is None else late
+        if row.exit_code == 130:                # stopped by us: the expected end
+            row.exit_code = 0
+    return row
+
+
+# ---- the report -----------------------------------------------------------------------
+
+def _f(value, digits: int = 2) -> str:
+    if value is None or (isinstance(value, float) and math.isnan(value)):
+        return '-'
+    return f'{value:.{digits}f}'
+
+
+LOCKSTEP_HEAD = ('| robots | terrain | hosting | processes | lockstep RTF | physics-alone RTF | '
+                 'system / physics | start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
+                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|')
+REALTIME_HEAD = ('| robots | hosting | processes | window [s] | RTF in window | '
+                 'plant late ticks | odom gaps > 1.5 T | commands late or missing | states | '
+                 'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
+                 'RSS [MiB] | PSS [MiB] |\n'
+                 '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+
+
+def _failed(row: Row, columns: int) -> str:
+    c = row.case
+    cells = [str(c.robots), c.terrain, c.compose] if not c.realtime else [str(c.robots),
+                                                                         c.compose]
+    cells.append(f'FAILED (exit {row.exit_code}): {row.note.replace("|", "/")}')
+    return '| ' + ' | '.join(cells + [''] * (columns - len(cells))) + ' |'
+
+
+def lockstep_line(row: Row) -> str:
+    c, t, ph = row.case, row.timing, row.physics
+    if row.exit_code != 0 or 'rtf' not in t:
+        return _failed(row, 11)
+    ratio = t['rtf'] / ph['rtf'] if ph.get('rtf') else math.nan
+    return (f"| {c.robots} | {c.terrain} | {c.compose} | {row.processes} | {_f(t['rtf'])} | "
+            f"{_f(ph.get('rtf'))} | {_f(ratio, 3)} | {_f(t.get('startup_s'), 1)} | "
+            f"{_f(row.rss_mib, 0)} | {_f(row.pss_mib, 0)} | {_f(row.wall_s, 1)} |")
+
+
+def realtime_line(row: Row) -> str:
+    c, ch = row.case, row.chains
+    if row.exit_code != 0 or not ch:
+        return _failed(row, 15)
+    return (f"| {c.robots} | {c.compose} | {row.processes} | {_f(ch['window_s'], 1)} | "
+            f"{_f(ch['rtf'], 3)} | {_f(ch.get('plant_late_ticks'), 0)} | {ch['odom_gaps']} | "
+            f"{ch['commands_late']} | {ch['states']} | {_f(ch['latency_median_ms'], 2)} | "
+            f"{_f(ch['latency_p99_ms'], 2)} | {_f(ch['latency_max_ms'], 1)} | "
+            f"{_f(row.timing.get('startup_s'), 1)} | {_f(row.rss_mib, 0)} | "
+            f"{_f(row.pss_mib, 0)} |")
+
+
+HOW_TO_READ = (
+    '**How to read it.** *Lockstep RTF* is simulated time over the wall time of the '
+    'stepping (start-up apart): how much faster than real time the whole system runs when '
+    'the plant waits for every command. *Physics-alone RTF* is the plant\'s PlantSim '
+    'stepping the same world and robots with no ROS at all, timed in this bench just '
+    'before the launch; *system / physics* = lockstep RTF / physics-alone RTF is the share '
+    'of the physics rate the system keeps, which depends much less on the machine than '
+    'either rate (1 would mean ROS costs nothing). *Start-up* is from the launch until '
+    'the plant\'s first state (lockstep) or until every robot\'s command was seen (real '
+    'time). *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
+    'sampled near the end, so shared libraries count once per process; *PSS* shares them '
+    'out and is closer to what the launch really costs. In real time, the figures are over '
+    'a window that opens once every chain answers: *plant late ticks* are the plant\'s own '
+    'count of step ticks more than 1.5 periods after the previous one (from its progress '
+    'lines, so the window edges are within its 5 s progress period); *odom gaps* are the '
+    'same seen at the receiver; *commands late or missing* are states whose command did '
+    'not arrive before the next state; the latency is the command\'s receive time minus '
+    'the receive time of the odom with the same stamp (middleware reception timestamps, '
+    'in this bench\'s process, which also spends CPU on receiving them).')
+
+
+def write_report(path: Path, rows: List[Row], header: str, done: bool, total: int) -> None:
+    lockstep = [r for r in rows if not r.case.realtime]
+    realtime = [r for r in rows if r.case.realtime]
+    parts = [header]
+    if not done:
+        parts.append(f'**Partial: {len(rows)} of {total} runs done (the bench is running or '
+                     'was stopped).**\n')
+    parts.append('## Lockstep\n')
+    parts.append('\n'.join([LOCKSTEP_HEAD] + [lockstep_line(r) for r in lockstep]) + '\n'
+                 if lockstep else '(none run)\n')
+    parts.append('## Real time\n')
+    parts.append('\n'.join([REALTIME_HEAD] + [realtime_line(r) for r in realtime]) + '\n'
+                 if realtime else '(none run)\n')
+    parts.append(HOW_TO_READ + '\n')
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text('\n'.join(parts))
+
+
+def make_header(args, load_start, load_end, started: datetime.datetime) -> str:
+    from formation_base.node_main import executor_kind
+    end = (f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}' if load_end
+           else '(not finished)')
+    return (f'# System benchmark\n\n'
+            f'{started:%Y-%m-%d %H:%M} UTC; {platform.node()}, {platform.platform()}, '
+            f'Python {platform.python_version()}, {os.cpu_count()} CPUs; load average at the '
+            f'start {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, at the end '
+            f'{end} (the machine may be shared: absolute rates vary with other load). '
+            f'Executor of every node process: {executor_kind()} (FORMATION_EXECUTOR); '
+            f'RMW {os.environ.get("RMW_IMPLEMENTATION", "default")}.\n\n'
+            f'Scenarios: generated wedges (leader r1 straight along +x at {SPEED_M_S:g} m/s, '
+            f'follower of rank k at rho = {RANK_RHO_M:g} k m, phi = ±30° alternating, starting '
+            f'at their places; constant load {LOAD_KG:g} kg; inner loop {MODE}); rough rows on '
+            f'the rough ground of {ROUGH_SOURCE} (without its canyon). Options: robots '
+            f'{args.robots}, rough {args.rough or "none"}, hosting {args.compose}, lockstep '
+            f'{args.duration:g} s simulated, physics alone {args.physics_steps} periods (best '
+            f'of 2); real time '
+            + ('skipped' if args.skip_realtime else
+               f'{args.realtime_robots} robots, {args.realtime_duration:g} s window')
+            + '.\n')
+
+
+def cases(args) -> List[Case]:
+    """Every run of the bench, in order: lockstep (flat, then rough), then real time."""
+    composes = _names(args.compose, COMPOSE_MODES, '--compose')
+    out = [Case(n, 'flat', c, False) for n in _counts(args.robots) for c in composes]
+    out += [Case(n, 'rough', c, False) for n in _counts(args.rough) for c in composes]
+    if not args.skip_realtime:
+        out += [Case(n, 'flat', c, True) for n in _counts(args.realtime_robots)
+                for c in composes]
+    return out
+
+
+def _counts(text: str) -> List[int]:
+    counts = [int(x) for x in text.split(',') if x.strip()]
+    if any(n < 1 for n in counts):
+        raise ValueError(f'robot counts must be >= 1, got {text!r}')
+    return counts
+
+
+def _names(text: str, known, option: str) -> List[str]:
+    names = [x.strip() for x in text.split(',') if x.strip()]
+    bad = [n for n in names if n not in known]
+    if bad or not names:
+        raise ValueError(f'{option}: unknown {bad} (known: {", ".join(known)})')
+    return names
+
+
+def summary_line(row: Row) -> str:
+    if row.exit_code != 0:
+        return f'FAILED (exit {row.exit_code}) {row.note}'
+    if row.case.realtime:
+        ch = row.chains
+        return (f"RTF {_f(ch.get('rtf'), 3)}, latency median {_f(ch['latency_median_ms'])} ms, "
+                f"p99 {_f(ch['latency_p99_ms'])} ms, {ch['commands_late']} late commands, "
+                f"{row.processes} processes, RSS {_f(row.rss_mib, 0)} MiB")
+    t, ph = row.timing, row.physics
+    return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}), start-up "
+            f"{_f(t.get('startup_s'), 1)} s, {row.processes} processes, RSS "
+            f"{_f(row.rss_mib, 0)} MiB, wall {row.wall_s:.1f} s")
+
+
+def run_case(case: Case, index: int, args, run_root: Path) -> Row:
+    duration = args.realtime_duration if case.realtime else args.duration
+    scenario_path = write_wedge_scenario(run_root / 'scenarios' / f'wedge{case.robots}-'
+                                         f'{case.terrain}', case.robots, case.terrain,
+                                         duration)
+    scenario = load_scenario(scenario_path, repo_root() / 'config' / 'formations.yaml')
+    run_dir = run_root / f'{index:02d}-{case.name}'
+    if case.realtime:
+        return run_realtime(case, scenario, args.realtime_duration, run_dir)
+    physics = physics_alone(scenario, args.physics_steps)
+    row = run_lockstep(case, scenario_path, args.duration, run_dir)
+    row.physics = physics
+    return row
+
+
+def parse_args(argv):
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument('--robots', default='1,2,3,5,10', help='robot counts on flat ground')
+    parser.add_argument('--rough', default='3', help='robot counts on rough ground ("" none)')
+    parser.add_argument('--compose', default=','.join(COMPOSE_MODES),
+                        help='hosting modes (launcher --compose)')
+    parser.add_argument('--duration', type=float, default=20.0,
+                        help='lockstep: simulated seconds per run')
+    parser.add_argument('--physics-steps', type=int, default=200,
+                        help='control periods of physics alone timed per lockstep row')
+    parser.add_argument('--skip-realtime', action='store_true', help='lockstep rows only')
+    parser.add_argument('--realtime-robots', default='2,10', help='robot counts in real time')
+    parser.add_argument('--realtime-duration', type=float, default=60.0,
+                        help='real time: wall seconds measured per run')
+    parser.add_argument('--out', type=Path, default=repo_root() / 'bench' / 'system.md')
+    parser.add_argument('--run-root', type=Path, help='where scenarios and runs go '
+                        '(default: runs/bench-system-<time>)')
+    args = parser.parse_args(argv)
+    if args.duration <= 0 or args.realtime_duration <= 0 or args.physics_steps < 1:
+        parser.error('--duration, --realtime-duration and --physics-steps must be > 0')
+    try:
+        args.cases = cases(args)
+    except ValueError as exc:
+        parser.error(str(exc))
+    return args
+
+
+def main(argv=None) -> int:
+    args = parse_args(argv)
+    started = datetime.datetime.now(datetime.timezone.utc)
+    run_root = args.run_root or repo_root() / 'runs' / f'bench-system-{started:%Y%m%d-%H%M%S}'
+    run_root.mkdir(parents=True, exist_ok=True)
+    load_start = os.getloadavg()
+    rows: List[Row] = []
+    total = len(args.cases)
+    for index, case in enumerate(args.cases, start=1):
+        print(f'[{index}/{total}] {case.describe()}: running ...', flush=True)
+        row = run_case(case, index, args, run_root)
+        rows.append(row)
+        print(f'[{index}/{total}] {case.describe()}: {summary_line(row)}', flush=True)
+        write_report(args.out, rows, make_header(args, load_start, None, started), False, total)
+    header = make_header(args, load_start, os.getloadavg(), started)
+    write_report(args.out, rows, header, True, total)
+    print(args.out.read_text())
+    print(f'bench: written to {args.out}; runs in {run_root}')
+    return 0 if all(r.exit_code == 0 for r in rows) else 1
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,184 @@
+"""The system benchmark's pure parts: scenario generator, parsing of a run's summary and
+the plant's log, latency and late-period figures; no timing is asserted."""
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+import pytest
+
+from formation_base.planar import PlanarState
+from formation_kinematics.virtual_robot import virtual_position
+from sim_bridge.run.monitor import timing_line
+from sim_bridge.run.scenario import load_scenario
+from sim_bridge.tools import bench_system as bs
+
+REPO = Path(__file__).resolve().parents[2]
+T_NS = 25_000_000
+MS = 1_000_000
+
+SUMMARY = """# Run summary: wedge5-flat (cm_dynamics)
+
+- outcome: completed
+- simulated 10.00 s in 18.3 s wall (real-time factor 0.55, lockstep, one process per node)
+- timing: stepping 10.45 s wall for 10.00 s simulated (real-time factor 0.96 from t = 0); start-up 7.85 s
+- lockstep: fully lockstep: each of the 400 steps had every robot's command
+"""
+
+
+def test_parse_timing_reads_the_summary_lines():
+    t = bs.parse_timing(SUMMARY)
+    assert t == {'outcome': 'completed', 'sim_s': 10.0, 'wall_s': 18.3, 'stepping_s': 10.45,
+                 'rtf': 0.96, 'startup_s': 7.85}
+
+
+def test_parse_timing_reads_what_the_monitor_writes_including_late_ticks():
+    report = SimpleNamespace(timing={'wall_s': 20.5, 'sim_time_s': 20.0,
+                                     'real_time_factor': 0.9756, 'late_ticks': 7.0,
+                                     'max_tick_gap_s': 0.081})
+    line = timing_line(report, plant_end_wall=31.0)[0]
+    assert 'late ticks 7' in line and 'longest gap 81 ms' in line
+    t = bs.parse_timing(line)
+    assert t['rtf'] == 0.98 and t['startup_s'] == 10.5 and t['late_ticks'] == 7
+    assert bs.parse_timing('- outcome: interrupted\n') == {'outcome': 'interrupted'}
+
+
+def test_late_ticks_since_subtracts_the_count_before_the_window():
+    log = ('[INFO] [100.500000000] [plant]: progress: sim time 5.000 s, 200 steps, '
+           'real-time factor 1.00, 40.0 steps/s, 3 late ticks of 200 (longest gap 90 ms)\n'
+           '[INFO] [105.500000000] [plant]: progress: sim time 10.000 s, 400 steps, '
+           'real-time factor 1.00, 40.0 steps/s, 5 late ticks of 400 (longest gap 90 ms)\n'
+           '[INFO] [106.000000000] [r1.inner_loop]: 99 late ticks of 7\n'
+           '[INFO] [110.500000000] [plant]: signal SIGINT: shutting down; sim time 15.000 s, '
+           '600 steps, real-time factor 1.00, 40.0 steps/s, 12 late ticks of 600 (longest '
+           'gap 90 ms) (r1: 0 late, 0 refused); not lockstep\n')
+    assert bs.late_ticks_since(log, 104.0) == 12 - 3
+    assert bs.late_ticks_since(log, 106.0) == 12 - 5
+    assert bs.late_ticks_since(log, 50.0) == 12
+    assert bs.late_ticks_since('[INFO] [1.0] [plant]: nothing\n', 0.0) is None
+
+
+@pytest.mark.parametrize('count,terrain', [(1, 'flat'), (2, 'flat'), (5, 'flat'),
+                                           (10, 'flat'), (3, 'rough')])
+def test_wedge_scenarios_load_with_every_robot_at_its_place(tmp_path, count, terrain):
+    path = bs.write_wedge_scenario(tmp_path / 'wedge', count, terrain, 20.0, root=REPO)
+    sc = load_scenario(path, REPO / 'config' / 'formations.yaml')
+    assert list(sc.robots) == [f'r{i}' for i in range(1, count + 1)]
+    assert sc.leader == 'r1' and len(sc.followers) == count - 1 and sc.duration == 20.0
+    cfg = bs.plant_config_for(sc)                 # the plant's own checks pass
+    assert cfg.world.terrain == terrain and cfg.world.canyon is None
+    assert all(r.actuator == 'effort' for r in cfg.robots)
+    poses = {r.name: r.initial_pose for r in cfg.robots}
+    x0, y0, _ = poses['r1']
+    leader = PlanarState(x0, y0, 0.0, 0.0, 0.0)
+    for robot in sc.followers:
+        rho = sc.node_parameter(f'/{robot}/virtual_robot', 'rho')
+        phi = sc.node_parameter(f'/{robot}/virtual_robot', 'phi')
+        assert sc.initial_leader(robot) == 'r1'
+        assert abs(abs(phi) - math.radians(30)) < 1e-12
+        assert poses[robot][:2] == pytest.approx(virtual_position(leader, rho, phi), abs=1e-3)
+    names = list(poses)
+    for i, a in enumerate(names):                 # no two robots near each other
+        for b in names[i + 1:]:
+            assert math.dist(poses[a][:2], poses[b][:2]) > 5.0
+    if terrain == 'rough':                        # the wedge starts on the heightfield
+        rough = bs.rough_ground(REPO)
+        edge = rough['centre_xy'][0] - rough['extent'] / 2
+        assert min(p[0] for p in poses.values()) >= edge + bs.ROUGH_MARGIN_M - 1e-6
+
+
+def test_wedge_alternates_right_and_left_with_rho_growing_by_rank():
+    places = bs.wedge_formation(5)
+    assert places == {'r2': (7.0, bs.WEDGE_PHI_RAD), 'r3': (7.0, -bs.WEDGE_PHI_RAD),
+                      'r4': (14.0, bs.WEDGE_PHI_RAD), 'r5': (14.0, -bs.WEDGE_PHI_RAD)}
+    assert bs.wedge_formation(1) == {}
+
+
+def test_percentile_interpolates_and_is_nan_without_values():
+    values = list(range(1, 101))                  # 1 .. 100
+    assert bs.percentile(values, 50) == pytest.approx(50.5)
+    assert bs.percentile(values, 99) == pytest.approx(99.01)
+    assert math.isnan(bs.percentile([], 50))
+
+
+def test_chain_figures_on_synthetic_receive_times():
+    start = 10**12
+    # r1: states every T, commands 3 ms later; stamp 4 arrives 2 T after stamp 3 (a late
+    # period), the command of stamp 6 never arrives, that of stamp 7 after the next odom.
+    odom = {k * T_NS: start + k * T_NS + (T_NS if k >= 4 else 0) for k in range(10)}
+    cmd = {s: r + 3 * MS for s, r in odom.items() if s not in (6 * T_NS, 7 * T_NS)}
+    cmd[7 * T_NS] = odom[8 * T_NS] + 1 * MS
+    # r2: every command 5 ms after its state.
+    odom2 = {k * T_NS: start + k * T_NS for k in range(10)}
+    cmd2 = {s: r + 5 * MS for s, r in odom2.items()}
+    window = (start, start + 20 * T_NS)
+    one = bs.robot_chain_figures(odom, cmd, T_NS, window)
+    assert one['states'] == 10 and one['odom_gaps'] == 1 and one['commands_late'] == 2
+    assert sorted(one['latencies_ms'])[-1] == pytest.approx(25 + 1)   # stamp 7: T + 1 ms
+    figures = bs.chain_figures({'r1': odom, 'r2': odom2}, {'r1': cmd, 'r2': cmd2}, T_NS, window)
+    assert figures['states'] == 20 and figures['odom_gaps'] == 1
+    assert figures['commands_late'] == 2
+    latencies = [3.0] * 8 + [26.0] + [5.0] * 10
+    assert figures['latency_median_ms'] == pytest.approx(bs.percentile(latencies, 50))
+    assert figures['latency_p99_ms'] == pytest.approx(bs.percentile(latencies, 99))
+    assert figures['latency_max_ms'] == pytest.approx(26.0)
+    # r1: 9 periods simulated in 10 periods of wall time (the late one)
+    assert figures['rtf'] == pytest.approx(0.9)
+
+
+def test_chain_figures_keep_only_states_received_inside_the_window():
+    odom = {k * T_NS: k * T_NS for k in range(100)}
+    cmd = {s: r + MS for s, r in odom.items()}
+    f = bs.robot_chain_figures(odom, cmd, T_NS, (10 * T_NS, 19 * T_NS))
+    assert f['states'] == 10 and f['commands_late'] == 0 and f['odom_gaps'] == 0
+
+
+def test_cases_cover_every_count_and_hosting_mode():
+    args = bs.parse_args([])
+    lockstep = [c for c in args.cases if not c.realtime]
+    realtime = [c for c in args.cases if c.realtime]
+    assert len(lockstep) == 18 and len(realtime) == 6
+    assert {(c.robots, c.terrain) for c in lockstep} == {
+        (1, 'flat'), (2, 'flat'), (3, 'flat'), (5, 'flat'), (10, 'flat'), (3, 'rough')}
+    assert {c.robots for c in realtime} == {2, 10}
+    assert len({c.name for c in args.cases}) == len(args.cases)
+    args = bs.parse_args(['--robots', '1', '--rough', '', '--compose', 'all',
+                          '--skip-realtime'])
+    assert [c.name for c in args.cases] == ['1r-flat-all-lockstep']
+    with pytest.raises(SystemExit):
+        bs.parse_args(['--compose', 'nonsense'])
+
+
+def test_report_rows_show_numbers_or_the_failure(tmp_path):
+    ok = bs.Row(bs.Case(2, 'flat', 'robot', False), exit_code=0, wall_s=30.0, processes=3,
+                rss_mib=400.0, pss_mib=250.0, timing={'rtf': 0.5, 'startup_s': 8.0},
+                physics={'rtf': 5.0})
+    failed = bs.Row(bs.Case(10, 'flat', 'none', True), exit_code=1, note='a | b')
+    out = tmp_path / 'system.md'
+    bs.write_report(out, [ok, failed], '# header\n', done=False, total=5)
+    text = out.read_text()
+    assert '| 2 | flat | robot | 3 | 0.50 | 5.00 | 0.100 | 8.0 | 400 | 250 | 30.0 |' in text
+    assert 'FAILED (exit 1): a / b' in text and 'Partial: 2 of 5 runs' in text
+
+
+@pytest.mark.integration
+@pytest.mark.slow
+def test_bench_runs_one_robot_and_writes_a_row_with_numbers(repo_root, tmp_path):
+    import os
+    import subprocess
+    import sys
+    out = tmp_path / 'system.md'
+    result = subprocess.run(
+        [sys.executable, '-m', 'sim_bridge.tools.bench_system', '--robots', '1', '--rough', '',
+         '--compose', 'none', '--duration', '2', '--physics-steps', '20', '--skip-realtime',
+         '--out', str(out), '--run-root', str(tmp_path / 'runs')],
+        cwd=repo_root, capture_output=True, text=True, timeout=300,
+        env={**os.environ, 'REPO_ROOT': str(repo_root)})
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert '[1/1] 1 robot flat, compose none' in result.stdout
+    rows = [ln for ln in out.read_text().splitlines() if ln.startswith('| 1 | flat |')]
+    assert len(rows) == 1, out.read_text()
+    cells = [c.strip() for c in rows[0].strip('|').split('|')]
+    assert cells[3] == '4'                         # plant + the leader's three nodes
+    for cell in cells[4:]:
+        float(cell)                                # every figure is a number
+    assert 'Partial' not in out.read_text()
