@@ -52,6 +52,7 @@ ROUGH_MARGIN_M = 10.0            # rough: last follower this far inside the heig
 SAMPLE_PERIOD_S = 1.0            # [s wall] between memory samples
 CHAINS_UP_TIMEOUT_S = 180.0      # [s wall] real time: until every robot's command is seen
 SETTLE_S = 2.0                   # [s wall] real time: after that, before the window opens
+DRAIN_S = 1.0                    # [s wall] real time: for the probe to handle the window
 RT_EXTRA_DURATION_S = 900.0      # real time: the plant's duration beyond the window
 STOP_TIMEOUT_S = 60.0            # [s wall] for the launch to stop after Ctrl-C
 
@@ -495,6 +496,7 @@ def run_realtime(case: Case, scenario: Scenario, window_s: float, run_dir: Path)
             time.sleep(window_s)
             window = (window[0], time.time_ns())
             sampler.sample()
+            time.sleep(DRAIN_S)                 # what arrived in the window, handled
             odom, cmd = probe.snapshot()
             period_ns = round(float(scenario.plant_parameter('control_period')) * 1e9)
             row.chains = chain_figures(odom, cmd, period_ns, window)
