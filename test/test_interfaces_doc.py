@@ -203,9 +203,11 @@ def test_run_report_keys_are_those_the_plant_sends():
     for row in doc_table('key'):
         documented |= set(ticks(row['key']))
     stall = lockstep.Stall(stamp_ns=25_000_000, robots=('r2',), waited_s=30.0)
+    timing = {key: 1.0 for key in ('startup_s', 'sim_time_s', 'wall_s', 'real_time_factor',
+                                   'late_ticks', 'max_tick_gap_s')}
     report = lockstep.RunReport(mode='lockstep', policy='wait', steps=1,
                                 late_steps=[(0, ('r2',))], outcome='stalled', stall=stall,
-                                robots=('r1', 'r2'))
+                                robots=('r1', 'r2'), timing=timing)
     sent = {re.sub(r'^late\.r[12]$', 'late.<robot>', key)
             for key, _ in report.to_key_values()}
     assert documented == sent
