@@ -305,14 +305,13 @@ class ChainProbe:
                 lambda data, info, r=robot: self._note(self.cmd[r], data, info), qos, raw=True)
         self.executor = SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._stop = threading.Event()
         self._thread = threading.Thread(target=self._spin, daemon=True)
         self._thread.start()
 
     def _spin(self) -> None:
-        try:
-            self.executor.spin()
-        except Exception:          # shut down under it
-            pass
+        while not self._stop.is_set():
+            self.executor.spin_once(timeout_sec=0.1)
 
     def _note(self, series: Dict[int, int], data: bytes, info) -> None:
         received = (info or {}).get('received_timestamp') or time.time_ns()
@@ -333,10 +332,13 @@ class ChainProbe:
                     {r: dict(s) for r, s in self.cmd.items()})
 
     def close(self) -> None:
+        """Stop the spin thread first: shutting the context down under a spinning
+        executor deadlocked in rclpy's logging teardown (seen with 10 robots)."""
+        self._stop.set()
+        self._thread.join(timeout=5.0)
         self.executor.shutdown()
         self.node.destroy_node()
         self._rclpy.try_shutdown(context=self.context)
-        self._thread.join(timeout=5.0)
 
 
 def percentile(values, q: float) -> float:

@@ -1,0 +1,202 @@
+"""The messaging floor of one lockstep step, all nodes in one process (a benchmark).
+
+    python -m sim_bridge.tools.bench_messaging [--robots 2,10] [--seconds 10]
+
+The same node graph, topics, message types, QoS, fan-out and executor as a composed run
+(``--compose all``), with every computation taken out: a stand-in plant publishes /clock
+and each robot's odom, joint_states and load_mass (no physics) and steps as soon as every
+robot's cmd_effort for the stamp is in; per robot, relays in place of the reference, the
+kinematic controller and the inner loop pair their inputs by stamp and publish messages
+of the sizes the real nodes publish (virtual_odom; cmd_vel and formation_error; cmd_effort
+and a cm_state of two statuses of nine values), on simulation time like the real nodes.
+The steps per second it reaches is the ceiling of a composed run before physics and
+control: what rclpy costs to publish, deliver and take these messages in Python.
+"""
+from __future__ import annotations
+
+import argparse
+import os
+import platform
+import time
+from typing import Dict, List
+
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from geometry_msgs.msg import TwistStamped, Vector3Stamped
+from nav_msgs.msg import Odometry
+from rclpy.node import Node
+from rclpy.parameter import Parameter
+from rosgraph_msgs.msg import Clock
+from sensor_msgs.msg import JointState
+from std_msgs.msg import Float64
+
+from formation_base.interfaces import CM_STATE_KEYS, JOINT_NAMES
+from formation_base.node_main import executor_kind, make_executor
+from formation_base.qos import CLOCK_QOS, OUTPUT_QOS, STATE_QOS
+from formation_base.stamps import LastAnswer, StampPairer, ns_to_stamp, stamp_to_ns
+
+PERIOD_NS = 25_000_000          # T = 0.025 s, as in the paper scenarios
+
+
+class StandInPlant(Node):
+    """Publishes every robot's state per stamp; steps when all commands are in."""
+
+    def __init__(self, robots: List[str]):
+        super().__init__('plant')
+        self.robots = robots
+        self.steps = 0
+        self._stamp_ns = 0
+        self._waiting = set(robots)
+        self._clock = self.create_publisher(Clock, '/clock', CLOCK_QOS)
+        self._pubs = {r: (self.create_publisher(Odometry, f'/{r}/odom', OUTPUT_QOS),
+                          self.create_publisher(JointState, f'/{r}/joint_states', OUTPUT_QOS),
+                          self.create_publisher(Float64, f'/{r}/load_mass', OUTPUT_QOS))
+                      for r in robots}
+        for r in robots:
+            self.create_subscription(JointState, f'/{r}/cmd_effort',
+                                     lambda msg, r=r: self._on_command(r, msg), STATE_QOS)
+
+    def publish_state(self) -> None:
+        stamp = ns_to_stamp(self._stamp_ns)
+        self._clock.publish(Clock(clock=stamp))
+        for odom_pub, joint_pub, load_pub in self._pubs.values():
+            odom = Odometry()
+            odom.header.stamp = stamp
+            odom.header.frame_id = 'world'
+            odom.pose.pose.orientation.w = 1.0
+            joints = JointState(name=list(JOINT_NAMES), position=[0.0, 0.0],
+                                velocity=[0.0, 0.0], effort=[0.0, 0.0])
+            joints.header.stamp = stamp
+            odom_pub.publish(odom)
+            joint_pub.publish(joints)
+            load_pub.publish(Float64(data=2000.0))
+
+    def _on_command(self, robot: str, msg: JointState) -> None:
+        if stamp_to_ns(msg.header.stamp) != self._stamp_ns:
+            return
+        self._waiting.discard(robot)
+        if not self._waiting:
+            self.steps += 1
+            self._stamp_ns += PERIOD_NS
+            self._waiting = set(self.robots)
+            self.publish_state()
+
+
+class _Relay(Node):
+    """Pairs its inputs by stamp, answers each stamp once with ``answer(stamp)``."""
+
+    def __init__(self, name: str, robot: str, inputs: Dict[str, tuple]):
+        super().__init__(name, namespace=f'/{robot}',
+                         parameter_overrides=[Parameter('use_sim_time', value=True)])
+        self.pairer = StampPairer(tuple(inputs))
+        self.last = LastAnswer()
+        for key, (msg_type, topic) in inputs.items():
+            self.create_subscription(msg_type, topic,
+                                     lambda msg, k=key: self._on_input(k, msg), STATE_QOS)
+
+    def _on_input(self, key, msg) -> None:
+        stamp_ns = stamp_to_ns(msg.header.stamp)
+        if self.last.resend(stamp_ns):
+            return
+        if self.pairer.add(key, stamp_ns, msg) is not None:
+            self.last.publish(stamp_ns, *self.answer(msg.header.stamp))
+
+
+class ReferenceRelay(_Relay):
+    def __init__(self, robot: str, leader: str):
+        super().__init__('reference', robot, {'odom': (Odometry, f'/{leader}/odom')})
+        self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
+
+    def answer(self, stamp):
+        out = Odometry()
+        out.header.stamp = stamp
+        out.header.frame_id = 'world'
+        return [(self.pub, out)]
+
+
+class KinematicRelay(_Relay):
+    def __init__(self, robot: str):
+        super().__init__('kinematic_controller', robot,
+                         {'odom': (Odometry, 'odom'), 'virtual_odom': (Odometry, 'virtual_odom')})
+        self.cmd = self.create_publisher(TwistStamped, 'cmd_vel', OUTPUT_QOS)
+        self.err = self.create_publisher(Vector3Stamped, 'formation_error', OUTPUT_QOS)
+
+    def answer(self, stamp):
+        cmd, err = TwistStamped(), Vector3Stamped()
+        cmd.header.stamp = err.header.stamp = stamp
+        return [(self.cmd, cmd), (self.err, err)]
+
+
+class InnerLoopRelay(_Relay):
+    def __init__(self, robot: str):
+        super().__init__('inner_loop', robot, {'cmd_vel': (TwistStamped, 'cmd_vel'),
+                                               'joint_states': (JointState, 'joint_states'),
+                                               'odom': (Odometry, 'odom')})
+        self.robot = robot
+        self.cmd = self.create_publisher(JointState, 'cmd_effort', OUTPUT_QOS)
+        self.state = self.create_publisher(DiagnosticArray, 'cm_state', OUTPUT_QOS)
+
+    def answer(self, stamp):
+        cmd = JointState(name=list(JOINT_NAMES), effort=[0.0, 0.0])
+        cmd.header.stamp = stamp
+        state = DiagnosticArray()
+        state.header.stamp = stamp
+        for axis in ('speed', 'steering'):
+            status = DiagnosticStatus(name=f'{self.robot}/{axis}', hardware_id=self.robot)
+            status.values = [KeyValue(key=k, value=repr(0.123456789)) for k in CM_STATE_KEYS]
+            state.status.append(status)
+        return [(self.cmd, cmd), (self.state, state)]
+
+
+def measure(n_robots: int, seconds: float) -> dict:
+    """Steps per second of the stand-in graph for n_robots (r1 leads, the others follow)."""
+    rclpy.init()
+    robots = [f'r{i}' for i in range(1, n_robots + 1)]
+    plant = StandInPlant(robots)
+    nodes = [plant]
+    for robot in robots:
+        nodes += [ReferenceRelay(robot, leader=robot if robot == 'r1' else 'r1'),
+                  KinematicRelay(robot), InnerLoopRelay(robot)]
+    executor = make_executor()
+    for node in nodes:
+        executor.add_node(node)
+    try:
+        settle = time.monotonic() + 2.0                  # discovery inside the process
+        while time.monotonic() < settle:
+            executor.spin_once(timeout_sec=0.05)
+        plant.publish_state()
+        warm = time.monotonic() + 1.0
+        while time.monotonic() < warm:
+            executor.spin_once(timeout_sec=0.05)
+        steps0, t0 = plant.steps, time.monotonic()
+        while time.monotonic() - t0 < seconds:
+            executor.spin_once(timeout_sec=0.05)
+        steps, wall = plant.steps - steps0, time.monotonic() - t0
+    finally:
+        executor.shutdown()
+        for node in nodes:
+            node.destroy_node()
+        rclpy.try_shutdown()
+    rate = steps / wall
+    return {'robots': n_robots, 'steps_per_s': rate, 'rtf': rate * PERIOD_NS * 1e-9,
+            'ms_per_step': 1e3 / rate if rate else float('nan')}
+
+
+def main(argv=None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
+    parser.add_argument('--robots', default='2,10', help='robot counts, comma-separated')
+    parser.add_argument('--seconds', type=float, default=10.0, help='[s wall] per count')
+    args = parser.parse_args(argv)
+    print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
+          f'executor {executor_kind()}')
+    print('| robots | steps/s | real-time factor (T = 0.025 s) | ms per step |')
+    print('|---:|---:|---:|---:|')
+    for n in (int(x) for x in args.robots.split(',')):
+        r = measure(n, args.seconds)
+        print(f"| {r['robots']} | {r['steps_per_s']:.0f} | {r['rtf']:.1f} | "
+              f"{r['ms_per_step']:.2f} |", flush=True)
+    return 0
+
+
+if __name__ == '__main__':
+    raise SystemExit(main())

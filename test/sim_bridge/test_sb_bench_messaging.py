@@ -1,0 +1,12 @@
+"""The messaging-floor benchmark runs and steps (its rate is reported, never asserted)."""
+import pytest
+
+from sim_bridge.tools import bench_messaging
+
+pytestmark = pytest.mark.integration
+
+
+def test_the_stand_in_graph_steps_in_lockstep():
+    result = bench_messaging.measure(2, seconds=1.0)
+    assert result['robots'] == 2 and result['steps_per_s'] > 0.0
+    assert result['rtf'] == pytest.approx(result['steps_per_s'] * 0.025)
