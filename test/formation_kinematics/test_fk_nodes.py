@@ -9,12 +9,13 @@ from formation_kinematics.controller import KinematicGains, formation_error, kin
 from formation_kinematics.formation_cli import FormationClient
 from formation_base.planar import PlanarState
 from formation_base.messages import odometry_from_planar_state, planar_state_from_odometry
-from formation_base.qos import STATE_QOS
+from formation_base.qos import OUTPUT_QOS, STATE_QOS
 from formation_base.stamps import ns_to_stamp, stamp_to_ns
 from formation_kinematics.virtual_robot import paper_virtual_robot
 
 pytestmark = pytest.mark.integration
 T_NS = 25_000_000  # 0.025 s
+LATCHED_PROBE = OUTPUT_QOS      # reliable, transient-local, deep
 
 
 def _follower_nodes(start_node, variant='paper'):
@@ -210,7 +211,10 @@ def test_an_answer_lost_on_the_way_arrives_when_the_state_is_repeated(start_node
     start_node('formation_kinematics.virtual_robot_node', *common, '-p', 'rho:=5.0',
                '-p', 'phi:=0.0')
     virtual_out = _collect(ros_node, '/r2/virtual_odom', Odometry)
-    cmd_out = _collect(ros_node, '/r2/cmd_vel', TwistStamped)
+    # Transient-local: this probe gets the controller's answer even if its own reader
+    # matches the controller (started below) late; the loss under test is elsewhere.
+    cmd_out = []
+    ros_node.create_subscription(TwistStamped, '/r2/cmd_vel', cmd_out.append, LATCHED_PROBE)
     leader_pub = ros_node.create_publisher(Odometry, '/r1/odom', STATE_QOS)
     robot_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
     assert spin_until(ros_node, lambda: leader_pub.get_subscription_count() >= 1
@@ -231,8 +235,15 @@ def test_an_answer_lost_on_the_way_arrives_when_the_state_is_repeated(start_node
     spin_until(ros_node, lambda: False, 0.5)
     assert cmd_out == []                       # virtual_odom of t_0 was lost to it
 
-    leader_pub.publish(odometry_from_planar_state(leader, t0))    # the plant's repeat
-    assert spin_until(ros_node, lambda: len(cmd_out) == 1, 10.0)
+    # The plant's repeat, every second until answered (as the plant does, every
+    # lockstep_timeout): a repeat can itself meet a link still matching.
+    for _ in range(15):
+        leader_pub.publish(odometry_from_planar_state(leader, t0))
+        if spin_until(ros_node, lambda: len(cmd_out) >= 1, 1.0):
+            break
     spin_until(ros_node, lambda: False, 0.3)
-    assert len(cmd_out) == 1 and stamp_to_ns(cmd_out[0].header.stamp) == 0
-    assert len(virtual_out) == 2 and virtual_out[0] == virtual_out[1]
+    assert cmd_out, 'the repeated state did not reach the kinematic controller'
+    # One answer, for t_0 (repeats of it are the very same message).
+    assert stamp_to_ns(cmd_out[0].header.stamp) == 0
+    assert all(m == cmd_out[0] for m in cmd_out)
+    assert len(virtual_out) >= 2 and all(m == virtual_out[0] for m in virtual_out)
