@@ -138,7 +138,13 @@ def test_replay_reproduces_recorded_commands(recorded, repo_root, tmp_path):
             assert len(rec) >= len(stamps) - 5, (topic, len(rec))
             same_bytes = 0
             for stamp in rec:
-                assert len(rec[stamp]) == len(rep[stamp]) == 1, (topic, stamp)   # no repeats
+                # A node answers a repeated state again with the very same message (the
+                # plant, or the harness, re-sends a step whose answer is slow): copies
+                # at one stamp must all be equal, field by field to the bit.
+                for copies in (rec[stamp], rep[stamp]):
+                    first = _bits(_floats(type_name, decode(type_name, copies[0])))
+                    assert all(_bits(_floats(type_name, decode(type_name, c))) == first
+                               for c in copies), (topic, stamp, len(copies))
                 a, b = decode(type_name, rec[stamp][0]), decode(type_name, rep[stamp][0])
                 assert a.header.stamp == b.header.stamp, (topic, stamp)
                 assert a.header.stamp.sec * 10**9 + a.header.stamp.nanosec == stamp
