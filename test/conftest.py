@@ -96,20 +96,28 @@ class NodeProcess:
 
 
 @pytest.fixture
-def start_node(tmp_path):
-    """start_node(module, *ros_args) -> NodeProcess; every process is stopped afterwards."""
+def start_process(tmp_path):
+    """start_process(module, *args, name=...) -> NodeProcess running ``python -m module
+    args``; every process is stopped afterwards."""
     started = []
 
-    def _start(module, *ros_args, name=None):
+    def _start(module, *args, name=None):
         name = name or f'{module.rsplit(".", 1)[-1]}_{len(started)}'
-        argv = [sys.executable, '-m', module, '--ros-args', *ros_args]
-        proc = NodeProcess(argv, tmp_path / f'{name}.log')
+        proc = NodeProcess([sys.executable, '-m', module, *args], tmp_path / f'{name}.log')
         started.append(proc)
         return proc
 
     yield _start
     for proc in started:
         proc.stop()
+
+
+@pytest.fixture
+def start_node(start_process):
+    """start_node(module, *ros_args) -> NodeProcess; every process is stopped afterwards."""
+    def _start(module, *ros_args, name=None):
+        return start_process(module, '--ros-args', *ros_args, name=name)
+    return _start
 
 
 @pytest.fixture

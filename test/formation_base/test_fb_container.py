@@ -1,6 +1,5 @@
 """formation_base.container: several nodes in one process, each a full ROS 2 citizen."""
 import math
-import os
 import signal
 import subprocess
 import sys
@@ -16,55 +15,15 @@ from formation_base.stamps import ns_to_stamp
 from formation_kinematics.formation_cli import FormationClient
 
 pytestmark = pytest.mark.integration
-CONTAINER = [sys.executable, '-m', 'formation_base.container']
+CONTAINER = [sys.executable, '-m', 'formation_base.container']   # run directly, for exit codes
 FOLLOWER = ['--node', '/r2', 'formation_kinematics.virtual_robot_node:VirtualRobotNode',
             '--node', '/r2',
             'formation_kinematics.kinematic_controller_node:KinematicControllerNode']
 
 
-class _Container:
-    """A container process, its output in a log file."""
-
-    def __init__(self, argv, log_path):
-        self.log_path = log_path
-        self._log = open(log_path, 'w')
-        self.proc = subprocess.Popen(CONTAINER + list(argv), stdout=self._log,
-                                     stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-                                     start_new_session=True)
-
-    def output(self):
-        self._log.flush()
-        return self.log_path.read_text(errors='replace')
-
-    def alive(self):
-        return self.proc.poll() is None
-
-    def wait(self, timeout):
-        return self.proc.wait(timeout=timeout)
-
-    def stop(self, sig=signal.SIGINT, timeout=10.0):
-        if self.proc.poll() is None:
-            os.killpg(self.proc.pid, sig)
-            try:
-                self.proc.wait(timeout=timeout)
-            except subprocess.TimeoutExpired:
-                os.killpg(self.proc.pid, signal.SIGKILL)
-                self.proc.wait()
-        return self.proc.returncode
-
-
 @pytest.fixture
-def container(tmp_path):
-    started = []
-
-    def start(*argv):
-        proc = _Container(argv, tmp_path / f'container{len(started)}.log')
-        started.append(proc)
-        return proc
-    yield start
-    for proc in started:
-        proc.stop()
-        proc._log.close()
+def container(start_process):
+    return lambda *argv: start_process('formation_base.container', *argv)
 
 
 def test_hosted_nodes_have_their_namespace_parameters_and_topics(container, ros_node,
