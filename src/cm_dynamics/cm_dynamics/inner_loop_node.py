@@ -174,7 +174,7 @@ class InnerLoopNode(Node):
                 return
             stamp, wheel_speed, angle = ready['joint_states']
             speed = ready['odom'] if self._use_odom else wheel_speed
-            self._step(ready['cmd_vel'], stamp, speed, angle)
+            self._step(ready['cmd_vel'], stamp, stamp_ns, speed, angle)
 
     def _period_matches(self, previous_ns: Optional[int], stamp_ns: int) -> bool:
         """Stamps must step by whole control periods: the identifier and the sliding law
@@ -208,8 +208,10 @@ class InnerLoopNode(Node):
         return msg.header.stamp, speed, angle
 
     # -- the step --------------------------------------------------------------------
-    def _step(self, cmd: TwistStamped, stamp, speed: float, angle: float) -> None:
-        """One period: speed [m/s] and steering angle [rad] measured at ``stamp``."""
+    def _step(self, cmd: TwistStamped, stamp, stamp_ns: int, speed: float,
+              angle: float) -> None:
+        """One period: speed [m/s] and steering angle [rad] measured at ``stamp``
+        (``stamp_ns`` [ns], the same time as an integer)."""
         p = self.params
         v_ref = cmd.twist.linear.x
         phi_ref = steering_angle_from_yaw_rate(v_ref, cmd.twist.angular.z, p['wheelbase'],
@@ -231,7 +233,7 @@ class InnerLoopNode(Node):
             limit = p['max_steering_angle']
             out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
         diagnostics = self._diagnostics(stamp, references, measurements, u)
-        self._answer.publish(stamp_to_ns(stamp), (self.cmd_pub, out),
+        self._answer.publish(stamp_ns, (self.cmd_pub, out),
                              (self.state_pub, diagnostics))
 
     def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:

@@ -133,7 +133,8 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
     stop.install()
     logger = rclpy.logging.get_logger('main')
     nodes: List[Any] = []
-    kind, executor = executor, None
+    kind = executor          # the executor's kind ('events', 'single' or None: the default)
+    executor = None
     code = 0
     try:
         executor = make_executor(kind=kind)

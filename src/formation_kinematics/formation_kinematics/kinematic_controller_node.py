@@ -74,9 +74,9 @@ class KinematicControllerNode(Node):
             return
         ready = self.pairer.add(name, stamp_ns, msg)
         if ready is not None:
-            self._step(ready['odom'], ready['virtual_odom'])
+            self._step(stamp_ns, ready['odom'], ready['virtual_odom'])
 
-    def _step(self, odom: Odometry, virtual_odom: Odometry) -> None:
+    def _step(self, stamp_ns: int, odom: Odometry, virtual_odom: Odometry) -> None:
         robot = planar_state_from_odometry(odom)
         virtual = planar_state_from_odometry(virtual_odom)
         error = formation_error(robot, virtual)
@@ -91,7 +91,7 @@ class KinematicControllerNode(Node):
         err.header.stamp = odom.header.stamp
         err.header.frame_id = odom.child_frame_id
         err.vector.x, err.vector.y, err.vector.z = (float(e) for e in error)
-        self._answer.publish(stamp_to_ns(odom.header.stamp), (self.cmd_pub, cmd),
+        self._answer.publish(stamp_ns, (self.cmd_pub, cmd),
                              (self.error_pub, err))
 
 

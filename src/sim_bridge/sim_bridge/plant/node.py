@@ -484,7 +484,8 @@ class PlantNode(Node):
 
     def _publish_state(self):
         stamp_ns = self._step_index * self._period_ns
-        self._stats.start(time.monotonic())      # the run's wall time counts from t = 0 out
+        if self._step_index == 0:
+            self._stats.start(time.monotonic())  # the run's wall time counts from t = 0 out
         stamp = conv.ns_to_time(stamp_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
