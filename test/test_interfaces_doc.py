@@ -343,8 +343,8 @@ def _one_cm_state(node):
     node.state_pub.publish = sent.append
     cmd = TwistStamped()
     cmd.twist.linear.x, cmd.twist.angular.z = 2.0, 0.1
-    node._step(cmd, Time(sec=0), 1.5, 0.02)
-    node._step(cmd, Time(sec=0, nanosec=25_000_000), 1.6, 0.03)
+    node._step(cmd, Time(sec=0), 0, 1.5, 0.02)
+    node._step(cmd, Time(sec=0, nanosec=25_000_000), 25_000_000, 1.6, 0.03)
     assert len(sent) == 2
     return sent[-1]
 
