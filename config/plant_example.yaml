@@ -13,7 +13,7 @@ plant:
     missing_command_policy: wait   # wait (never step without every command) | hold | stop
     stall_timeout: 30.0            # [s wall] wait: no command this long ends the run (exit 3)
     lockstep_timeout: 1.0          # [s wall] hold/stop: then apply the policy; wait: log it
-    command_timeout: 0.5           # [s wall] realtime watchdog
+    command_timeout: 0.15          # [s wall] realtime watchdog
     startup_timeout: 10.0          # [s wall] wait for command publishers before t = 0
     duration: 0.0                  # [s sim] 0 = until stopped
     progress_period: 5.0           # [s wall] progress log lines

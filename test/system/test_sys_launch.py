@@ -185,3 +185,54 @@ def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path
     assert math.hypot(dx, dy) == pytest.approx(6.0, abs=0.2)
     bearing = math.atan2(-dy, -dx) - leader.theta
     assert math.remainder(bearing + math.pi / 2, 2 * math.pi) == pytest.approx(0.0, abs=0.05)
+
+
+def test_respawn_restarts_a_killed_node_with_the_formation_in_force(repo_root, tmp_path,
+                                                                     ros_node, spin_until):
+    """Lockstep, supervision respawn: r2's virtual robot, switched at run time to rho 6 m
+    on the leader's left, is killed; it comes back with that formation (not the file's
+    5 m behind), the plant waits for it, and the follower reaches the switched place."""
+    import yaml
+    from rosgraph_msgs.msg import Clock
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+    from formation_kinematics.formation_cli import FormationClient
+
+    run_dir = tmp_path / 'run'
+    proc, _ = _start_launch(repo_root, run_dir, '--duration', '30', '--supervision',
+                            'respawn', '--respawn-delay', '0.5')
+    try:
+        now = []
+        ros_node.create_subscription(Clock, '/clock', lambda m: now.append(m.clock.sec),
+                                     QoSProfile(depth=10,
+                                                reliability=ReliabilityPolicy.BEST_EFFORT))
+        assert spin_until(ros_node, lambda: now and now[-1] >= 3, 120.0)
+        switched = FormationClient(ros_node, timeout=10.0).switch(
+            'r2', {'rho': 6.0, 'phi': -math.pi / 2})
+        assert switched.ok, switched.reason
+        time.sleep(1.0)          # the parameter event reaches the launcher
+        def pid():
+            return yaml.safe_load((run_dir / 'pids.yaml').read_text()).get('r2/virtual_robot')
+
+        victim = pid()
+        os.kill(victim, signal.SIGKILL)
+        assert spin_until(ros_node, lambda: pid() not in (None, victim), 60.0)
+        client = FormationClient(ros_node, timeout=30.0)
+        assert client.get('r2')['rho'] == 6.0       # the restarted node, as switched
+        out, _ = proc.communicate(timeout=240)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait()
+    assert proc.returncode == 0, out[-3000:]
+    assert 'r2/virtual_robot exited with code -9 before the end (respawn' in out
+    summary = (run_dir / 'summary.md').read_text()
+    assert '1 death(s), 1 restart(s)' in summary, summary
+    assert 'death: r2/virtual_robot died (exit code -9)' in summary
+    kept = yaml.safe_load((run_dir / 'respawn' / 'r2_virtual_robot-1.yaml').read_text())
+    assert kept['/r2/virtual_robot']['ros__parameters']['rho'] == 6.0
+    assert kept['/r2/virtual_robot']['ros__parameters']['phi'] == pytest.approx(-math.pi / 2)
+    assert 'lockstep: fully lockstep' in summary, summary     # the plant waited for it
+    assert _processes_with(str(run_dir)) == []
+    pos, ang = _final(_errors(run_dir)['r2'])
+    assert pos < 0.3 and ang < math.radians(3.0), (pos, math.degrees(ang))

@@ -27,6 +27,9 @@ CLOCK = '/clock'
 PLANT_MARKERS = '/plant/markers'
 PLANT_PAUSED_AT = '/plant/paused_at'
 PLANT_RESUME = '/plant/resume'
+# diagnostic_msgs/DiagnosticArray: the launcher's deaths and restarts ('launch: <process>'),
+# the plant's real-time watchdog ('plant: watchdog <robot>')
+DIAGNOSTICS = '/diagnostics'
 
 TOPIC_TYPES = {
     CLOCK: 'rosgraph_msgs/msg/Clock',
@@ -42,6 +45,7 @@ TOPIC_TYPES = {
     CM_STATE: 'diagnostic_msgs/msg/DiagnosticArray',
     PLANT_MARKERS: 'visualization_msgs/msg/MarkerArray',
     PLANT_PAUSED_AT: 'std_msgs/msg/Float64',
+    DIAGNOSTICS: 'diagnostic_msgs/msg/DiagnosticArray',
 }
 
 

@@ -26,3 +26,8 @@ CLOCK_QOS = LATCHED_QOS
 MARKER_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                         reliability=ReliabilityPolicy.BEST_EFFORT,
                         durability=DurabilityPolicy.VOLATILE)
+# /diagnostics (deaths, restarts, the plant's watchdog): rare and each one matters, so
+# reliable and kept for late joiners (a recorder that matches after the event).
+DIAGNOSTICS_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                             reliability=ReliabilityPolicy.RELIABLE,
+                             durability=DurabilityPolicy.TRANSIENT_LOCAL)

@@ -131,8 +131,9 @@ def global_param_specs():
                   'the current step after which the run ends with an error naming the '
                   'robots (exit code 3)',
                   0.1, 86400.0, runtime=True),
-        ParamSpec('command_timeout', 'double', 0.5,
-                  'realtime watchdog: brake a robot silent for longer than this [s wall]',
+        ParamSpec('command_timeout', 'double', 0.15,
+                  'realtime watchdog: brake a robot silent for longer than this [s wall] '
+                  '(6 control periods at 25 ms: a dead node\'s robot is braked within 0.2 s)',
                   1e-3, 3600.0, runtime=True),
         ParamSpec('startup_timeout', 'double', 10.0,
                   'wall time [s] to wait for every robot\'s command publisher and state '

@@ -482,6 +482,11 @@ class RunPhase:
 class CommandWatchdog:
     """Real-time mode: brake a robot whose commands stop for longer than timeout_s.
 
+    Times are seconds on one clock of the caller's choosing; the plant uses simulation
+    time: the stamp of the state a command answers against the stamp of the state just
+    published. A plant that itself falls behind the wall clock (a loaded machine) then
+    does not brake robots whose chains answered every state it sent.
+
     A robot that has never sent a command is braked, but not reported as tripped: its
     commands have not stopped, they have not started (the node says so once at start).
     """

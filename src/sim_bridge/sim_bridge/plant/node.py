@@ -30,7 +30,9 @@ from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_base.node_main import run_node
-from formation_base.qos import CLOCK_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS, STATE_QOS
+from formation_base.interfaces import DIAGNOSTICS
+from formation_base.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS,
+                                STATE_QOS)
 from formation_base.ros_parameters import DeclaredParameters
 from sim_bridge.plant import lockstep
 from sim_bridge.plant import config as plant_config
@@ -123,6 +125,10 @@ class PlantNode(Node):
         # once when the run ends; latched, so recorders and the launcher have it.
         self._report_pub = self.create_publisher(DiagnosticArray, '/plant/run_report',
                                                  LATCHED_QOS)
+        # Real time: the watchdog's braking and resuming, per robot, stamped with the
+        # simulation time (a bag then shows when a robot was braked).
+        self._diagnostics_pub = self.create_publisher(DiagnosticArray, DIAGNOSTICS,
+                                                      DIAGNOSTICS_QOS)
 
     # ---- parameters -------------------------------------------------------------------
 
@@ -199,8 +205,14 @@ class PlantNode(Node):
         if self.settings.mode == 'realtime':
             if command is not None:
                 self._held[robot] = command
-                if self._watchdog.note_command(robot, time.monotonic()):
+                # Simulation time: the state this command answers (a stale one, late
+                # beyond the watchdog's limit, does not count as the robot's being alive).
+                answered_s = min(stamp_ns, self._step_index * self._period_ns) * 1e-9
+                if answered_s < self._now_s() - self._watchdog.timeout_s:
+                    return
+                if self._watchdog.note_command(robot, answered_s):
                     self.get_logger().info(f'watchdog: commands from {robot} resumed')
+                    self._report_watchdog(robot, DiagnosticStatus.OK, 'commands resumed')
             return
         verdict = self._gate.offer(robot, stamp_ns, command, reject=command is None)
         if verdict != lockstep.ACCEPTED:
@@ -443,12 +455,28 @@ class PlantNode(Node):
         if self._phase.finished:
             return
         self._stats.note_tick(time.monotonic())
-        for robot in self._watchdog.check(time.monotonic()):
+        for robot in self._watchdog.check(self._now_s()):
             self.get_logger().warn(
                 f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
+            self._report_watchdog(robot, DiagnosticStatus.WARN,
+                                  f'braked: no command for {self._watchdog.timeout_s:g} s')
         self._apply({r: None if self._watchdog.braked(r) else self._held[r]
                      for r in self.robots})
         self._advance()
+
+    def _now_s(self):
+        """[s] simulation time of the latest state published."""
+        return self._step_index * self._period_ns * 1e-9
+
+    def _report_watchdog(self, robot, level, message):
+        status = DiagnosticStatus(level=level, name=f'plant: watchdog {robot}',
+                                  hardware_id=robot, message=message,
+                                  values=[KeyValue(key='robot', value=robot),
+                                          KeyValue(key='command_timeout_s',
+                                                   value=repr(self._watchdog.timeout_s))])
+        msg = DiagnosticArray(status=[status])
+        msg.header.stamp = conv.ns_to_time(self._step_index * self._period_ns)
+        self._diagnostics_pub.publish(msg)
 
     # ---- stepping and publishing ------------------------------------------------------
 

@@ -3,6 +3,8 @@
     launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
                                 [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
                                 [--stall-timeout S] [--compose none|robot|all]
+                                [--supervision fail|respawn] [--respawn-delay S]
+                                [--respawn-limit N]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -11,7 +13,10 @@ every robot's nodes in one process (``all``), each process with its own log file
 run directory (the recorder always has a process of its own); waits until the simulation runs; carries out the scenario's events through the
 parameter services at their simulation time; shows progress (sim time, real-time factor);
 stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
-(with the tail of its log) and makes the launch exit non-zero; so does a lockstep stall (a
+(with the tail of its log) and, under supervision policy ``fail`` (the default in
+lockstep), makes the launch exit non-zero; under ``respawn`` (the default in real time) it
+is started again with the parameters in force and the run goes on (run/supervision.py).
+So does a lockstep stall (a
 robot's chain not answering a state for the stall limit), naming the node that did not
 produce its output for that stamp. The run is recorded as a
 rosbag2 MCAP bag (``<run dir>/bag`` unless ``--record DIR`` or ``--no-record``) and figures
@@ -39,6 +44,8 @@ from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MO
 from sim_bridge.plant.lockstep import check_stall_timeout
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
+from sim_bridge.run.supervision import (DEFAULT_RESPAWN_DELAY_S, DEFAULT_RESPAWN_LIMIT,
+                                        POLICIES, SupervisionError, SupervisionPolicy)
 
 STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
 
@@ -73,6 +80,7 @@ class RunOptions:
     quiet: bool = False
     stall_timeout: Optional[float] = None   # [s wall] None: the scenario's (or the default)
     compose: str = 'none'         # hosting: one process per node, per robot, or one for all
+    supervision: SupervisionPolicy = SupervisionPolicy()   # what a death does
 
     @property
     def compose_label(self) -> str:
@@ -221,6 +229,7 @@ class Supervisor:
         self.specs: Dict[str, ProcessSpec] = {}
         self._logs = {}
         self._host: Dict[str, str] = {}      # node name -> the process hosting it
+        self.stopped_by: Dict[str, str] = {}  # process -> signal that stopped it at the end
 
     def host(self, name: str) -> str:
         """The process that hosts node ``name`` (a process name stands for itself)."""
@@ -236,11 +245,37 @@ class Supervisor:
         log = open(self.log_path(spec.name), 'w')
         self._logs[spec.name] = log
         self.specs[spec.name] = spec
+        self._env = env
+        self._popen(spec.name, spec.argv)
+
+    def _popen(self, name: str, argv: List[str]) -> None:
         # Own process group: a Ctrl-C in the terminal reaches the launcher only, which
         # then stops the nodes in order (recorder last, so it sees everything).
-        self.procs[spec.name] = subprocess.Popen(
-            spec.argv, stdout=log, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=env, start_new_session=True)
+        self.procs[name] = subprocess.Popen(
+            argv, stdout=self._logs[name], stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+            env=self._env, start_new_session=True)
+        self.write_pids()
+
+    def restart(self, name: str, extra_params: Optional[Path] = None) -> None:
+        """Start a dead process again with its arguments (and a params file read after
+        its own, the parameters in force when it died); its log goes on in the same file."""
+        log = self._logs[name]
+        log.write(f'\n[launch] ---- restarted (the previous process exited with code '
+                  f'{self.procs[name].returncode}) ----\n')
+        log.flush()
+        argv = list(self.specs[name].argv)
+        if extra_params is not None:
+            argv += ['--params-file', str(extra_params)]   # argv ends in its --ros-args
+        self._popen(name, argv)
+
+    def pids(self) -> Dict[str, int]:
+        return {n: p.pid for n, p in self.procs.items() if p.poll() is None}
+
+    def write_pids(self) -> None:
+        """<log dir>/../pids.yaml: process name -> pid of the live processes (for tools
+        such as the fault drill, which send them signals)."""
+        path = self.log_dir.parent / 'pids.yaml'
+        path.write_text(yaml.safe_dump(self.pids(), sort_keys=False))
 
     def exited(self) -> Dict[str, int]:
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
@@ -256,9 +291,12 @@ class Supervisor:
     def stop(self, names: List[str]) -> Dict[str, int]:
         """SIGINT, then SIGTERM, then SIGKILL, each after a grace period; exit codes.
 
-        Each signal is followed by SIGCONT, so that a stopped (SIGSTOP) node handles it."""
+        Each signal is followed by SIGCONT, so that a stopped (SIGSTOP) node handles it.
+        ``stopped_by`` records which signal ended each process that was still running."""
         live = [n for n in names if self.procs[n].poll() is None]
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGKILL):
+            for n in live:
+                self.stopped_by[n] = sig.name
             for n in live:
                 try:
                     os.killpg(self.procs[n].pid, sig)
@@ -275,10 +313,17 @@ class Supervisor:
                 break
         return {n: self.procs[n].returncode for n in names}
 
+    def escalated(self) -> Dict[str, str]:
+        """Processes that did not stop on SIGINT: name -> the signal that stopped them."""
+        return {n: s for n, s in self.stopped_by.items() if s != 'SIGINT'}
+
     def stop_all(self) -> Dict[str, int]:
+        """Stop everything (the recorder last); ``stop_s`` is how long it took [s wall]."""
+        began = time.monotonic()
         first = [n for n, s in self.specs.items() if not s.stop_last]
         codes = self.stop(first)
         codes.update(self.stop([n for n, s in self.specs.items() if s.stop_last]))
+        self.stop_s = time.monotonic() - began
         for log in self._logs.values():
             log.close()
         return codes
@@ -306,6 +351,17 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='lockstep: end the run with an error when a robot\'s chain does '
                         'not answer a state for S s of wall time (the plant\'s stall_timeout; '
                         'default: the scenario\'s, else 30)')
+    parser.add_argument('--supervision', choices=POLICIES,
+                        help='what the death of a node does: fail (end the run with an '
+                        'error; the default in lockstep) or respawn (start it again with the '
+                        'parameters in force and go on; the default in real time); default: '
+                        'the scenario\'s supervision field, else by mode')
+    parser.add_argument('--respawn-delay', type=float, metavar='S',
+                        help=f'respawn: wait S s of wall time before the restart '
+                        f'(default {DEFAULT_RESPAWN_DELAY_S:g})')
+    parser.add_argument('--respawn-limit', type=int, metavar='N',
+                        help=f'respawn: at most N restarts per process, then the run fails '
+                        f'(default {DEFAULT_RESPAWN_LIMIT})')
     parser.add_argument('--compose', choices=COMPOSE_MODES, default='none',
                         help='host the nodes one per process (none, the default), one '
                         'process per robot (robot), or all with the plant in one process '
@@ -338,7 +394,20 @@ def make_options(args: argparse.Namespace) -> RunOptions:
     return RunOptions(scenario=scenario, mode=mode, duration=duration,
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
                       plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
-                      compose=args.compose)
+                      compose=args.compose, supervision=supervision_policy(args, scenario))
+
+
+def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
+    """The run's policy: the options, else the scenario's field, else by mode (fail in
+    lockstep, respawn in real time)."""
+    base = scenario.supervision or SupervisionPolicy('respawn' if args.realtime else 'fail')
+    policy = args.supervision or base.policy
+    delay = base.delay_s if args.respawn_delay is None else args.respawn_delay
+    limit = base.limit if args.respawn_limit is None else args.respawn_limit
+    try:
+        return SupervisionPolicy(policy, delay, limit)
+    except SupervisionError as exc:
+        raise ScenarioError(f'--supervision: {exc}') from None
 
 
 def main(argv: Optional[List[str]] = None) -> int:

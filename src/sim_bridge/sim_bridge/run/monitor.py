@@ -15,11 +15,14 @@ from pathlib import Path
 from typing import Dict, List, Tuple
 
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray
+import yaml
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 from rclpy.node import Node
+from rclpy.parameter import parameter_value_to_python
+from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy
@@ -29,13 +32,14 @@ from std_srvs.srv import Trigger
 
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
-from formation_base.interfaces import chain_links, required_readers
+from formation_base.interfaces import DIAGNOSTICS, chain_links, required_readers
 from formation_base.node_main import make_executor
-from formation_base.qos import OUTPUT_DEPTH
+from formation_base.qos import DIAGNOSTICS_QOS, OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
                                      header_stamp_ns_from_cdr, silent_link)
+from sim_bridge.run.supervision import (CARRY_ON, END_RUN, ParameterMemory, RespawnBook)
 
 PROGRESS_PERIOD = 5.0  # [s wall]
 # [s wall] until the plant is up (lockstep: it has said it holds t = 0; real time: the
@@ -56,6 +60,8 @@ DISCOVERY_GRACE = 0.25   # [s wall] (see wait_for_listeners)
 CHAIN_READ_S = 3.0       # [s wall] at a stall: for the chain outputs' histories to arrive
 CHAIN_TYPES = {'virtual_odom': Odometry, 'cmd_vel': TwistStamped, 'cmd_effort': JointState,
                'cmd_drive': TwistStamped}
+# As rclpy's parameter event publisher (qos_profile_parameter_events: depth 1000).
+PARAMETER_EVENTS_QOS = QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
 
 
 def wait_for_listeners(monitor, opts, scenario, limit_s, supervisor=None) -> List[str]:
@@ -128,6 +134,15 @@ class LaunchMonitor(Node):
     def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
         self.sim_time = None            # [s] latest /clock
+        # What the nodes changed at run time (a restarted node gets it back) and what the
+        # run reports on /diagnostics (deaths, restarts; the plant: its watchdog).
+        self.parameters = ParameterMemory()
+        self.create_subscription(ParameterEvent, '/parameter_events', self._on_parameters,
+                                 PARAMETER_EVENTS_QOS)
+        self.diagnostics = self.create_publisher(DiagnosticArray, DIAGNOSTICS, DIAGNOSTICS_QOS)
+        self.plant_events: List[Tuple[float, str, str]] = []   # (t [s], level name, message)
+        self.create_subscription(DiagnosticArray, DIAGNOSTICS, self._on_diagnostics,
+                                 DIAGNOSTICS_QOS)
         self.paused_at = None           # [s] state the plant holds back, -1 = running
         self.run_report = None          # lockstep.RunReport from /plant/run_report
         self.callbacks_run = 0
@@ -144,6 +159,29 @@ class LaunchMonitor(Node):
         for robot in robots:
             self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
                                      lambda m, r=robot: self._on_error(r, m), ERROR_QOS)
+
+    def _on_parameters(self, msg: ParameterEvent) -> None:
+        self.callbacks_run += 1
+        self.parameters.note(msg.node, [(p.name, parameter_value_to_python(p.value))
+                                        for p in msg.changed_parameters])
+
+    def _on_diagnostics(self, msg: DiagnosticArray) -> None:
+        self.callbacks_run += 1
+        t = stamp_to_ns(msg.header.stamp) * 1e-9
+        for status in msg.status:
+            if status.name.startswith('plant'):
+                self.plant_events.append((t, status.name, status.message))
+
+    def report(self, level: bytes, process: str, message: str, values: Dict[str, object]) -> None:
+        """One status on /diagnostics (and so in the bag): a death, a restart."""
+        msg = DiagnosticArray()
+        ns = int(round((self.sim_time or 0.0) * 1e9))
+        msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(ns, 1_000_000_000)
+        msg.status = [DiagnosticStatus(level=level, name=f'launch: {process}',
+                                       message=message,
+                                       values=[KeyValue(key=k, value=str(v))
+                                               for k, v in values.items()])]
+        self.diagnostics.publish(msg)
 
     def _on_clock(self, msg: Clock) -> None:
         self.callbacks_run += 1
@@ -276,11 +314,13 @@ class SupervisedRun:
         self.first_clock_sim = None
         self.plant_end_wall = None        # [s wall] since launch, when the plant ended
         self.stop_requested = []
+        self.degraded: List[str] = []     # deaths the run went on without (the recorder)
         sc, stall_s = self.sc, self.stall_s
         _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
         _say(f"mode {opts.mode}, {opts.duration:g} s of sim time, "
              f"{'real time' if opts.realtime else f'lockstep (stall limit {stall_s:g} s)'}, "
              f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run dir {self.run_dir}")
+        _say(f'supervision: {opts.supervision.describe()}')
 
     def connect(self) -> None:
         """Catch Ctrl-C / SIGTERM (a stop request: everything is stopped in order), join
@@ -301,11 +341,18 @@ class SupervisedRun:
         self.supervisor = self.supervisor_cls(self.run_dir / 'logs')
         self.wall_start = time.monotonic()
 
+    def _make_book(self) -> RespawnBook:
+        """After the processes started (the plant's host is known then)."""
+        return RespawnBook(self.opts.supervision, self.supervisor.host(PLANT_NODE),
+                           carry_on=[n for n, s in self.supervisor.specs.items()
+                                     if s.stop_last])
+
     def start(self, specs) -> None:
         """Start every process, each with its own log."""
         for spec in specs:
             self.supervisor.start(spec, self.env)
         _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
+        self.book = self._make_book()
         self.last_progress = time.monotonic()
 
     def supervise(self) -> None:
@@ -318,10 +365,10 @@ class SupervisedRun:
             if t is not None and t > 0 and self.first_clock_wall is None:
                 self.first_clock_wall, self.first_clock_sim = now, t
                 _say(f'system up after {now - self.wall_start:.1f} s; simulating')
-            exited = self.supervisor.exited()
-            if exited:
-                self._on_exited(exited)
+            exited = self._new_deaths()
+            if exited and self._on_exited(exited):
                 return
+            self._restart_due(now)
             if self._startup_overdue(now):
                 return
             paused = monitor.paused_at
@@ -337,20 +384,69 @@ class SupervisedRun:
         self.outcome = 'failed'
         self.failures.append(failure)
 
-    def _on_exited(self, exited: Dict[str, int]) -> None:
-        """The plant alone exiting 0 is the end of the run; anything else a failure."""
+    def _new_deaths(self) -> Dict[str, int]:
+        """Processes that exited and are not yet dealt with (waiting for a restart, or
+        carried on without)."""
+        handled = self.book.handled()
+        return {n: c for n, c in self.supervisor.exited().items() if n not in handled}
+
+    def _on_exited(self, exited: Dict[str, int]) -> bool:
+        """The plant alone exiting 0 is the end of the run; any other exit is a death,
+        which the supervision policy ends the run for, or not. True if the run is over."""
         plant = self.supervisor.host(PLANT_NODE)
         if plant in exited and exited[plant] == 0 and len(exited) == 1:
             self._complete()
-            return
+            return True
         if exited.get(plant) == lockstep.EXIT_STALLED:
             self._describe_stall()
+        over = False
         for name, code in exited.items():
-            self.failures.append(name)
-            _say(f'ERROR: {name} exited with code {code} before the end; '
-                 f'last lines of {self.supervisor.log_path(name)}:\n'
-                 f'{self.supervisor.tail(name)}')
-        self.outcome = 'failed'
+            record = self.book.decide(name, code, time.monotonic() - self.wall_start,
+                                      self.monitor.sim_time)
+            action = record.decision.action
+            level = DiagnosticStatus.ERROR if action == END_RUN else DiagnosticStatus.WARN
+            self.monitor.report(level, name, f'died (exit code {code}): '
+                                f'{record.decision.reason}',
+                                {'exit_code': code, 'action': action,
+                                 'restart': record.decision.restart})
+            prefix = 'ERROR' if action == END_RUN else 'warning'
+            _say(f'{prefix}: {name} exited with code {code} before the end '
+                 f'({action}: {record.decision.reason}); last lines of '
+                 f'{self.supervisor.log_path(name)}:\n{self.supervisor.tail(name)}')
+            if action == END_RUN:
+                self.failures.append(name)
+                over = True
+            elif action == CARRY_ON:
+                self.degraded.append(name)
+        if over:
+            self.outcome = 'failed'
+        return over
+
+    def _restart_due(self, now: float) -> None:
+        """Start again every dead process whose respawn delay has passed, with the
+        parameters its nodes had changed at run time (the formation in force)."""
+        for record in self.book.due(now - self.wall_start):
+            name = record.process
+            params = self.monitor.parameters.params_file(self.supervisor.specs[name].hosted)
+            path = None
+            if params:
+                path = self.run_dir / 'respawn' / (f'{name.replace("/", "_")}-'
+                                                   f'{record.decision.restart}.yaml')
+                path.parent.mkdir(exist_ok=True)
+                path.write_text(yaml.safe_dump(params, sort_keys=False))
+            self.supervisor.restart(name, path)
+            record.restarted_wall_s = time.monotonic() - self.wall_start
+            record.restarted_sim_s = self.monitor.sim_time
+            kept = ', '.join(f'{k}={v}' for node in params.values()
+                             for k, v in node['ros__parameters'].items()) or 'none changed'
+            self.monitor.report(DiagnosticStatus.OK, name,
+                                f'restarted ({record.decision.restart} of at most '
+                                f'{self.opts.supervision.limit})',
+                                {'restart': record.decision.restart,
+                                 'pid': self.supervisor.procs[name].pid,
+                                 'parameters_in_force': kept})
+            _say(f'{name} restarted ({record.decision.restart} of at most '
+                 f'{self.opts.supervision.limit}); parameters in force: {kept}')
 
     def _complete(self) -> None:
         """The plant exits 0 on its own only when `duration` is reached (and after the
@@ -457,7 +553,7 @@ class SupervisedRun:
         code: 0 completed and every process stopped cleanly, 130 interrupted, else 1."""
         opts, outcome = self.opts, self.outcome
         unclean = {n: c for n, c in self.codes.items()
-                   if c not in (0, None) and n not in self.failures}
+                   if c not in (0, None) and n not in self.failures + self.degraded}
         if outcome == 'interrupted':
             _say('interrupted: all processes stopped')
         for name, code in unclean.items():
@@ -465,13 +561,35 @@ class SupervisedRun:
                  f'{self.supervisor.log_path(name)}')
         sim_t = self.monitor.sim_time or 0.0
         summary = write_summary(opts, self.monitor.errors, self.event_log, outcome, self.wall,
-                                sim_t, self.report, self.plant_end_wall)
+                                sim_t, self.report, self.plant_end_wall,
+                                extra=self.supervision_lines())
         print(summary, flush=True)
         if opts.record_dir is not None and opts.plots and outcome == 'completed':
             make_figures(opts)
-        if outcome == 'completed' and not unclean:
+        if self.degraded:
+            _say(f'warning: the run went on without {", ".join(self.degraded)}: exit code 1')
+        if outcome == 'completed' and not unclean and not self.degraded:
             return 0
         return 130 if outcome == 'interrupted' else 1
+
+
+    def supervision_lines(self) -> List[str]:
+        """The summary's lines on deaths, restarts, the plant's watchdog and the stop."""
+        lines = [f'- supervision: {self.opts.supervision.describe()}; '
+                 f'{len(self.book.records)} death(s), '
+                 f'{sum(1 for r in self.book.records if r.restarted_wall_s is not None)} '
+                 'restart(s)']
+        lines += [f'- death: {r.describe()}' for r in self.book.records]
+        lines += [f'- {name}: t = {t:.3f} s: {message}'
+                  for t, name, message in self.monitor.plant_events]
+        escalated = self.supervisor.escalated()
+        stop_s = getattr(self.supervisor, 'stop_s', float('nan'))
+        if escalated:
+            lines.append(f'- shutdown: {stop_s:.1f} s; not stopped by SIGINT: ' + ', '.join(
+                f'{n} ({sig})' for n, sig in sorted(escalated.items())))
+        else:
+            lines.append(f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s')
+        return lines
 
 
 def run_supervised(opts, specs, supervisor_cls) -> int:
@@ -521,7 +639,7 @@ def timing_line(report, plant_end_wall) -> List[str]:
 
 
 def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
-                  plant_end_wall=None) -> str:
+                  plant_end_wall=None, extra=()) -> str:
     sc = opts.scenario
     switch_times = tuple(e.time for e in sc.events)
     lines = [f'# Run summary: {sc.name} ({opts.mode})', '',
@@ -531,6 +649,7 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
              f"{'real time' if opts.realtime else 'lockstep'}, {opts.compose_label})"]
     lines += timing_line(report, plant_end_wall)
     lines += lockstep_lines(opts, report)
+    lines += list(extra)
     lines.append(
              f'- formation switches at: {", ".join(f"{t:g} s" for t in switch_times) or "none"}')
     if opts.record_dir is not None:

@@ -13,6 +13,10 @@ A scenario is a directory (or its ``scenario.yaml``) holding::
       events:                    # carried out through the parameter services
         - {time: 60.0, robot: r2, set: {rho: 5.0, phi_deg: -90}}
         - {time: 30.0, formation: column}   # a named formation of config/formations.yaml
+      supervision:               # optional: what a death does (launch --supervision overrides)
+        policy: respawn          # fail | respawn
+        respawn_delay: 1.0       # [s wall]
+        respawn_limit: 3         # restarts per process
 
 ``load_scenario`` checks all of it and raises ScenarioError naming the file and the field.
 """
@@ -28,6 +32,7 @@ import yaml
 from formation_base.interfaces import INNER_LOOP_MODES, ROLES
 from formation_kinematics.formation_cli import (FormationError, load_named_formations,
                                                 normalize_formation_entry)
+from sim_bridge.run.supervision import SupervisionError, SupervisionPolicy, policy_from_mapping
 
 
 class ScenarioError(ValueError):
@@ -51,6 +56,7 @@ class Scenario:
     robots: Dict[str, str]    # name -> role, in launch order
     events: List[Event] = field(default_factory=list)
     description: str = ''
+    supervision: Optional[SupervisionPolicy] = None   # None: the launch's default
 
     @property
     def leader(self) -> str:
@@ -125,7 +131,7 @@ def load_scenario(path: Path, formations_file: Optional[Path] = None) -> Scenari
         raise ScenarioError(f'{path}: expected a top-level mapping "scenario:"')
     s = data['scenario']
     where = f'{path}: scenario'
-    known = {'description', 'duration', 'mode', 'params', 'robots', 'events'}
+    known = {'description', 'duration', 'mode', 'params', 'robots', 'events', 'supervision'}
     unknown = set(s) - known
     if unknown:
         raise ScenarioError(f'{where}: unknown field(s) {sorted(unknown)} '
@@ -159,9 +165,16 @@ def load_scenario(path: Path, formations_file: Optional[Path] = None) -> Scenari
     if len(leaders) != 1:
         raise ScenarioError(f'{where}.robots: exactly one leader needed, found {leaders}')
     events = _load_events(s.get('events') or [], where, robots, duration, formations_file)
+    supervision = None
+    if s.get('supervision') is not None:
+        try:
+            supervision = policy_from_mapping(s['supervision'], f'{where}.supervision')
+        except SupervisionError as exc:
+            raise ScenarioError(str(exc)) from None
     return Scenario(name=path.parent.name, path=path, params_file=params_file,
                     duration=duration, mode=mode, robots=robots, events=events,
-                    description=str(s.get('description', '')).strip())
+                    description=str(s.get('description', '')).strip(),
+                    supervision=supervision)
 
 
 def _load_events(raw, where, robots, duration, formations_file) -> List[Event]:

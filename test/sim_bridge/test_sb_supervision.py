@@ -1,0 +1,115 @@
+"""The launcher's supervision policy (pure): who comes back after a death, when, with what."""
+import argparse
+
+import pytest
+
+from sim_bridge.run import launcher
+from sim_bridge.run.scenario import ScenarioError, load_scenario
+from sim_bridge.run.supervision import (CARRY_ON, END_RUN, RESPAWN, ParameterMemory,
+                                        RespawnBook, SupervisionError, SupervisionPolicy,
+                                        policy_from_mapping)
+
+
+def book(policy='respawn', delay=1.0, limit=2):
+    return RespawnBook(SupervisionPolicy(policy, delay, limit), plant_host='plant',
+                       carry_on=['recorder'])
+
+
+def test_respawn_restarts_after_the_delay_up_to_the_limit():
+    b = book()
+    first = b.decide('r2/inner_loop', -9, now_s=10.0, sim_s=8.0)
+    assert first.decision.action == RESPAWN and first.decision.restart == 1
+    assert first.decision.at_s == pytest.approx(11.0)
+    assert b.waiting() == ['r2/inner_loop'] and 'r2/inner_loop' in b.handled()
+    assert b.due(10.9) == [] and b.due(11.0) == [first]
+    first.restarted_wall_s = 11.0
+    assert b.waiting() == [] and b.due(12.0) == []
+    second = b.decide('r2/inner_loop', -9, now_s=20.0, sim_s=18.0)
+    assert second.decision.restart == 2
+    second.restarted_wall_s = 21.0
+    third = b.decide('r2/inner_loop', 1, now_s=30.0, sim_s=28.0)
+    assert third.decision.action == END_RUN and 'limit' in third.decision.reason
+    # The limit counts per process.
+    assert b.decide('r2/virtual_robot', -9, 31.0, 29.0).decision.action == RESPAWN
+
+
+def test_the_plant_never_comes_back_and_the_recorder_is_carried_on_without():
+    b = book()
+    assert b.decide('plant', -9, 1.0, 1.0).decision.action == END_RUN
+    rec = b.decide('recorder', -9, 1.0, 1.0)
+    assert rec.decision.action == CARRY_ON and '--recover' in rec.decision.reason
+    assert 'recorder' in b.handled()
+
+
+def test_policy_fail_ends_the_run_at_the_first_death():
+    b = book('fail')
+    record = b.decide('r2/kinematic_controller', -9, 5.0, 4.0)
+    assert record.decision.action == END_RUN
+    assert 'died (exit code -9) at t = 4.00 s' in record.describe()
+
+
+def test_a_restarted_record_describes_when():
+    b = book()
+    r = b.decide('r2', -9, now_s=10.0, sim_s=8.0)
+    r.restarted_wall_s, r.restarted_sim_s = 11.5, 9.25
+    assert r.describe() == ('r2 died (exit code -9) at t = 8.00 s: restarted (1 of its '
+                            'restarts) at t = 9.25 s, 1.50 s of wall time later')
+
+
+@pytest.mark.parametrize('kwargs, rule', [
+    ({'policy': 'retry'}, 'one of fail, respawn'),
+    ({'policy': 'respawn', 'delay_s': -1.0}, 'delay'),
+    ({'policy': 'respawn', 'delay_s': float('nan')}, 'delay'),
+    ({'policy': 'respawn', 'limit': 2.5}, 'limit'),
+    ({'policy': 'respawn', 'limit': True}, 'limit'),
+])
+def test_bad_policies_are_refused_with_the_reason(kwargs, rule):
+    with pytest.raises(SupervisionError, match=rule):
+        SupervisionPolicy(**kwargs)
+
+
+def test_the_scenario_field_is_checked(tmp_path):
+    assert policy_from_mapping({'policy': 'respawn', 'respawn_limit': 5}, 'x').limit == 5
+    with pytest.raises(SupervisionError, match='unknown field'):
+        policy_from_mapping({'policy': 'respawn', 'delay': 1}, 'x')
+    (tmp_path / 'params.yaml').write_text('{}\n')
+    scenario = tmp_path / 'scenario.yaml'
+    scenario.write_text('scenario:\n  duration: 5\n  params: params.yaml\n'
+                        '  robots: {r1: {role: leader}}\n'
+                        '  supervision: {policy: respawn, respawn_delay: 0.5}\n')
+    assert load_scenario(scenario).supervision == SupervisionPolicy('respawn', 0.5)
+    scenario.write_text(scenario.read_text().replace('respawn_delay: 0.5', 'respawn_delay: x'))
+    with pytest.raises(ScenarioError, match='supervision.*delay'):
+        load_scenario(scenario)
+
+
+def _args(**kw):
+    base = dict(realtime=False, supervision=None, respawn_delay=None, respawn_limit=None)
+    base.update(kw)
+    return argparse.Namespace(**base)
+
+
+class _Scenario:
+    supervision = None
+
+
+def test_the_default_policy_is_fail_in_lockstep_and_respawn_in_real_time():
+    assert launcher.supervision_policy(_args(), _Scenario()).policy == 'fail'
+    assert launcher.supervision_policy(_args(realtime=True), _Scenario()).policy == 'respawn'
+    sc = _Scenario()
+    sc.supervision = SupervisionPolicy('respawn', 2.0, 1)
+    chosen = launcher.supervision_policy(_args(respawn_limit=4), sc)
+    assert chosen == SupervisionPolicy('respawn', 2.0, 4)          # options win, per field
+    assert launcher.supervision_policy(_args(supervision='fail'), sc).policy == 'fail'
+    with pytest.raises(ScenarioError, match='--supervision'):
+        launcher.supervision_policy(_args(respawn_delay=-3.0), sc)
+
+
+def test_parameter_memory_keeps_the_changes_per_node_for_a_restart():
+    memory = ParameterMemory()
+    memory.note('/r2/virtual_robot', [('rho', 6.0), ('phi', -1.5)])
+    memory.note('r2/virtual_robot', [('rho', 7.0)])
+    memory.note('/r3/virtual_robot', [('leader', 'r2')])
+    assert memory.params_file(['r2/virtual_robot', 'r2/inner_loop']) == {
+        '/r2/virtual_robot': {'ros__parameters': {'rho': 7.0, 'phi': -1.5}}}
+    assert memory.params_file(['r2/inner_loop']) == {}
