@@ -275,7 +275,9 @@ class Supervisor:
         """<log dir>/../pids.yaml: process name -> pid of the live processes (for tools
         such as the fault drill, which send them signals)."""
         path = self.log_dir.parent / 'pids.yaml'
-        path.write_text(yaml.safe_dump(self.pids(), sort_keys=False))
+        partial = path.with_suffix('.yaml.partial')
+        partial.write_text(yaml.safe_dump(self.pids(), sort_keys=False))
+        partial.replace(path)          # atomic: a reader never sees half a file
 
     def exited(self) -> Dict[str, int]:
         return {n: p.returncode for n, p in self.procs.items() if p.poll() is not None}
