@@ -217,8 +217,15 @@ def test_respawn_restarts_a_killed_node_with_the_formation_in_force(repo_root, t
         victim = pid()
         os.kill(victim, signal.SIGKILL)
         assert spin_until(ros_node, lambda: pid() not in (None, victim), 60.0)
-        client = FormationClient(ros_node, timeout=30.0)
-        assert client.get('r2')['rho'] == 6.0       # the restarted node, as switched
+        # The dead node's service may linger in the graph until DDS drops it: a request
+        # that only it matched is never answered, so ask again.
+        rho, deadline = None, time.monotonic() + 60.0
+        while rho is None and time.monotonic() < deadline:
+            try:
+                rho = FormationClient(ros_node, timeout=3.0).get('r2')['rho']
+            except TimeoutError:
+                pass
+        assert rho == 6.0                  # the restarted node, as switched at run time
         out, _ = proc.communicate(timeout=240)
     finally:
         if proc.poll() is None:
