@@ -113,3 +113,24 @@ def test_parameter_memory_keeps_the_changes_per_node_for_a_restart():
     assert memory.params_file(['r2/virtual_robot', 'r2/inner_loop']) == {
         '/r2/virtual_robot': {'ros__parameters': {'rho': 7.0, 'phi': -1.5}}}
     assert memory.params_file(['r2/inner_loop']) == {}
+
+
+def test_the_summary_counts_watchdog_brakes_per_robot_and_lists_the_first():
+    from sim_bridge.run.monitor import watchdog_lines
+    events = [(1.0 + 0.1 * i, 'plant: watchdog r2', 'braked: x' if i % 2 == 0 else 'commands resumed')
+              for i in range(10)] + [(3.0, 'plant: watchdog r1', 'braked: x')]
+    lines = watchdog_lines(events)
+    assert lines[0] == '- plant: watchdog r1: braked 1 time(s): t = 3.000 s braked: x'
+    assert lines[1].startswith('- plant: watchdog r2: braked 5 time(s): t = 1.000 s braked: x; ')
+    assert lines[1].endswith("(6 more in the bag's /diagnostics)")
+
+
+def test_the_drill_finds_the_silence_a_fault_caused_and_the_recovery():
+    from sim_bridge.tools.fault_drill import command_gap, recovery
+    stamps = [i * 0.025 for i in range(400)]                 # 0 .. 9.975 s
+    stamps = [s for s in stamps if not 2.0 < s < 3.5]         # silent from 2.0 to 3.5 s
+    assert command_gap(stamps, after_s=1.5) == pytest.approx((2.0, 3.5))
+    assert command_gap(stamps, after_s=5.0) == (pytest.approx(9.975), None)
+    errors = [(t, 2.0 if t < 6.0 else 0.1) for t in stamps]
+    assert recovery(errors, 2.0, 0.5).startswith('yes, 4.0 s after the fault (peak 2.00 m)')
+    assert recovery([(t, 1.0) for t in stamps], 2.0, 0.5).startswith('no: 1.00 m at the end')

@@ -580,8 +580,7 @@ class SupervisedRun:
                  f'{sum(1 for r in self.book.records if r.restarted_wall_s is not None)} '
                  'restart(s)']
         lines += [f'- death: {r.describe()}' for r in self.book.records]
-        lines += [f'- {name}: t = {t:.3f} s: {message}'
-                  for t, name, message in self.monitor.plant_events]
+        lines += watchdog_lines(self.monitor.plant_events)
         escalated = self.supervisor.escalated()
         stop_s = getattr(self.supervisor, 'stop_s', float('nan'))
         if escalated:
@@ -590,6 +589,23 @@ class SupervisedRun:
         else:
             lines.append(f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s')
         return lines
+
+
+WATCHDOG_EVENTS_LISTED = 4     # per robot in the summary (all of them are in the bag)
+
+
+def watchdog_lines(events: List[Tuple[float, str, str]]) -> List[str]:
+    """The summary's lines on the plant's watchdog: per robot, how often it braked, and
+    the first few events ((t [s], status name, message) from /diagnostics)."""
+    lines = []
+    for name in sorted({n for _t, n, _m in events}):
+        mine = [(t, m) for t, n, m in events if n == name]
+        braked = sum(1 for _t, m in mine if m.startswith('braked'))
+        listed = '; '.join(f't = {t:.3f} s {m}' for t, m in mine[:WATCHDOG_EVENTS_LISTED])
+        more = f'; ... ({len(mine) - WATCHDOG_EVENTS_LISTED} more in the bag\'s /diagnostics)' \
+            if len(mine) > WATCHDOG_EVENTS_LISTED else ''
+        lines.append(f'- {name}: braked {braked} time(s): {listed}{more}')
+    return lines
 
 
 def run_supervised(opts, specs, supervisor_cls) -> int:
