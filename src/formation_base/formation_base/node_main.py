@@ -31,6 +31,7 @@ from __future__ import annotations
 
 import os
 import signal
+import sys
 import threading
 from typing import Any, Callable, List, Optional, Sequence, Tuple, Type
 
@@ -41,6 +42,7 @@ from rclpy.signals import SignalHandlerOptions
 from formation_base.parameters import ConfigError
 
 SPIN_PERIOD_S = 0.1   # how often the spin loop looks at the stop flag [s wall]
+TEARDOWN_LIMIT_S = 3.0   # [s wall] after the spin, for the nodes to close (see _tear_down)
 EXECUTOR_ENV = 'FORMATION_EXECUTOR'
 EXECUTORS = ('events', 'single')
 
@@ -163,12 +165,37 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
     finally:
-        if executor is not None:
-            executor.shutdown()
-        for node in reversed(nodes):
-            if hasattr(node, 'close'):
-                node.close()
-            node.destroy_node()
-        rclpy.try_shutdown()
+        _tear_down(executor, nodes, code)
         stop.restore()
     return code
+
+
+def _tear_down(executor, nodes, code: int) -> None:
+    """Close the nodes and leave ROS, within TEARDOWN_LIMIT_S.
+
+    The nodes leave the executor before it shuts down and before their entities are
+    destroyed: destroying a subscription the EventsExecutor still holds can wait for
+    ever (seen under load at the end of 10-robot runs, 1 or 2 processes in 31, in
+    Subscription.destroy). Should it still hang, the process exits with its code once
+    the limit has passed: its work is done (on_stop and close ran first, files are
+    closed), and a supervisor must not need SIGKILL."""
+    for node in reversed(nodes):      # the nodes' own work first (a bag's last bytes)
+        if hasattr(node, 'close'):
+            node.close()
+    guard = threading.Timer(TEARDOWN_LIMIT_S, _exit_after_hung_teardown, args=(code,))
+    guard.daemon = True
+    guard.start()
+    if executor is not None:
+        for node in nodes:
+            executor.remove_node(node)
+        executor.shutdown()
+    for node in reversed(nodes):
+        node.destroy_node()
+    rclpy.try_shutdown()
+    guard.cancel()
+
+
+def _exit_after_hung_teardown(code: int) -> None:
+    print(f'[main] teardown did not finish within {TEARDOWN_LIMIT_S:g} s (ROS entities '
+          f'still in use); exiting with code {code}', file=sys.stderr, flush=True)
+    os._exit(code)

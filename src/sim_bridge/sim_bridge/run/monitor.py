@@ -154,6 +154,7 @@ class LaunchMonitor(Node):
         self.chain_stamp_ns: Dict[str, int] = {}
         self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
+        self.stale_errors: Dict[str, int] = {}      # robot -> out-of-order errors dropped
         self.create_subscription(Clock, '/clock', self._on_clock,
                                  QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         for robot in robots:
@@ -234,8 +235,11 @@ class LaunchMonitor(Node):
         self.callbacks_run += 1
         t = stamp_to_ns(msg.header.stamp) * 1e-9
         series = self.errors[robot]
-        if series and series[-1][0] == t:
-            return   # the same answer sent again for a repeated state (LastAnswer)
+        if series and t <= series[-1][0]:
+            # the same answer sent again for a repeated state (LastAnswer), or, in real
+            # time, a late one overtaken by a newer: the series stays strictly increasing
+            self.stale_errors[robot] = self.stale_errors.get(robot, 0) + (t < series[-1][0])
+            return
         series.append((t, msg.vector.x, msg.vector.y, msg.vector.z))
 
 
@@ -581,6 +585,10 @@ class SupervisedRun:
                  'restart(s)']
         lines += [f'- death: {r.describe()}' for r in self.book.records]
         lines += watchdog_lines(self.monitor.plant_events)
+        if any(self.monitor.stale_errors.values()):
+            lines.append('- formation errors received out of order (older than one already '
+                         'received; left out): ' + ', '.join(
+                             f'{r}: {n}' for r, n in sorted(self.monitor.stale_errors.items())))
         escalated = self.supervisor.escalated()
         stop_s = getattr(self.supervisor, 'stop_s', float('nan'))
         if escalated:
