@@ -148,7 +148,7 @@ def test_publishers_and_readers_are_those_of_the_node_graph():
 # ---------------------------------------------------------------- QoS
 QOS_PROFILES = {'state (subscriptions)': qos.STATE_QOS, 'state (publishers)': qos.OUTPUT_QOS,
                 'latched': qos.LATCHED_QOS, 'clock': qos.CLOCK_QOS,
-                'markers': qos.MARKER_QOS}
+                'markers': qos.MARKER_QOS, 'diagnostics': qos.DIAGNOSTICS_QOS}
 
 
 def doc_qos():
@@ -175,7 +175,7 @@ def test_qos_table_states_the_profiles_of_formation_base_qos():
 def test_every_topic_names_a_documented_profile():
     for name, row in doc_topics().items():
         kind = row['QoS']
-        assert kind in ('state', 'latched', 'clock', 'markers'), (name, kind)
+        assert kind in ('state', 'latched', 'clock', 'markers', 'diagnostics'), (name, kind)
 
 
 # ---------------------------------------------------------------- cm_state

@@ -134,3 +134,11 @@ def test_the_drill_finds_the_silence_a_fault_caused_and_the_recovery():
     errors = [(t, 2.0 if t < 6.0 else 0.1) for t in stamps]
     assert recovery(errors, 2.0, 0.5).startswith('yes, 4.0 s after the fault (peak 2.00 m)')
     assert recovery([(t, 1.0) for t in stamps], 2.0, 0.5).startswith('no: 1.00 m at the end')
+
+
+def test_a_cut_short_teardown_is_recognised_from_the_log():
+    from sim_bridge.run.supervision import teardown_was_cut
+    log = ('[INFO] [r5.kinematic_controller]: stopping\nTimeout (0:00:03)!\n'
+           'Thread 0x00007f (most recent call first):\n  File "rclpy/node.py", line 1965\n')
+    assert teardown_was_cut(log)
+    assert not teardown_was_cut('[INFO] stopping\nTraceback (most recent call last):\n')

@@ -29,6 +29,7 @@ SystemError), and the player publishes from a second thread.
 """
 from __future__ import annotations
 
+import faulthandler
 import os
 import signal
 import sys
@@ -175,27 +176,29 @@ def _tear_down(executor, nodes, code: int) -> None:
 
     The nodes leave the executor before it shuts down and before their entities are
     destroyed: destroying a subscription the EventsExecutor still holds can wait for
-    ever (seen under load at the end of 10-robot runs, 1 or 2 processes in 31, in
-    Subscription.destroy). Should it still hang, the process exits with its code once
-    the limit has passed: its work is done (on_stop and close ran first, files are
-    closed), and a supervisor must not need SIGKILL."""
+    ever. Even so, under load FastDDS sometimes never returns from deleting a reader or
+    writer (seen at the end of 10-robot runs, 1 or 2 processes in 31, waiting in
+    ResourceEvent::unregister_timer with the GIL held, so no Python thread can act).
+    faulthandler's watchdog is a C thread: past the limit it writes every thread's stack
+    to stderr (the log) under a line ``Timeout (0:00:03)!`` and exits with code 1. The
+    node's work is done by then (on_stop and close ran first: a bag's last bytes are
+    written), and no supervisor needs SIGKILL; the launcher reports such an exit as a
+    cut-short teardown (sim_bridge.run.supervision.teardown_was_cut), not as a failure
+    of the run."""
     for node in reversed(nodes):      # the nodes' own work first (a bag's last bytes)
         if hasattr(node, 'close'):
             node.close()
-    guard = threading.Timer(TEARDOWN_LIMIT_S, _exit_after_hung_teardown, args=(code,))
-    guard.daemon = True
-    guard.start()
-    if executor is not None:
-        for node in nodes:
-            executor.remove_node(node)
-        executor.shutdown()
-    for node in reversed(nodes):
-        node.destroy_node()
-    rclpy.try_shutdown()
-    guard.cancel()
+    sys.stdout.flush()
+    sys.stderr.flush()
+    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+    try:
+        if executor is not None:
+            for node in nodes:
+                executor.remove_node(node)
+            executor.shutdown()
+        for node in reversed(nodes):
+            node.destroy_node()
+        rclpy.try_shutdown()
+    finally:
+        faulthandler.cancel_dump_traceback_later()
 
-
-def _exit_after_hung_teardown(code: int) -> None:
-    print(f'[main] teardown did not finish within {TEARDOWN_LIMIT_S:g} s (ROS entities '
-          f'still in use); exiting with code {code}', file=sys.stderr, flush=True)
-    os._exit(code)

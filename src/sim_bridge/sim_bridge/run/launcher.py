@@ -45,7 +45,8 @@ from sim_bridge.plant.lockstep import check_stall_timeout
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
 from sim_bridge.run.supervision import (DEFAULT_RESPAWN_DELAY_S, DEFAULT_RESPAWN_LIMIT,
-                                        POLICIES, SupervisionError, SupervisionPolicy)
+                                        POLICIES, SupervisionError, SupervisionPolicy,
+                                        teardown_was_cut)
 
 STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again before SIGKILL
 
@@ -230,6 +231,7 @@ class Supervisor:
         self._logs = {}
         self._host: Dict[str, str] = {}      # node name -> the process hosting it
         self.stopped_by: Dict[str, str] = {}  # process -> signal that stopped it at the end
+        self.cut_teardown: List[str] = []    # processes whose hung ROS teardown was cut
 
     def host(self, name: str) -> str:
         """The process that hosts node ``name`` (a process name stands for itself)."""
@@ -320,7 +322,9 @@ class Supervisor:
         return {n: s for n, s in self.stopped_by.items() if s != 'SIGINT'}
 
     def stop_all(self) -> Dict[str, int]:
-        """Stop everything (the recorder last); ``stop_s`` is how long it took [s wall]."""
+        """Stop everything (the recorder last); ``stop_s`` is how long it took [s wall].
+        A process whose ROS teardown hung and was cut short after its work was done
+        (formation_base.node_main) is listed in ``cut_teardown``, its code counted as 0."""
         began = time.monotonic()
         first = [n for n, s in self.specs.items() if not s.stop_last]
         codes = self.stop(first)
@@ -328,6 +332,10 @@ class Supervisor:
         self.stop_s = time.monotonic() - began
         for log in self._logs.values():
             log.close()
+        self.cut_teardown = sorted(
+            n for n, c in codes.items() if c == 1 and n in self.stopped_by
+            and teardown_was_cut(self.log_path(n).read_text(errors='replace')))
+        codes.update({n: 0 for n in self.cut_teardown})
         return codes
 
 

@@ -592,10 +592,15 @@ class SupervisedRun:
         escalated = self.supervisor.escalated()
         stop_s = getattr(self.supervisor, 'stop_s', float('nan'))
         if escalated:
-            lines.append(f'- shutdown: {stop_s:.1f} s; not stopped by SIGINT: ' + ', '.join(
-                f'{n} ({sig})' for n, sig in sorted(escalated.items())))
+            line = f'- shutdown: {stop_s:.1f} s; not stopped by SIGINT: ' + ', '.join(
+                f'{n} ({sig})' for n, sig in sorted(escalated.items()))
         else:
-            lines.append(f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s')
+            line = f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s'
+        cut = getattr(self.supervisor, 'cut_teardown', [])
+        if cut:
+            line += (f'; ROS teardown hung (in DDS) and was cut short after its work was done: '
+                     f'{", ".join(cut)} (the stack is in its log)')
+        lines.append(line)
         return lines
 
 

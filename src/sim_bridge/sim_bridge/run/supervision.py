@@ -196,3 +196,11 @@ class ParameterMemory:
             if self.changed.get(key):
                 out[key] = {'ros__parameters': dict(self.changed[key])}
         return out
+
+
+def teardown_was_cut(log_text: str) -> bool:
+    """True if a process's log ends with the report of formation_base.node_main's
+    teardown watchdog (faulthandler: ``Timeout (0:00:03)!`` and the stacks; exit code 1):
+    its ROS teardown hung in DDS after its work was done."""
+    return any(line.startswith('Timeout (') and line.rstrip().endswith(')!')
+               for line in log_text.splitlines()[-200:])
