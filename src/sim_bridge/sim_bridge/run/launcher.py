@@ -3,6 +3,7 @@
     launch_formation [SCENARIO] [--mode M] [--duration S] [--realtime] [--record DIR]
                                 [--no-record] [--run-dir DIR] [--no-plots] [--quiet]
                                 [--stall-timeout S] [--compose none|robot|all]
+                                [--part all|plant|robots] [--robots R1,R2,...]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -17,6 +18,10 @@ produce its output for that stamp. The run is recorded as a
 rosbag2 MCAP bag (``<run dir>/bag`` unless ``--record DIR`` or ``--no-record``) and figures
 are drawn from it; at the end it prints the final and peak formation errors per follower
 and writes ``summary.md``.
+
+``--part`` splits a run over computers that share a ROS domain: ``plant`` starts the plant
+(and the recorder) and does all of the above; ``robots`` starts only the robots' chain
+nodes (``--robots``: a subset of them), reports a death and ends with the plant's run.
 """
 from __future__ import annotations
 
@@ -46,6 +51,7 @@ STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again befor
 PLANT_NODE = 'plant'
 PLANT_COMPONENT = 'sim_bridge.plant.node:PlantNode'
 COMPOSE_MODES = ('none', 'robot', 'all')
+PARTS = ('all', 'plant', 'robots')   # --part: what this computer runs of a run
 
 
 @dataclass
@@ -55,6 +61,7 @@ class ProcessSpec:
     essential: bool = True        # its death before the end is a failure
     stop_last: bool = False       # the recorder: stopped after everything else
     nodes: Tuple[str, ...] = ()   # the nodes it hosts (default: the one named like it)
+    robot: Optional[str] = None   # the robot whose chain it runs (None: plant, recorder)
 
     @property
     def hosted(self) -> Tuple[str, ...]:
@@ -73,6 +80,8 @@ class RunOptions:
     quiet: bool = False
     stall_timeout: Optional[float] = None   # [s wall] None: the scenario's (or the default)
     compose: str = 'none'         # hosting: one process per node, per robot, or one for all
+    part: str = 'all'             # what this computer runs: everything, the plant, robots
+    part_robots: Optional[Tuple[str, ...]] = None   # --part robots: these (None: every one)
 
     @property
     def compose_label(self) -> str:
@@ -134,12 +143,13 @@ def _module(module: str) -> List[str]:
 def robot_node_specs(robot: str, role: str, params: List[str]) -> List[ProcessSpec]:
     """The processes of one robot's chain, in its namespace, on simulation time."""
     return [ProcessSpec(f'{robot}/{node.name}', _module(node.module) + [
-                '--ros-args', '-r', f'__ns:=/{robot}'] + params + ['-p', 'use_sim_time:=true'])
+                '--ros-args', '-r', f'__ns:=/{robot}'] + params + ['-p', 'use_sim_time:=true'],
+                robot=robot)
             for node in chain_nodes(role)]
 
 
 def container_spec(name: str, hosted: List[Tuple[str, str, str]],
-                   params: List[str]) -> ProcessSpec:
+                   params: List[str], robot: Optional[str] = None) -> ProcessSpec:
     """One process hosting nodes (formation_base.container); hosted: (node name,
     namespace, module:Class). The chain nodes run on simulation time; the plant, which
     owns /clock, refuses it in its own entry of the launch overrides."""
@@ -147,7 +157,7 @@ def container_spec(name: str, hosted: List[Tuple[str, str, str]],
     for _node, namespace, component in hosted:
         argv += ['--node', namespace, component]
     argv += ['--ros-args'] + params + ['-p', 'use_sim_time:=true']
-    return ProcessSpec(name, argv, nodes=tuple(node for node, _ns, _c in hosted))
+    return ProcessSpec(name, argv, nodes=tuple(node for node, _ns, _c in hosted), robot=robot)
 
 
 def robot_components(robot: str, role: str) -> List[Tuple[str, str, str]]:
@@ -204,12 +214,49 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
         return specs
     for robot, role in sc.robots.items():
         if opts.compose == 'robot':
-            specs.append(container_spec(robot, robot_components(robot, role), params))
+            specs.append(container_spec(robot, robot_components(robot, role), params,
+                                        robot=robot))
         else:
             specs += robot_node_specs(robot, role, params)
     specs.append(ProcessSpec(PLANT_NODE, _module('sim_bridge.plant.node') + ['--ros-args']
                              + params))
     return specs
+
+
+def part_specs(opts: RunOptions, specs: List[ProcessSpec]) -> List[ProcessSpec]:
+    """The processes this computer starts of a run split with --part: ``plant`` the
+    plant and the recorder, ``robots`` the chains of the robots chosen (all by default)."""
+    if opts.part == 'all':
+        return specs
+    if opts.part == 'plant':
+        return [s for s in specs if s.robot is None]
+    return [s for s in specs if s.robot is not None
+            and (opts.part_robots is None or s.robot in opts.part_robots)]
+
+
+def split_discovery_warning(part: str, env: Dict[str, str]) -> Optional[str]:
+    """Why a part of a split run would not find the others, if it would not: discovery
+    confined to this computer (the default, LOCALHOST) without ROS_STATIC_PEERS, or off."""
+    if part == 'all':
+        return None
+    scope = env.get('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST').strip().upper() or 'LOCALHOST'
+    if scope == 'OFF' or (scope == 'LOCALHOST'
+                          and not env.get('ROS_STATIC_PEERS', '').strip()):
+        return (f'warning: --part {part} with ROS_AUTOMATIC_DISCOVERY_RANGE={scope} and no '
+                'ROS_STATIC_PEERS finds nothing on other computers; set ROS_STATIC_PEERS to '
+                'their addresses (or ROS_AUTOMATIC_DISCOVERY_RANGE=SUBNET)')
+    return None
+
+
+def parse_robot_list(text: str, scenario_robots) -> Tuple[str, ...]:
+    """--robots r2,r3: names of the scenario's robots, in the scenario's order."""
+    names = [n.strip().strip('/') for n in text.split(',') if n.strip()]
+    unknown = [n for n in names if n not in scenario_robots]
+    if not names or unknown:
+        raise ScenarioError(f'--robots {text!r}: expected a comma-separated list of the '
+                            f'scenario\'s robots ({", ".join(scenario_robots)})'
+                            + (f'; unknown: {", ".join(unknown)}' if unknown else ''))
+    return tuple(r for r in scenario_robots if r in names)
 
 
 class Supervisor:
@@ -225,6 +272,11 @@ class Supervisor:
     def host(self, name: str) -> str:
         """The process that hosts node ``name`` (a process name stands for itself)."""
         return self._host.get(name, name)
+
+    def runs_here(self, name: str) -> bool:
+        """Whether this launcher started the process of node ``name`` (a run split with
+        --part has the others on other computers)."""
+        return self.host(name) in self.specs
 
     def log_path(self, name: str) -> Path:
         """The log of a process, or of the process hosting node ``name``."""
@@ -310,6 +362,13 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='host the nodes one per process (none, the default), one '
                         'process per robot (robot), or all with the plant in one process '
                         '(all); the nodes, topics and results are the same')
+    parser.add_argument('--part', choices=PARTS, default='all',
+                        help='split the run over computers in one ROS domain: the plant '
+                        '(with the recorder, events, summary) or the robots\' chain nodes; '
+                        'give both parts the same scenario and options (default: all)')
+    parser.add_argument('--robots', metavar='R1,R2',
+                        help='with --part robots: start only these robots\' chains (the '
+                        'others run on other computers; default: every robot)')
     return parser.parse_args(argv)
 
 
@@ -332,13 +391,23 @@ def make_options(args: argparse.Namespace) -> RunOptions:
             raise ScenarioError(f'--stall-timeout: {exc}') from None
         if stall_timeout < 0.1:
             raise ScenarioError(f'--stall-timeout must be >= 0.1 s, got {stall_timeout}')
+    if args.robots is not None and args.part != 'robots':
+        raise ScenarioError('--robots goes with --part robots (the plant part waits for '
+                            'every robot of the scenario)')
+    if args.part != 'all' and args.compose == 'all':
+        raise ScenarioError(f'--part {args.part} needs the plant and the robots in '
+                            'separate processes: --compose none or robot, not all')
+    part_robots = (parse_robot_list(args.robots, list(scenario.robots))
+                   if args.robots is not None else None)
+    if args.part == 'robots':
+        record = None            # the plant's part records the run
     if record is not None and record.exists():
         raise ScenarioError(f'--record {record}: already exists; choose a new directory '
                             '(nothing was overwritten)')
     return RunOptions(scenario=scenario, mode=mode, duration=duration,
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
                       plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
-                      compose=args.compose)
+                      compose=args.compose, part=args.part, part_robots=part_robots)
 
 
 def main(argv: Optional[List[str]] = None) -> int:
@@ -350,8 +419,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         return 2
     opts.run_dir.mkdir(parents=True, exist_ok=True)
     overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
+    specs = part_specs(opts, build_process_specs(opts))
+    warning = split_discovery_warning(opts.part, dict(os.environ))
+    if warning:
+        print(f'launch_formation: {warning}', file=sys.stderr)
+    if opts.part == 'robots':
+        from sim_bridge.run.robots_part import run_robots_part
+        return run_robots_part(opts, specs, Supervisor)
     from sim_bridge.run.monitor import run_supervised
-    return run_supervised(opts, build_process_specs(opts), Supervisor)
+    return run_supervised(opts, specs, Supervisor)
 
 
 if __name__ == '__main__':

@@ -240,9 +240,28 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
         names.append(node)
         lines.append(f'ERROR: lockstep stalled at t = {t} s: no command from {robot} for '
                      f'{stall.waited_s:.1f} s of wall time (stall limit '
-                     f'{configured_stall_timeout(opts):g} s); {where}; last lines of '
-                     f'{supervisor.log_path(node)}:\n{supervisor.tail(node)}')
+                     f'{configured_stall_timeout(opts):g} s); {where}; '
+                     f'{node_log_text(supervisor, node)}')
     return lines, names
+
+
+def node_environment(run_dir: Path) -> Dict[str, str]:
+    """The nodes' environment: ROS logs in the run directory; discovery on this computer
+    unless the user chose a range (ROS_AUTOMATIC_DISCOVERY_RANGE, ROS_STATIC_PEERS: a run
+    split over computers with --part needs one)."""
+    env = dict(os.environ)
+    env['ROS_LOG_DIR'] = str(run_dir / 'ros_logs')
+    env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
+    env['PYTHONUNBUFFERED'] = '1'
+    return env
+
+
+def node_log_text(supervisor, node: str) -> str:
+    """Where to read about a node: the tail of its log, or, when another computer runs
+    it (a run split with --part), that its log is there."""
+    if not supervisor.runs_here(node):
+        return f'{node} runs on another computer (--part robots): see its log there'
+    return f'last lines of {supervisor.log_path(node)}:\n{supervisor.tail(node)}'
 
 
 class SupervisedRun:
@@ -259,11 +278,7 @@ class SupervisedRun:
         self.sc = opts.scenario
         self.run_dir: Path = opts.run_dir
         (self.run_dir / 'logs').mkdir(parents=True, exist_ok=True)
-        env = dict(os.environ)
-        env['ROS_LOG_DIR'] = str(self.run_dir / 'ros_logs')
-        env.setdefault('ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')
-        env['PYTHONUNBUFFERED'] = '1'
-        self.env = env
+        self.env = env = node_environment(self.run_dir)
         self.stall_s = configured_stall_timeout(opts)
         self.supervisor_cls = supervisor_cls
         self.pending = list(self.sc.events)
