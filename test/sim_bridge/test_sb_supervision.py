@@ -142,3 +142,12 @@ def test_a_cut_short_teardown_is_recognised_from_the_log():
            'Thread 0x00007f (most recent call first):\n  File "rclpy/node.py", line 1965\n')
     assert teardown_was_cut(log)
     assert not teardown_was_cut('[INFO] stopping\nTraceback (most recent call last):\n')
+
+
+def test_the_drill_reads_deaths_from_the_summary():
+    from sim_bridge.tools.fault_drill import summary_deaths
+    text = ('- death: recorder died (exit code -9) at t = 8.05 s: the run goes on\n'
+            '- death: r2/inner_loop died (exit code -9) at t = 12.50 s: restarted\n')
+    assert summary_deaths(text, 'recorder') == [8.05]
+    assert summary_deaths(text, 'r2/inner_loop') == [12.5]
+    assert summary_deaths(text, 'r2') == []

@@ -21,8 +21,11 @@ from the stamps (real time: close to wall time; the run's real-time factor is gi
 from __future__ import annotations
 
 import argparse
+import csv
 import math
 import os
+import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -124,12 +127,35 @@ def read_run(bag: Path, robot: str) -> dict:
             'errors': sorted(errors)}
 
 
-def measure(result: FaultResult, process: str, robot: Optional[str], bag: Path) -> None:
-    """Fill the result's columns from the run's bag."""
+def summary_deaths(summary_text: str, process: str) -> List[float]:
+    """The simulation times [s] at which summary.md says ``process`` died."""
+    found = re.findall(rf'^- death: {re.escape(process)} died \(exit code -?\d+\) at t = '
+                       r'([0-9.]+) s', summary_text, flags=re.M)
+    return [float(t) for t in found]
+
+
+def formation_error_norms(csv_path: Path, robot: str = 'r2') -> List[Tuple[float, float]]:
+    """(t, |(x_e, y_e)|) of a robot from the run's formation_errors.csv (the launcher
+    receives them all, whatever happened to the recorder)."""
+    out = []
+    with open(csv_path) as f:
+        for row in csv.DictReader(f):
+            if row['robot'] == robot:
+                out.append((float(row['t_s']),
+                            math.hypot(float(row['x_e_m']), float(row['y_e_m']))))
+    return out
+
+
+def measure(result: FaultResult, process: str, robot: Optional[str], bag: Path,
+            run_dir: Path) -> None:
+    """Fill the result's columns from the run's bag, its summary and its errors."""
     run = read_run(bag, robot)
     t0 = result.injected_at_s
     deaths = [t for t, name, msg in run['diagnostics']
               if name == f'launch: {process}' and msg.startswith('died') and t >= t0 - 0.5]
+    if not deaths and (run_dir / 'summary.md').exists():   # the recorder's own death
+        deaths = [t for t in summary_deaths((run_dir / 'summary.md').read_text(), process)
+                  if t >= t0 - 0.5]
     if deaths:
         result.detected_after_s = max(0.0, deaths[0] - t0)
     if robot:
@@ -143,7 +169,9 @@ def measure(result: FaultResult, process: str, robot: Optional[str], bag: Path) 
                 result.detected_after_s = max(0.0, brakes[0] - t0)
         if first is not None:
             result.rejoined_after_s = first - t0
-    result.recovered = recovery(run['errors'], t0, RECOVERY_BOUND_M)
+    csv_path = run_dir / 'formation_errors.csv'
+    errors = formation_error_norms(csv_path) if csv_path.exists() else run['errors']
+    result.recovered = recovery(errors, t0, RECOVERY_BOUND_M)
 
 
 # ---- running one fault -------------------------------------------------------------
@@ -219,6 +247,7 @@ def run_fault(name: str, args, clock: ClockWatch, out: Path) -> FaultResult:
            '--duration', str(args.duration), '--supervision', 'respawn', '--run-dir',
            str(run_dir), '--no-plots', '--quiet']
     result = FaultResult(name)
+    shutil.rmtree(run_dir, ignore_errors=True)      # a run of this drill's own, afresh
     print(f'[drill] {name}: {" ".join(cmd[3:])}', flush=True)
     log = open(out / f'{run_dir.name}.launch.log', 'w')
     launch = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT)
@@ -234,6 +263,9 @@ def run_fault(name: str, args, clock: ClockWatch, out: Path) -> FaultResult:
             result.notes.append(f'no live process {process}')
             return result
         result.injected_at_s = clock.now
+        if launch.poll() is not None:
+            result.notes.append(f'the run ended before the fault (exit {launch.returncode})')
+            return result
         if how == 'kill':
             os.kill(pid, signal.SIGKILL)
         elif how == 'stop':
@@ -258,7 +290,7 @@ def run_fault(name: str, args, clock: ClockWatch, out: Path) -> FaultResult:
     else:
         result.data_lost = 'none (bag complete)' if _complete(bag) else 'bag truncated'
     try:
-        measure(result, process, robot, bag)
+        measure(result, process, robot, bag, run_dir)
     except Exception as exc:      # a drill reports what it could not measure, and goes on
         result.notes.append(f'could not read {bag}: {exc}')
     return result
@@ -300,13 +332,12 @@ def _recovered(bag: Path, destination: Path, killed_at_s: Optional[float]) -> st
     """Recover a bag whose recorder was killed; what came back and what was lost."""
     from sim_bridge.bag import BagError, open_bag, recover_bag
     try:
-        metadata = recover_bag(bag, destination, overwrite=True)
+        recover_bag(bag, destination, overwrite=True)
         reader = open_bag(destination)
     except BagError as exc:
         return f'recovery failed: {exc}'
-    info = metadata['rosbag2_bagfile_information']
-    last_ns = max((m.log_time_ns for m in reader.messages(topics=['/clock'])), default=None)
-    count = info['message_count']
+    times = [m.log_time_ns for m in reader.messages()]
+    last_ns, count = max(times, default=None), len(times)
     if last_ns is None or killed_at_s is None:
         return f'{count} messages recovered'
     # Log times are the recorder's receive times on the simulation clock.
