@@ -11,6 +11,16 @@ from typing import Dict, List, Tuple
 
 WORLD_FRAME = 'world'            # REP 105: the fixed frame of poses, markers and paths
 
+
+def base_frame(robot: str) -> str:
+    """A robot's body frame (rear-axle centre): odom's child_frame_id, cmd_vel's frame."""
+    return f'{robot}/base_link'
+
+
+def virtual_frame(robot: str) -> str:
+    """The frame of a robot's reference (virtual_odom's child_frame_id)."""
+    return f'{robot}/virtual'
+
 # ---- topics (per robot, relative) -------------------------------------------------
 ODOM = 'odom'                    # nav_msgs/Odometry, plant -> controllers
 JOINT_STATES = 'joint_states'    # sensor_msgs/JointState, plant -> inner loop

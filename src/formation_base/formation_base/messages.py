@@ -37,12 +37,6 @@ def planar_state_from_odometry(msg: Odometry) -> PlanarState:
                        v=twist.linear.x, omega=twist.angular.z)
 
 
-def odometry_is_finite(msg: Odometry) -> bool:
-    p, q, t = msg.pose.pose.position, msg.pose.pose.orientation, msg.twist.twist
-    return all(math.isfinite(v) for v in (p.x, p.y, p.z, q.x, q.y, q.z, q.w,
-                                          t.linear.x, t.angular.z))
-
-
 def odometry_from_planar_state(state: PlanarState, stamp, frame_id: str = WORLD_FRAME,
                                child_frame_id: str = '') -> Odometry:
     msg = Odometry()
