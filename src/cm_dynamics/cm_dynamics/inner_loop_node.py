@@ -19,7 +19,6 @@ as ``speed.<name>`` / ``steering.<name>``.
 """
 from __future__ import annotations
 
-import math
 import sys
 from typing import Dict, Optional
 
@@ -31,9 +30,11 @@ from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
 from cm_dynamics.defaults import DEFAULT_PERIOD, ROBOT
+from formation_base.input_checks import (RefusalLog, joint_state_problem, odometry_problem,
+                                         stamp_problem, twist_stamped_problem)
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, CM_STATE_KEYS,
                                        INNER_LOOP_MODES, JOINT_NAMES,
-                                       PASSTHROUGH_STATE_KEYS)
+                                       PASSTHROUGH_STATE_KEYS, WORLD_FRAME, base_frame)
 from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
@@ -115,6 +116,9 @@ class InnerLoopNode(Node):
         inputs = ('cmd_vel', 'joint_states') + (('odom',) if self._use_odom else ())
         self.pairer = StampPairer(inputs)
         self._answer = LastAnswer()
+        self._base_frame = base_frame(self.robot)
+        self._topics = {name: self.resolve_topic_name(name) for name in inputs}
+        self.refusals = RefusalLog(self.get_logger().warn)
         if self.output == 'effort':
             self.cmd_pub = self.create_publisher(JointState, 'cmd_effort', OUTPUT_QOS)
         else:
@@ -144,24 +148,28 @@ class InnerLoopNode(Node):
 
     # -- inputs ----------------------------------------------------------------------
     def _on_cmd_vel(self, msg: TwistStamped) -> None:
-        if not (math.isfinite(msg.twist.linear.x) and math.isfinite(msg.twist.angular.z)):
-            self.get_logger().warn('cmd_vel has non-finite values; skipped',
-                                   throttle_duration_sec=5.0)
-            return
-        self._offer('cmd_vel', msg.header.stamp, msg)
+        if self._accepts('cmd_vel', msg, twist_stamped_problem(msg, self._base_frame)):
+            self._offer('cmd_vel', msg.header.stamp, msg)
 
     def _on_joint_states(self, msg: JointState) -> None:
-        measured = self._measure(msg)
-        if measured is None:
-            return
-        self._offer('joint_states', msg.header.stamp, measured)
+        if self._accepts('joint_states', msg,
+                         joint_state_problem(msg, required=('position', 'velocity'))):
+            self._offer('joint_states', msg.header.stamp, self._measure(msg))
 
     def _on_odom(self, msg: Odometry) -> None:
-        if not math.isfinite(msg.twist.twist.linear.x):
-            self.get_logger().warn('odom has a non-finite speed; skipped',
-                                   throttle_duration_sec=5.0)
-            return
-        self._offer('odom', msg.header.stamp, msg.twist.twist.linear.x)
+        if self._accepts('odom', msg, odometry_problem(msg, WORLD_FRAME, self._base_frame)):
+            self._offer('odom', msg.header.stamp, msg.twist.twist.linear.x)
+
+    def _accepts(self, name, msg, problem) -> bool:
+        """False (and the refusal logged) for a bad message or a stamp that is older than
+        the last answered one or far ahead of this node's clock: nothing pairs with it."""
+        problem = problem or stamp_problem(stamp_to_ns(msg.header.stamp),
+                                           self.get_clock().now().nanoseconds,
+                                           self.pairer.last_completed_ns)
+        if problem:
+            self.refusals.refuse(self._topics[name], problem)
+            return False
+        return True
 
     def _offer(self, name, stamp, payload) -> None:
         stamp_ns = stamp_to_ns(stamp)
@@ -189,23 +197,11 @@ class InnerLoopNode(Node):
             f'does so from the scenario)', throttle_duration_sec=5.0)
         return False
 
-    def _measure(self, msg: JointState) -> Optional[tuple]:
-        """(stamp, rear-wheel speed [m/s], steering angle [rad]) or None if unusable."""
-        try:
-            wheel = msg.name.index(JOINT_NAMES[0])
-            steer = msg.name.index(JOINT_NAMES[1])
-            speed = msg.velocity[wheel] * self.params['wheel_radius']
-            angle = msg.position[steer]
-        except (ValueError, IndexError):
-            self.get_logger().warn(f'joint_states must name {JOINT_NAMES} with velocity and '
-                                   f'position; got names {list(msg.name)}',
-                                   throttle_duration_sec=5.0)
-            return None
-        if not (math.isfinite(speed) and math.isfinite(angle)):
-            self.get_logger().warn('joint_states has non-finite values; skipped',
-                                   throttle_duration_sec=5.0)
-            return None
-        return msg.header.stamp, speed, angle
+    def _measure(self, msg: JointState) -> tuple:
+        """(stamp, rear-wheel speed [m/s], steering angle [rad]) of a checked message."""
+        names = list(msg.name)
+        speed = msg.velocity[names.index(JOINT_NAMES[0])] * self.params['wheel_radius']
+        return msg.header.stamp, speed, msg.position[names.index(JOINT_NAMES[1])]
 
     # -- the step --------------------------------------------------------------------
     def _step(self, cmd: TwistStamped, stamp, stamp_ns: int, speed: float,

@@ -13,7 +13,9 @@ from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
-from formation_base.messages import odometry_is_finite, planar_state_from_odometry
+from formation_base.input_checks import RefusalLog, odometry_problem, stamp_problem
+from formation_base.interfaces import WORLD_FRAME, base_frame, virtual_frame
+from formation_base.messages import planar_state_from_odometry
 from formation_base.node_main import run_node
 from formation_base.parameters import ParameterSpec
 from formation_base.qos import OUTPUT_QOS, STATE_QOS
@@ -39,6 +41,10 @@ class KinematicControllerNode(Node):
         ], on_change=self._check_gains, on_applied=self._apply_gains)
         self.gains = self._gains_from(self.params.values)
         self.pairer = StampPairer(('odom', 'virtual_odom'))
+        robot = self.get_namespace().strip('/')
+        self._frames = {'odom': base_frame(robot), 'virtual_odom': virtual_frame(robot)}
+        self._topics = {name: self.resolve_topic_name(name) for name in self._frames}
+        self.refusals = RefusalLog(self.get_logger().warn)
         self._answer = LastAnswer()
         self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_vel', OUTPUT_QOS)
         self.error_pub = self.create_publisher(Vector3Stamped, 'formation_error',
@@ -65,11 +71,13 @@ class KinematicControllerNode(Node):
                                f'k3={self.gains.k3:g}')
 
     def _on_input(self, name: str, msg: Odometry) -> None:
-        if not odometry_is_finite(msg):
-            self.get_logger().warn(f'{name} has non-finite values; skipped',
-                                   throttle_duration_sec=5.0)
-            return
         stamp_ns = stamp_to_ns(msg.header.stamp)
+        problem = (odometry_problem(msg, WORLD_FRAME, self._frames[name])
+                   or stamp_problem(stamp_ns, self.get_clock().now().nanoseconds,
+                                    self.pairer.last_completed_ns))
+        if problem:   # refused: nothing paired, nothing answered, nothing changes
+            self.refusals.refuse(self._topics[name], problem)
+            return
         if self._answer.resend(stamp_ns):   # a repeated input: the same answer again
             return
         ready = self.pairer.add(name, stamp_ns, msg)

@@ -21,8 +21,10 @@ from rclpy.node import Node
 from std_msgs.msg import String
 
 from formation_base.planar import wrap_angle
-from formation_base.messages import (odometry_from_planar_state, odometry_is_finite,
-                                           planar_state_from_odometry)
+from formation_base.input_checks import (RefusalLog, odometry_problem, robot_name_problem,
+                                         stamp_problem)
+from formation_base.interfaces import WORLD_FRAME, base_frame, virtual_frame
+from formation_base.messages import odometry_from_planar_state, planar_state_from_odometry
 from formation_base.node_main import run_node
 from formation_base.parameters import ParameterSpec
 from formation_base.qos import LATCHED_QOS, OUTPUT_QOS, STATE_QOS
@@ -85,6 +87,7 @@ class VirtualRobotNode(Node):
                if p['variant'] == 'exact' else {}))
         self._last_stamp_ns: Optional[int] = None
         self._answer = LastAnswer()
+        self.refusals = RefusalLog(self.get_logger().warn)
         self.pub = self.create_publisher(Odometry, 'virtual_odom', OUTPUT_QOS)
         self.leader_pub = self.create_publisher(String, 'formation_leader', LATCHED_QOS)
         for other in p['robots']:
@@ -124,6 +127,10 @@ class VirtualRobotNode(Node):
             f"phi={math.degrees(wrap_angle(p['phi'])):.1f} deg")
 
     def _on_peer_leader(self, robot: str, msg: String) -> None:
+        problem = robot_name_problem(msg.data, self.params['robots'], robot)
+        if problem:   # refused: the known leaders (for the cycle check) unchanged
+            self.refusals.refuse(f'/{robot}/formation_leader', problem)
+            return
         self._known_leaders[robot] = msg.data
 
     def _subscribe_leader(self, leader: str) -> None:
@@ -137,17 +144,19 @@ class VirtualRobotNode(Node):
     # -- the step --------------------------------------------------------------------
     def _on_leader_odom(self, msg: Odometry) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
+        problem = (odometry_problem(msg, WORLD_FRAME, base_frame(self._following))
+                   or stamp_problem(stamp_ns, self.get_clock().now().nanoseconds,
+                                    self._last_stamp_ns))
+        if problem:   # refused: not answered, the virtual robot's state unchanged
+            self.refusals.refuse(f'/{self._following}/odom', problem)
+            return
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             self._answer.resend(stamp_ns)   # one output per stamp, the same one if repeated
-            return
-        if not odometry_is_finite(msg):
-            self.get_logger().warn('leader odometry has non-finite values; skipped',
-                                   throttle_duration_sec=5.0)
             return
         self._last_stamp_ns = stamp_ns
         state = self.virtual.update(planar_state_from_odometry(msg), stamp_ns * 1e-9)
         self._answer.publish(stamp_ns, (self.pub, odometry_from_planar_state(
-            state, msg.header.stamp, 'world', f'{self.robot}/virtual')))
+            state, msg.header.stamp, WORLD_FRAME, virtual_frame(self.robot))))
 
 
 def main(args=None):

@@ -15,7 +15,9 @@ from typing import Optional
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
 
-from formation_base.interfaces import ODOM, VIRTUAL_ODOM, WORLD_FRAME
+from formation_base.input_checks import RefusalLog, odometry_problem, stamp_problem
+from formation_base.interfaces import (ODOM, VIRTUAL_ODOM, WORLD_FRAME, base_frame,
+                                       virtual_frame)
 from formation_base.messages import odometry_from_planar_state
 from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
@@ -107,6 +109,8 @@ class LeaderPlannerNode(Node):
         self._values = {}
         self._last_stamp_ns: Optional[int] = None
         self._answer = LastAnswer()
+        self.refusals = RefusalLog(self.get_logger().warn)
+        self._odom_topic = self.resolve_topic_name(ODOM)
         self.params = DeclaredParameters(self, parameter_specs(), on_change=self._check,
                                          on_applied=self._apply)
         self._apply({})
@@ -130,9 +134,7 @@ class LeaderPlannerNode(Node):
             trajectory = rebuild_trajectory(self.trajectory, self._config or config, config,
                                             t_now)
         except ConfigError as error:
-            reason = f'{parameter_name(error.param)}: {error.rule}'
-            self.get_logger().warn(f'rejected parameter change: {reason}')
-            return reason
+            return f'{parameter_name(error.param)}: {error.rule}'
         self._candidate = (config, trajectory, dict(values))
         return None
 
@@ -143,6 +145,14 @@ class LeaderPlannerNode(Node):
 
     def _on_odom(self, msg: Odometry) -> None:
         stamp_ns = stamp_to_ns(msg.header.stamp)
+        # Only the stamp is used, but a message that is not the robot's odometry is not
+        # answered either (and a stamp far ahead would stall the run).
+        problem = (odometry_problem(msg, WORLD_FRAME, base_frame(self.robot))
+                   or stamp_problem(stamp_ns, self.get_clock().now().nanoseconds,
+                                    self._last_stamp_ns))
+        if problem:
+            self.refusals.refuse(self._odom_topic, problem)
+            return
         if self._last_stamp_ns is not None and stamp_ns <= self._last_stamp_ns:
             # One output per stamp: a repeat of the last one gets the same answer again
             # (formation_base.stamps.LastAnswer), older stamps none.
@@ -151,7 +161,7 @@ class LeaderPlannerNode(Node):
         self._last_stamp_ns = stamp_ns
         ref = self.trajectory.state(stamp_ns * 1e-9)
         self._answer.publish(stamp_ns, (self.pub, odometry_from_planar_state(
-            ref, msg.header.stamp, WORLD_FRAME, f'{self.robot}/virtual')))
+            ref, msg.header.stamp, WORLD_FRAME, virtual_frame(self.robot))))
 
 
 def main(args=None) -> int:
