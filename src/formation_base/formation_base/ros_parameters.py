@@ -6,7 +6,9 @@ What every node of the stack gets from ``DeclaredParameters``:
 - an integer sent for a double parameter (what a person typing ``5`` sends) accepted as
   that double, at start-up (params file, ``-p``) and at run time;
 - every change checked against its spec and the node's own cross-parameter rule, and
-  refused with a reason that names the parameter; a refused change changes nothing.
+  refused with a reason that names the parameter; a refused change changes nothing;
+- every refusal logged (throttled per parameter and kind of fault), also those rclpy
+  makes itself (an undeclared name, a read-only parameter, a value of the wrong type).
 """
 from __future__ import annotations
 
@@ -18,6 +20,7 @@ from rclpy.exceptions import (InvalidParameterTypeException, InvalidParameterVal
                               ParameterUninitializedException)
 from rclpy.parameter import Parameter
 
+from formation_base.input_checks import Refusal, RefusalLog
 from formation_base.parameters import ConfigError, ParameterSpec
 
 _TYPES = {
@@ -80,6 +83,7 @@ class DeclaredParameters:
         self._on_applied = on_applied
         self.values: Dict[str, Any] = {}
         self._declaring = False   # rclpy runs the set callbacks on declaration too
+        self.refusals = RefusalLog(node.get_logger().warn)
         self.extend(specs)
         node.add_pre_set_parameters_callback(self._coerce)
         node.add_on_set_parameters_callback(self._validate)
@@ -137,8 +141,33 @@ class DeclaredParameters:
                 value = spec.coerce(p.value)
                 if value is not p.value:
                     p = Parameter(p.name, value=value)
+            self._log_problem(p)
             out.append(p)
         return out
+
+    def _log_problem(self, param: Parameter) -> None:
+        """Log why ``param`` will be refused, if it will: this pre-set callback sees every
+        request, also those rclpy refuses before the on-set callback runs."""
+        name = param.name
+        if not self._node.has_parameter(name):
+            self.refusals.refuse('parameters', Refusal(
+                'undeclared', f'{name!r} is not a parameter of this node'))
+            return
+        d = self._node.describe_parameter(name)
+        source = f'parameter {name}'
+        if d.read_only:
+            self.refusals.refuse(source, Refusal('read-only', 'fixed while the node runs'))
+        elif not d.dynamic_typing and param.type_ == Parameter.Type.NOT_SET:
+            self.refusals.refuse(source, Refusal('type', 'a declared parameter cannot be '
+                                                         'unset'))
+        elif not d.dynamic_typing and param.type_.value != d.type:
+            self.refusals.refuse(source, Refusal('type', f'must be of type '
+                                                         f'{Parameter.Type(d.type).name}, got '
+                                                         f'{param.type_.name}'))
+        elif name in self.specs:
+            problem = self.specs[name].problem(param.value)
+            if problem:
+                self.refusals.refuse(source, Refusal('value', problem))
 
     def _validate(self, params: List[Parameter]) -> SetParametersResult:
         if self._declaring:
@@ -146,6 +175,11 @@ class DeclaredParameters:
         changes = {}
         for p in params:
             spec = self.specs.get(p.name)
+            if spec is None and not self._node.has_parameter(p.name):
+                # rclpy lets an empty name through its undeclared check (it tests the
+                # names' truth): it would declare a parameter ''
+                return SetParametersResult(successful=False,
+                                           reason=f'{p.name!r} is not a parameter of this node')
             if spec is None:
                 continue  # e.g. use_sim_time: rclpy validates its own
             try:
@@ -153,8 +187,13 @@ class DeclaredParameters:
             except ConfigError as err:
                 return SetParametersResult(successful=False, reason=str(err))
         if changes and self._on_change is not None:
-            reason = self._on_change({**self.values, **changes})
+            try:
+                reason = self._on_change({**self.values, **changes})
+            except Exception as exc:   # a value no rule foresaw must not kill the node
+                reason = f'{", ".join(changes)}: cannot be used ({type(exc).__name__}: {exc})'
             if reason:
+                name, _rule = _split_reason(reason, self.specs)
+                self.refusals.refuse(f'parameter {name}', Refusal('rule', reason))
                 return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
