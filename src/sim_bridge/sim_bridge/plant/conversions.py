@@ -9,7 +9,9 @@ import math
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
 
-from formation_base.interfaces import JOINT_NAMES, WORLD_FRAME
+from formation_base.input_checks import (MAX_RATE_RAD_S, MAX_SPEED_M_S, joint_state_problem,
+                                         values_problem)
+from formation_base.interfaces import JOINT_NAMES, WORLD_FRAME, base_frame
 from formation_base.messages import quaternion_from_rpy
 from formation_base.stamps import ns_to_stamp, stamp_to_ns
 
@@ -29,7 +31,7 @@ def odometry_from_state(robot, state, stamp_ns):
     msg = Odometry()
     msg.header.stamp = ns_to_time(stamp_ns)
     msg.header.frame_id = WORLD_FRAME
-    msg.child_frame_id = f'{robot}/base_link'
+    msg.child_frame_id = base_frame(robot)
     pose = msg.pose.pose
     pose.position.x = float(state.x)
     pose.position.y = float(state.y)
@@ -91,7 +93,8 @@ def effort_command_from_joint_state(robot, msg, bounds):
 
     bounds: plant_config.CommandBounds (plausibility limits, not actuator limits).
 
-    name must hold both joints (any order); effort has one entry per name.
+    name must hold both joints (any order); effort has one entry per name; position and
+    velocity (not read) are empty or have one entry per name, as JointState requires.
     """
     names = list(msg.name)
     efforts = [float(e) for e in msg.effort]
@@ -102,6 +105,10 @@ def effort_command_from_joint_state(robot, msg, bounds):
         raise CommandError(robot, 'effort', 'length',
                            f'{robot}: cmd_effort effort must have {len(names)} entries, '
                            f'got {len(efforts)}')
+    problem = joint_state_problem(msg, required=('effort',))   # position, velocity too
+    if problem:
+        raise CommandError(robot, 'cmd_effort', problem.rule, f'{robot}: cmd_effort '
+                                                              f'{problem.detail}')
     by_name = dict(zip(names, efforts))
     drive = _checked(robot, 'drive torque', by_name['rear_wheel'], bounds.max_drive_torque)
     steer = _checked(robot, 'steering torque', by_name['steering'], bounds.max_steering_torque)
@@ -109,7 +116,24 @@ def effort_command_from_joint_state(robot, msg, bounds):
 
 
 def drive_command_from_twist(robot, msg, bounds):
-    """/ri/cmd_drive -> (stamp_ns, DriveCommand): linear.x speed, angular.z steering angle."""
+    """/ri/cmd_drive -> (stamp_ns, DriveCommand): linear.x speed, angular.z steering angle.
+
+    header.frame_id is the robot's body frame or empty (the inner loop leaves it empty);
+    any other frame is refused.
+    """
+    frame = msg.header.frame_id
+    if frame not in ('', base_frame(robot)):
+        raise CommandError(robot, 'frame_id', 'frame',
+                           f'{robot}: cmd_drive header.frame_id must be empty or '
+                           f'{base_frame(robot)!r}, got {frame!r}')
+    lin, ang = msg.twist.linear, msg.twist.angular   # the components not read, too
+    problem = (values_problem((('twist.linear.y', lin.y), ('twist.linear.z', lin.z)),
+                              MAX_SPEED_M_S, 'm/s')
+               or values_problem((('twist.angular.x', ang.x), ('twist.angular.y', ang.y)),
+                                 MAX_RATE_RAD_S, 'rad/s'))
+    if problem:
+        raise CommandError(robot, 'cmd_drive', problem.rule,
+                           f'{robot}: cmd_drive {problem.detail}')
     speed = _checked(robot, 'speed', float(msg.twist.linear.x), bounds.max_speed)
     angle = _checked(robot, 'steering angle', float(msg.twist.angular.z),
                      bounds.max_steering_angle)

@@ -29,6 +29,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 from visualization_msgs.msg import Marker, MarkerArray
 
+from formation_base.input_checks import Refusal
 from formation_base.node_main import run_node
 from formation_base.qos import CLOCK_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
@@ -148,6 +149,8 @@ class PlantNode(Node):
             if param.name == 'use_sim_time':
                 reason = plant_config.runtime_change_error({}, param.name, param.value)
                 if reason:
+                    self.params.refusals.refuse('parameter use_sim_time',
+                                                Refusal('rule', reason))
                     return SetParametersResult(successful=False, reason=reason)
         return SetParametersResult(successful=True)
 
@@ -188,35 +191,47 @@ class PlantNode(Node):
             return
         parse = (conv.effort_command_from_joint_state if kind == 'effort'
                  else conv.drive_command_from_twist)
-        stamp_ns = conv.time_to_ns(msg.header.stamp)
         try:
             stamp_ns, command = parse(robot, msg, self.config.bounds)
         except conv.CommandError as err:
+            # Refused: not an answer for its stamp (lockstep keeps waiting for a good
+            # command, as if this one had not come), the robot keeps its last command.
             self._refused[robot] += 1
-            self._warn_throttled(err.key, f'refused command: {err}; {robot} keeps its last '
-                                 f'command ({self._refused[robot]} refused so far)')
-            command = None
-        if self.settings.mode == 'realtime':
-            if command is not None:
-                self._held[robot] = command
-                if self._watchdog.note_command(robot, time.monotonic()):
-                    self.get_logger().info(f'watchdog: commands from {robot} resumed')
+            self._warn_throttled(err.key, f'refused command: {err}; not taken as {robot}\'s '
+                                 f'answer, {robot} keeps its last command '
+                                 f'({self._refused[robot]} refused so far)')
             return
-        verdict = self._gate.offer(robot, stamp_ns, command, reject=command is None)
+        if self.settings.mode == 'realtime':
+            self._held[robot] = command
+            if self._watchdog.note_command(robot, time.monotonic()):
+                self.get_logger().info(f'watchdog: commands from {robot} resumed')
+            return
+        verdict = self._gate.offer(robot, stamp_ns, command)
         if verdict != lockstep.ACCEPTED:
-            self.get_logger().debug(
-                f'{verdict} command from {robot} stamped {stamp_ns} ns ignored '
-                f'(waiting for {self._gate.stamp_ns} ns)', throttle_duration_sec=WARN_THROTTLE_S)
+            # stale: a repeat that came after the step (normal) or an old stamp; future:
+            # a state not yet published cannot be answered.
+            self._warn_throttled((robot, 'stamp', verdict),
+                                 f'ignored {verdict} command from {robot} stamped '
+                                 f'{lockstep.format_stamp(stamp_ns)} s (waiting for '
+                                 f'{self._waited_for()})',
+                                 level='info' if verdict == lockstep.STALE else 'warn')
             return
         if self._gate.ready():
             self._lockstep_step()
 
-    def _warn_throttled(self, key, text):
-        """At most one warning per kind of fault every WARN_THROTTLE_S of wall time."""
+    def _waited_for(self):
+        stamp_ns = self._gate.stamp_ns
+        return 'the first state' if stamp_ns is None else f'{lockstep.format_stamp(stamp_ns)} s'
+
+    def _warn_throttled(self, key, text, level='warn'):
+        """At most one line per kind of fault every WARN_THROTTLE_S of wall time."""
         now = time.monotonic()
         if now - self._warned_at.get(key, -math.inf) >= WARN_THROTTLE_S:
             self._warned_at[key] = now
-            self.get_logger().warn(text)
+            if level == 'info':   # rclpy wants one severity per call site
+                self.get_logger().info(text)
+            else:
+                self.get_logger().warn(text)
 
     # ---- lockstep ---------------------------------------------------------------------
 
