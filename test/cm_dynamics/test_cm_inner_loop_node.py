@@ -27,16 +27,19 @@ def _inputs(node, spin_until, output_topic, output_type):
     return pubs, out, states
 
 
-def _publish_step(pubs, k, v_cmd, omega_cmd, wheel_speed, angle, v_odom, names=None):
+def _publish_step(pubs, k, v_cmd, omega_cmd, wheel_speed, angle, v_odom, names=None,
+                  cmd_frame='r2/base_link'):
     stamp = ns_to_stamp(k * T_NS)
     cmd = TwistStamped()
     cmd.header.stamp = stamp
+    cmd.header.frame_id = cmd_frame
     cmd.twist.linear.x, cmd.twist.angular.z = v_cmd, omega_cmd
     js = JointState(name=names or ['rear_wheel', 'steering'], position=[0.0, angle],
                     velocity=[wheel_speed, 0.0], effort=[0.0, 0.0])
     js.header.stamp = stamp
     odom = Odometry()
     odom.header.stamp = stamp
+    odom.header.frame_id, odom.child_frame_id = 'world', 'r2/base_link'
     odom.twist.twist.linear.x = v_odom
     pubs['cmd_vel'].publish(cmd)
     pubs['joint_states'].publish(js)
@@ -94,8 +97,43 @@ def test_bad_joint_states_are_skipped_and_nothing_is_sent(start_node, ros_node, 
     assert spin_until(ros_node, lambda: len(out) == 1, 10.0)
     assert stamp_to_ns(out[0].header.stamp) == 4 * T_NS
     text = proc.output()
-    assert "joint_states must name ('rear_wheel', 'steering')" in text
-    assert 'non-finite' in text
+    assert "refused /r2/joint_states: name must be ['rear_wheel', 'steering']" in text
+    assert 'refused /r2/joint_states: velocity[rear_wheel] = nan is not finite' in text
+    assert 'refused /r2/odom: twist.linear.x = inf is not finite' in text
+
+
+def test_wrong_frames_and_far_future_stamps_are_refused(start_node, ros_node, spin_until):
+    """A far-future stamp answered would make the node ignore every real stamp up to it
+    (and stall a lockstep run): it is refused against the node's sim clock."""
+    from rosgraph_msgs.msg import Clock
+    from formation_base.qos import CLOCK_QOS
+    proc = start_node('cm_dynamics.inner_loop_node', '-r', '__ns:=/r2',
+                      '-p', 'mode:=cm_dynamics', '-p', 'use_sim_time:=true')
+    pubs, out, _ = _inputs(ros_node, spin_until, '/r2/cmd_effort', JointState)
+    clock = ros_node.create_publisher(Clock, '/clock', CLOCK_QOS)
+
+    def at(k):
+        clock.publish(Clock(clock=ns_to_stamp(k * T_NS)))
+        spin_until(ros_node, lambda: False, 0.2)
+
+    at(1)
+    _publish_step(pubs, 1, 2.0, 0.0, 0.0, 0.0, 0.0)
+    assert spin_until(ros_node, lambda: len(out) == 1, 10.0)
+    at(2)
+    _publish_step(pubs, 10 ** 6, 2.0, 0.0, 0.0, 0.0, 0.0)       # 25000 s ahead
+    _publish_step(pubs, 2, 2.0, 0.0, 0.0, 0.0, 0.0, cmd_frame='map')
+    spin_until(ros_node, lambda: False, 1.0)
+    assert len(out) == 1
+    for k in (2, 3):   # the real stamps are still answered (step 2's odom and
+        at(k)             # joint_states come twice: its answer is sent again for them)
+        _publish_step(pubs, k, 2.0, 0.0, 0.0, 0.0, 0.0)
+        assert spin_until(ros_node, lambda: {stamp_to_ns(m.header.stamp) for m in out}
+                          == {j * T_NS for j in range(1, k + 1)}, 10.0), proc.output()
+    text = proc.output()
+    assert 'is more than 1 s ahead of this node\'s clock' in text
+    assert "refused /r2/cmd_vel: header.frame_id must be 'r2/base_link', got 'map'" in text
+    # throttled: the three inputs of the future step, one line each (per topic and rule)
+    assert text.count('[future stamp; 1 so far]') == 3
 
 
 @pytest.mark.parametrize('args, message', [

@@ -49,9 +49,10 @@ def test_hosted_nodes_have_their_namespace_parameters_and_topics(container, ros_
     spin_until(ros_node, lambda: False, 0.5)   # the graph is seen before the match completes
     stamp = ns_to_stamp(25_000_000)
     leader_pub.publish(odometry_from_planar_state(
-        PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1), stamp))
+        PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1), stamp,
+        child_frame_id='r1/base_link'))
     robot_pub.publish(odometry_from_planar_state(
-        PlanarState(x=25.0, y=-10.0, theta=math.pi / 2), stamp))
+        PlanarState(x=25.0, y=-10.0, theta=math.pi / 2), stamp, child_frame_id='r2/base_link'))
     assert spin_until(ros_node, lambda: len(cmds) == 1, 10.0), proc.output()
     assert proc.alive()
     assert proc.stop(signal.SIGINT) == 0, proc.output()

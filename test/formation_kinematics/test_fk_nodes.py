@@ -56,16 +56,18 @@ def test_one_output_per_stamp_matching_the_math(start_node, ros_node, spin_until
     repeats = 0
     for k, ns in enumerate(stamps):
         stamp = ns_to_stamp(ns)
-        leader_pub.publish(odometry_from_planar_state(leader, stamp))
-        robot_pub.publish(odometry_from_planar_state(robot, stamp))
+        leader_pub.publish(odometry_from_planar_state(leader, stamp, child_frame_id='r1/base_link'))
+        robot_pub.publish(odometry_from_planar_state(robot, stamp, child_frame_id='r2/base_link'))
         assert spin_until(ros_node, lambda: len(cmd_out) == k + 1 + repeats, 10.0)
         if k == 2:
             # The plant publishing that state again (it waits for a lost answer): each
             # node sends its answer again, once per repeated input; an older stamp
             # gets nothing.
             for old in (stamps[1], ns):
-                leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(old)))
-                robot_pub.publish(odometry_from_planar_state(robot, ns_to_stamp(old)))
+                leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(old),
+                                                           child_frame_id='r1/base_link'))
+                robot_pub.publish(odometry_from_planar_state(robot, ns_to_stamp(old),
+                                                          child_frame_id='r2/base_link'))
             repeats = 2   # the kinematic controller: one per repeated input
             assert spin_until(ros_node, lambda: len(cmd_out) == k + 1 + repeats, 10.0)
     spin_until(ros_node, lambda: False, 0.5)   # nothing more may come
@@ -186,7 +188,8 @@ def test_exact_switch_naming_the_same_leader_stays_smooth(start_node, ros_node, 
 
     def step(k):
         leader = PlanarState(x=2.0 * k * 0.025, y=0.0, theta=0.0, v=2.0, omega=0.0)
-        leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(k * T_NS)))
+        leader_pub.publish(odometry_from_planar_state(leader, ns_to_stamp(k * T_NS),
+                                                      child_frame_id='r1/base_link'))
         assert spin_until(ros_node, lambda: len(virtual_out) == k, 10.0)
 
     for k in range(1, 5):
@@ -223,7 +226,7 @@ def test_an_answer_lost_on_the_way_arrives_when_the_state_is_repeated(start_node
     leader = PlanarState(x=20.0, y=0.0, theta=math.pi / 2, v=2.0, omega=0.1)
     robot = PlanarState(x=25.0, y=-10.0, theta=math.pi / 2, v=0.0, omega=0.0)
     t0 = ns_to_stamp(0)
-    leader_pub.publish(odometry_from_planar_state(leader, t0))
+    leader_pub.publish(odometry_from_planar_state(leader, t0, child_frame_id='r1/base_link'))
     assert spin_until(ros_node, lambda: len(virtual_out) == 1, 10.0)   # answered, unheard
 
     start_node('formation_kinematics.kinematic_controller_node', *common)
@@ -231,14 +234,14 @@ def test_an_answer_lost_on_the_way_arrives_when_the_state_is_repeated(start_node
                       and ros_node.count_subscribers('/r2/virtual_odom') >= 2
                       and ros_node.count_publishers('/r2/cmd_vel') >= 1, 20.0)
     spin_until(ros_node, lambda: False, 0.5)   # the graph is seen before the match completes
-    robot_pub.publish(odometry_from_planar_state(robot, t0))
+    robot_pub.publish(odometry_from_planar_state(robot, t0, child_frame_id='r2/base_link'))
     spin_until(ros_node, lambda: False, 0.5)
     assert cmd_out == []                       # virtual_odom of t_0 was lost to it
 
     # The plant's repeat, every second until answered (as the plant does, every
     # lockstep_timeout): a repeat can itself meet a link still matching.
     for _ in range(15):
-        leader_pub.publish(odometry_from_planar_state(leader, t0))
+        leader_pub.publish(odometry_from_planar_state(leader, t0, child_frame_id='r1/base_link'))
         if spin_until(ros_node, lambda: len(cmd_out) >= 1, 1.0):
             break
     spin_until(ros_node, lambda: False, 0.3)

@@ -11,6 +11,10 @@ import pytest
 import rclpy
 from nav_msgs.msg import Odometry
 from rclpy.node import Node
+from rosgraph_msgs.msg import Clock
+
+from formation_base.qos import CLOCK_QOS
+from formation_base.stamps import ns_to_stamp
 from rclpy.parameter import Parameter
 from rclpy.parameter_client import AsyncParameterClient
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -59,6 +63,9 @@ def probe():
     received = []
     node.create_subscription(Odometry, '/r1/virtual_odom', received.append, QOS)
     pub = node.create_publisher(Odometry, '/r1/odom', QOS)
+    # the planner runs on sim time and refuses stamps far ahead of its clock
+    node.clock_pub = node.create_publisher(Clock, '/clock', CLOCK_QOS)
+    node.clock_ns = 0
     yield node, pub, received
     node.destroy_node()
     rclpy.shutdown()
@@ -68,6 +75,8 @@ def odom(stamp_ns):
     msg = Odometry()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
     msg.header.frame_id = 'world'
+    msg.child_frame_id = 'r1/base_link'
+    msg.pose.pose.orientation.w = 1.0
     return msg
 
 
@@ -79,6 +88,10 @@ def exchange(node, pub, received, stamps):
     """Publish odom per stamp, waiting for each answer (lockstep style)."""
     for s in stamps:
         before = len(received)
+        if s > node.clock_ns:   # the plant publishes /clock for t before the state for t
+            node.clock_ns = s
+            node.clock_pub.publish(Clock(clock=ns_to_stamp(s)))
+            spin_until(node, lambda: False, timeout=0.1)
         pub.publish(odom(s))
         spin_until(node, lambda: len(received) > before, timeout=3.0)
     spin_until(node, lambda: False, timeout=0.3)   # catch any extra answers

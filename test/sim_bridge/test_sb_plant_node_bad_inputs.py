@@ -48,8 +48,11 @@ def test_bad_commands_are_refused_and_the_robots_stay_sane(tmp_path):
                 wrong_kind.publish(msg)
                 client.send('r1', stamp, **bad_r1[k])
                 client.send('r2', stamp, **bad_r2[k % len(bad_r2)])
-                # A refused command with the right stamp counts as the robot's answer
-                # (it keeps its last command): the plant steps without waiting 5 s.
+                # A refused command is no answer: the plant keeps waiting for the step
+                # (nothing changes) until good commands come.
+                assert not client.spin_until(lambda: client.last_stamp('r1') > stamp, 0.5)
+                client.send('r1', stamp, *good['r1'])
+                client.send('r2', stamp, *good['r2'])
                 assert client.spin_until(lambda: client.last_stamp('r1') > stamp, 3.0), \
                     plant.log()
             # Then 40 good (zero) commands: the robots must be sane and at rest.
@@ -69,6 +72,7 @@ def test_bad_commands_are_refused_and_the_robots_stay_sane(tmp_path):
                          'r1: cmd_effort effort must have 2 entries, got 3',
                          "r1: cmd_effort name must be ['rear_wheel', 'steering']",
                          'r2: speed = nan is not finite', 'r2: steering angle = 3.0 is outside',
+                         "not taken as r1's answer",
                          'r2 is a drive robot: its cmd_effort is refused'):
                 assert text in log, f'{text!r} not in log:\n{log}'
             assert 'r9' not in log

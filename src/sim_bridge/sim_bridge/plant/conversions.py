@@ -105,13 +105,13 @@ def effort_command_from_joint_state(robot, msg, bounds):
         raise CommandError(robot, 'effort', 'length',
                            f'{robot}: cmd_effort effort must have {len(names)} entries, '
                            f'got {len(efforts)}')
+    by_name = dict(zip(names, efforts))
+    drive = _checked(robot, 'drive torque', by_name['rear_wheel'], bounds.max_drive_torque)
+    steer = _checked(robot, 'steering torque', by_name['steering'], bounds.max_steering_torque)
     problem = joint_state_problem(msg, required=('effort',))   # position, velocity too
     if problem:
         raise CommandError(robot, 'cmd_effort', problem.rule, f'{robot}: cmd_effort '
                                                               f'{problem.detail}')
-    by_name = dict(zip(names, efforts))
-    drive = _checked(robot, 'drive torque', by_name['rear_wheel'], bounds.max_drive_torque)
-    steer = _checked(robot, 'steering torque', by_name['steering'], bounds.max_steering_torque)
     return time_to_ns(msg.header.stamp), EffortCommand(drive, steer)
 
 

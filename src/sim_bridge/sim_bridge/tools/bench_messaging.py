@@ -59,10 +59,11 @@ class StandInPlant(Node):
     def publish_state(self) -> None:
         stamp = ns_to_stamp(self._stamp_ns)
         self._clock.publish(Clock(clock=stamp))
-        for odom_pub, joint_pub, load_pub in self._pubs.values():
+        for robot, (odom_pub, joint_pub, load_pub) in self._pubs.items():
             odom = Odometry()
             odom.header.stamp = stamp
             odom.header.frame_id = 'world'
+            odom.child_frame_id = f'{robot}/base_link'
             odom.pose.pose.orientation.w = 1.0
             joints = JointState(name=list(JOINT_NAMES), position=[0.0, 0.0],
                                 velocity=[0.0, 0.0], effort=[0.0, 0.0])
