@@ -60,3 +60,16 @@ def test_modes_laws_and_actuators_have_one_list():
     assert plant_config.ACTUATORS == interfaces.ACTUATORS
     assert set(interfaces.ACTUATOR_FOR_MODE.values()) == set(interfaces.ACTUATORS)
     assert axis_controller.CM_LAWS is interfaces.CM_LAWS
+
+
+def test_the_plant_waits_at_start_up_for_the_links_of_the_node_graph():
+    from formation_base import interfaces as itf
+    assert itf.plant_startup_links('r2', 'effort') == ('/r2/cmd_effort',
+                                                       ('/r2/odom', '/r2/joint_states'))
+    assert itf.plant_startup_links('r3', 'drive')[0] == '/r3/cmd_drive'
+    # the command topic is the one the inner loop publishes in a mode of that actuator
+    for mode, actuator in itf.ACTUATOR_FOR_MODE.items():
+        assert itf.plant_startup_links('r1', actuator)[0] == itf.robot_topic(
+            'r1', itf.command_topic(mode))
+    source = (Path(__file__).parents[1] / 'src/sim_bridge/sim_bridge/plant/node.py').read_text()
+    assert 'plant_startup_links(' in source

@@ -167,6 +167,14 @@ def required_readers(robot: str, role: str, mode: str, leader: str = '') -> Dict
     return out
 
 
+def plant_startup_links(robot: str, actuator: str) -> Tuple[str, Tuple[str, ...]]:
+    """What the plant waits for per robot before it publishes t = 0 (absolute names):
+    a publisher of the robot's command topic (its inner loop) and a reader of at least
+    one of the states it publishes to the chain (odometry, joint states)."""
+    return (robot_topic(robot, COMMAND_TOPIC_FOR_ACTUATOR[actuator]),
+            tuple(robot_topic(robot, t) for t in PLANT_PUBLISHES if t in (ODOM, JOINT_STATES)))
+
+
 def chain_links(robot: str, mode: str) -> List[str]:
     """The topics that carry one robot's step from the plant round to the plant."""
     return [robot_topic(robot, t) for t in (ODOM, JOINT_STATES, VIRTUAL_ODOM, CMD_VEL,

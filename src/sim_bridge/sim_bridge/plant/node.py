@@ -31,7 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_base.input_checks import Refusal
 from formation_base.node_main import run_node
-from formation_base.interfaces import DIAGNOSTICS
+from formation_base.interfaces import DIAGNOSTICS, plant_startup_links
 from formation_base.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS,
                                 STATE_QOS)
 from formation_base.ros_parameters import DeclaredParameters
@@ -104,12 +104,15 @@ class PlantNode(Node):
         actuator's topic is heard only to refuse it with a clear warning), /clock, markers."""
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
         self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
+        self._state_pubs = {}     # absolute topic -> its publisher (start-up matching)
         for name in self.robots:
             self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
             self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
                                                           OUTPUT_QOS)
             self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass',
                                                          OUTPUT_QOS)
+            self._state_pubs[f'/{name}/odom'] = self._odom_pub[name]
+            self._state_pubs[f'/{name}/joint_states'] = self._joint_pub[name]
             self.create_subscription(JointState, f'/{name}/cmd_effort',
                                      lambda msg, n=name: self._on_command(n, 'effort', msg),
                                      STATE_QOS)
@@ -249,11 +252,14 @@ class PlantNode(Node):
 
     def _on_startup_poll(self):
         # A robot is ready when its command topic has a publisher and its state a reader
-        # (a state published before anyone listens would only cost a lockstep timeout).
-        waiting = [r for r in self.robots
-                   if self.count_publishers(f'/{r}/cmd_{self._actuator[r]}') == 0
-                   or (self._odom_pub[r].get_subscription_count() == 0
-                       and self._joint_pub[r].get_subscription_count() == 0)]
+        # (a state published before anyone listens would only cost a lockstep timeout):
+        # the links of interfaces.plant_startup_links, readers as matched by our writers.
+        waiting = []
+        for r in self.robots:
+            command, states = plant_startup_links(r, self._actuator[r])
+            if self.count_publishers(command) == 0 or not any(
+                    self._state_pubs[topic].get_subscription_count() for topic in states):
+                waiting.append(r)
         elapsed = time.monotonic() - self._wall_start
         if waiting and elapsed < self.settings.startup_timeout:
             return
