@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Summary of a bag like `ros2 bag info`: topics, types, counts, duration, start/end, size.
-# usage: scripts/bag_info.sh BAG [--allow-truncated] [--recover NEW_BAG_DIR]
-#   --recover copies every readable message of a bag cut short (kill -9) into a new bag.
+# usage: scripts/bag_info.sh BAG [--recover NEW_BAG_DIR]
+#   A bag cut short (kill -9) is summarized as far as it is readable; --recover copies
+#   every readable message into a new bag (the source is never changed).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh

@@ -1,8 +1,17 @@
-"""Exceptions of the bag tooling; every message names the file and the problem."""
+"""Exceptions of the bag tooling; every message names the file and the problem.
+
+One family (``BagError``) for the whole bag domain, so that every command can catch it at
+its boundary and print one line instead of a traceback. ``offset`` is the byte offset of
+the damage when it is known (else None).
+"""
 
 
 class BagError(Exception):
     """Base class: anything wrong with a bag path, file or content."""
+
+    def __init__(self, message='', offset=None):
+        super().__init__(message)
+        self.offset = offset
 
 
 class BagNotFoundError(BagError, FileNotFoundError):
@@ -14,7 +23,8 @@ class BagExistsError(BagError, FileExistsError):
 
 
 class BagFormatError(BagError):
-    """Not an MCAP file, or corrupt bytes (bad magic, CRC mismatch, undecodable record)."""
+    """Not an MCAP file, or corrupt bytes (bad magic, CRC mismatch, undecodable record),
+    or a metadata.yaml that is not a rosbag2 one."""
 
 
 class BagTruncatedError(BagFormatError):

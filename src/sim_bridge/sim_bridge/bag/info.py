@@ -1,6 +1,12 @@
 """``ros2 bag info``-like summary of a bag directory or .mcap file.
 
-usage: python -m sim_bridge.bag.info BAG [--allow-truncated] [--recover NEW_BAG_DIR]
+usage: python -m sim_bridge.bag.info BAG [--recover NEW_BAG_DIR]
+
+A damaged bag never gives a traceback: a bag cut short (recorder killed) is summarized as
+far as it is readable, with the truncation reported and the recovery command; a
+metadata.yaml that is missing or disagrees with the .mcap files is reported and the files
+are summarized; anything else (corrupt chunk, not a bag, no such path) is one error line
+naming the file, and exit code 1.
 """
 import argparse
 import os
@@ -8,7 +14,7 @@ import sys
 import time
 
 from sim_bridge.bag.errors import BagError
-from sim_bridge.bag.reader import open_bag
+from sim_bridge.bag.reader import open_bag, recovery_hint
 from sim_bridge.bag.recover import recover_bag
 
 
@@ -55,11 +61,23 @@ def format_info(reader):
     return '\n'.join(lines)
 
 
+def _report(reader, prefix='bag_info'):
+    """Warning lines (stderr) for what was read around: metadata.yaml, truncation."""
+    lines = [f'{prefix}: warning: {w}' for w in reader.warnings]
+    for path, text in reader.damage:
+        lines.append(f'{prefix}: warning: {path}: {text}')
+    if not reader.complete:
+        lines.append(f'{prefix}: the {reader.message_count} messages before the damage are '
+                     f'summarized above; {recovery_hint(reader.path)}')
+    return lines
+
+
 def main(argv=None):
     parser = argparse.ArgumentParser(description='Summarize a rosbag2 MCAP bag.')
     parser.add_argument('bag', help='bag directory or .mcap file')
     parser.add_argument('--allow-truncated', action='store_true',
-                        help='summarize what is readable in a file cut short')
+                        help='(the default now: a bag cut short is summarized as far as it '
+                        'is readable)')
     parser.add_argument('--recover', metavar='NEW_BAG_DIR',
                         help='copy every readable message into a new, complete bag')
     args = parser.parse_args(argv)
@@ -67,12 +85,16 @@ def main(argv=None):
         if args.recover:
             info = recover_bag(args.bag, args.recover)
             print(f'recovered {info["message_count"]} messages into {args.recover}')
-            args.bag, args.allow_truncated = args.recover, False
-        reader = open_bag(args.bag, allow_truncated=args.allow_truncated)
-    except BagError as exc:
+            for path, text in info['skipped']:
+                print(f'skipped: {path}: {text}')
+            args.bag = args.recover
+        reader = open_bag(args.bag, allow_truncated=True)
+    except (BagError, ValueError, OSError) as exc:
         print(f'bag_info: {exc}', file=sys.stderr)
         return 1
     print(format_info(reader))
+    for line in _report(reader):
+        print(line, file=sys.stderr)
     return 0
 
 

@@ -1,6 +1,11 @@
 """Rewrite a damaged bag (e.g. recorder killed with SIGKILL) as a valid, complete bag.
 
 Command line: ``python -m sim_bridge.bag.info SOURCE --recover DESTINATION``.
+
+The source is only read, never modified ("nothing recorded is lost"). What is copied:
+every message of every complete record up to a truncation (so a bag cut short gives
+exactly the messages before the cut, byte for byte), and, past damage that leaves the
+file's framing intact, every chunk that still passes its CRC; what was skipped is listed.
 """
 from sim_bridge.bag.reader import open_bag
 from sim_bridge.bag.writer import BagWriter
@@ -10,13 +15,15 @@ def recover_bag(source, destination, compression='zstd', overwrite=False):
     """Copy every readable message of ``source`` into a new bag directory ``destination``.
 
     Keeps the stored schemas, QoS profiles, type hashes and timestamps; returns the new
-    bag's metadata mapping. The source is never modified.
+    bag's metadata mapping with one more key, ``skipped``: [(file, what)] read around
+    (empty for an intact source). The source is never modified.
     """
-    reader = open_bag(source, allow_truncated=True)
+    reader = open_bag(source, salvage=True)
     schemas = {}
     for f in reader.files:
         for channel in f.channels.values():
-            schemas.setdefault(channel.topic, f.schemas[channel.schema_id].data.decode('utf-8'))
+            schemas.setdefault(channel.topic, f.schemas[channel.schema_id].data.decode(
+                'utf-8', errors='replace'))
     with BagWriter(destination, compression=compression, overwrite=overwrite) as writer:
         for info in reader.topics.values():
             writer.add_topic(info.name, info.type, info.qos, info.type_hash,
@@ -24,5 +31,4 @@ def recover_bag(source, destination, compression='zstd', overwrite=False):
         for message in reader.messages():
             writer.write(message.topic, message.data, message.log_time_ns,
                          message.publish_time_ns)
-    return writer.metadata()
-
+    return dict(writer.metadata(), skipped=reader.damage)
