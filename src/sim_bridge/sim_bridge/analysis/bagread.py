@@ -37,6 +37,7 @@ class BagSeries:
     path: Path
     robots: Dict[str, Dict[str, Dict[str, np.ndarray]]] = field(default_factory=dict)
     switch_times: List[float] = field(default_factory=list)
+    warnings: List[str] = field(default_factory=list)   # the reader's, e.g. metadata.yaml
 
     def has(self, robot: str, kind: str) -> bool:
         return kind in self.robots.get(robot, {}) and len(self.robots[robot][kind]['t']) > 0
@@ -132,7 +133,8 @@ def read_bag(path) -> BagSeries:
         robot, kind = TOPIC.match(message.topic).groups()
         for name, row in _row(kind, decoded, message.log_time_ns, robot).items():
             collected.setdefault(robot, {}).setdefault(name, []).append(row)
-    series = BagSeries(Path(path), switch_times=merge_switch_times(switches))
+    series = BagSeries(Path(path), switch_times=merge_switch_times(switches),
+                       warnings=list(bag.warnings))
     for robot, kinds in sorted(collected.items()):
         series.robots[robot] = {}
         for name, rows in kinds.items():

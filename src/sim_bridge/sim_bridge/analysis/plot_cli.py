@@ -111,6 +111,9 @@ def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
     try:
         bags = [(label, read_bag(path)) for label, path in zip(args.labels, args.bags)]
+        for _, bag in bags:
+            for warning in bag.warnings:
+                print(f'plot_bag: warning: {warning}', file=sys.stderr)
         args.switch_times = resolve_switch_times(args, bags)
     except (BagError, ConfigError) as error:
         print(f'plot_bag: {error}', file=sys.stderr)

@@ -79,6 +79,8 @@ class PlayerNode(Node):
         self.params = DeclaredParameters(self, SPECS)
         p = self.params
         self.reader = open_bag(p['bag'])
+        for warning in self.reader.warnings:     # e.g. a metadata.yaml that disagrees
+            self.get_logger().warning(warning)
         self.rate = p['rate']
         self.loop = p['loop']
         self.remaps = parse_remaps(p['remap'])

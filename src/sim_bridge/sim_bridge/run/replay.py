@@ -808,6 +808,8 @@ def parse_args(argv):
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(argv)
     try:
+        for warning in open_bag(args.bag).warnings:      # e.g. a metadata.yaml that disagrees
+            print(f'replay: warning: {warning}', file=sys.stderr)
         robots = [r for r in (args.robots or '').split(',') if r] or None
         files: List[Path] = []
         roles = None
