@@ -26,8 +26,8 @@ from mcap.stream_reader import breakup_chunk
 
 from sim_bridge.bag import qos as bag_qos
 from sim_bridge.bag import schema as bag_schema
-from sim_bridge.bag.errors import (BagFormatError, BagNotFoundError, BagProfileError,
-                                   BagTruncatedError, UnknownMessageTypeError)
+from sim_bridge.bag.errors import (BagError, BagFormatError, BagNotFoundError,
+                                   BagProfileError, BagTruncatedError, UnknownMessageTypeError)
 from sim_bridge.bag.writer import METADATA_FILE, METADATA_VERSION
 
 MAGIC = b'\x89MCAP0\r\n'
@@ -145,7 +145,10 @@ class McapFile:
         self._valid_end = len(MAGIC)
         self._skipped = set()           # offsets of top-level records not to read
         self._times = {}                # channel id -> [count, first, last] log time
-        self._scan(allow_truncated or salvage)
+        try:
+            self._scan(allow_truncated or salvage)
+        except OSError as exc:           # unreadable (permissions, I/O error): one line
+            raise BagError(f'{path}: cannot read the file: {exc.strerror or exc}') from exc
 
     def _damaged(self, message, offset=None, skip=True):
         """Strict: raise; salvage: note the damage and skip the record at offset."""
@@ -253,7 +256,9 @@ class McapFile:
                 raise BagProfileError(
                     f'{self.path}: schema {record.name!r} has encoding {record.encoding!r}, '
                     f'not one of the ros2 profile\'s {SCHEMA_ENCODINGS}')
-            self.schemas[record.id] = record
+            # The first definition wins: the summary section repeats it (a damaged copy
+            # there must not replace the chunk's, which passed its CRC).
+            self.schemas.setdefault(record.id, record)
         elif isinstance(record, Channel):
             if record.message_encoding != 'cdr':
                 raise BagProfileError(
@@ -263,7 +268,7 @@ class McapFile:
                 self._damaged(f'channel {record.topic!r} (record at byte {offset}) refers to '
                               f'unknown schema id {record.schema_id}', skip=False)
                 return
-            self.channels[record.id] = record
+            self.channels.setdefault(record.id, record)
         elif isinstance(record, Message):
             if record.channel_id not in self.channels and not self.salvage:
                 raise BagFormatError(
