@@ -29,7 +29,6 @@ import argparse
 import contextlib
 import copy
 import hashlib
-import io
 import os
 import random
 import re
@@ -40,7 +39,6 @@ import subprocess
 import sys
 import tempfile
 import time
-import traceback
 from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass, field
 from pathlib import Path
