@@ -36,8 +36,11 @@ def test_hosted_nodes_have_their_namespace_parameters_and_topics(container, ros_
     ok = client.switch('r2', {'rho': 7.0})
     assert ok.ok, ok.reason
     assert not client.switch('r2', {'rho': -1.0}).ok
-    names = ros_node.get_node_names_and_namespaces()
-    assert ('virtual_robot', '/r2') in names and ('kinematic_controller', '/r2') in names
+    # Both nodes in the graph (under load the graph may lag behind the services).
+    assert spin_until(ros_node, lambda: {('virtual_robot', '/r2'), ('kinematic_controller',
+                                                                     '/r2')}
+                      <= set(ros_node.get_node_names_and_namespaces()), 20.0), \
+        ros_node.get_node_names_and_namespaces()
     # The two nodes talk to each other inside the process: a state in, a command out.
     cmds = []
     ros_node.create_subscription(TwistStamped, '/r2/cmd_vel', cmds.append, STATE_QOS)
