@@ -190,7 +190,9 @@ def _tear_down(executor, nodes, code: int) -> None:
             node.close()
     sys.stdout.flush()
     sys.stderr.flush()
-    faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True)
+    guard = _fault_stream()
+    if guard is not None:
+        faulthandler.dump_traceback_later(TEARDOWN_LIMIT_S, exit=True, file=guard)
     try:
         if executor is not None:
             for node in nodes:
@@ -200,5 +202,19 @@ def _tear_down(executor, nodes, code: int) -> None:
             node.destroy_node()
         rclpy.try_shutdown()
     finally:
-        faulthandler.cancel_dump_traceback_later()
+        if guard is not None:
+            faulthandler.cancel_dump_traceback_later()
+
+
+def _fault_stream():
+    """Where the teardown watchdog writes: stderr, or the process's original stderr when
+    stderr is replaced by something without a file descriptor (a test capturing output
+    in the same process); None if there is none (no watchdog then)."""
+    for stream in (sys.stderr, sys.__stderr__):
+        try:
+            stream.fileno()
+            return stream
+        except (AttributeError, OSError, ValueError):
+            continue
+    return None
 
