@@ -4,7 +4,9 @@ Reads through the project's bag reader (``sim_bridge.bag``: validated files, met
 honoured, rclpy's deserializer), only the topics the figures use; a bad bag raises its
 ``BagError``. Times are header stamps [s] where the message has a header, else the
 log time. Every series is sorted by time. Formation switches are read from
-``/parameter_events`` when the bag has it (a virtual_robot's rho/phi/leader changing).
+``/parameter_events`` when the bag has it (a virtual_robot's rho/phi/leader changing),
+each follower's leader from ``/<robot>/formation_leader``. ``read_terrain`` gives the
+terrain features (canyon walls, friction patches) of ``/plant/markers``.
 """
 from __future__ import annotations
 
@@ -12,9 +14,10 @@ import math
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Dict, List, Optional
+from typing import Dict, List, Optional, Tuple
 
 import numpy as np
+from visualization_msgs.msg import Marker
 
 from formation_base.messages import yaw_from_quaternion
 from sim_bridge.bag.errors import BagError, BagFormatError
@@ -23,7 +26,9 @@ from sim_bridge.bag.reader import decode, open_bag
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass)$')
 CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+LEADER_TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/formation_leader$')
 PARAMETER_EVENTS = '/parameter_events'
+MARKERS = '/plant/markers'
 FORMATION_PARAMETERS = ('rho', 'phi', 'leader')
 SWITCH_MERGE_S = 0.5   # followers switched within this window count as one switch [s]
 
@@ -38,6 +43,8 @@ class BagSeries:
     robots: Dict[str, Dict[str, Dict[str, np.ndarray]]] = field(default_factory=dict)
     switch_times: List[float] = field(default_factory=list)
     warnings: List[str] = field(default_factory=list)   # the reader's, e.g. metadata.yaml
+    # per follower: [(log time [s], leader robot)], from /<robot>/formation_leader
+    leaders: Dict[str, List[Tuple[float, str]]] = field(default_factory=dict)
 
     def has(self, robot: str, kind: str) -> bool:
         return kind in self.robots.get(robot, {}) and len(self.robots[robot][kind]['t']) > 0
@@ -120,11 +127,17 @@ def _decoded(bag, message):
 def read_bag(path) -> BagSeries:
     """All plotted series of a bag; BagError naming the file if it cannot be read."""
     bag = open_bag(path)
-    topics = [t for t in bag.topics if TOPIC.match(t) or t == PARAMETER_EVENTS]
+    topics = [t for t in bag.topics
+              if TOPIC.match(t) or LEADER_TOPIC.match(t) or t == PARAMETER_EVENTS]
     collected: Dict[str, Dict[str, List[dict]]] = {}
     switches: List[float] = []
+    leaders: Dict[str, List[Tuple[float, str]]] = {}
     for message in bag.messages(topics) if topics else ():   # sorted below by stamp
         decoded = _decoded(bag, message)
+        if LEADER_TOPIC.match(message.topic):
+            follower = LEADER_TOPIC.match(message.topic).group(1)
+            leaders.setdefault(follower, []).append((message.log_time_ns * 1e-9, decoded.data))
+            continue
         if message.topic == PARAMETER_EVENTS:
             switch = formation_switch_time(decoded)
             if switch is not None:
@@ -134,7 +147,8 @@ def read_bag(path) -> BagSeries:
         for name, row in _row(kind, decoded, message.log_time_ns, robot).items():
             collected.setdefault(robot, {}).setdefault(name, []).append(row)
     series = BagSeries(Path(path), switch_times=merge_switch_times(switches),
-                       warnings=list(bag.warnings))
+                       warnings=list(bag.warnings),
+                       leaders={r: sorted(v) for r, v in sorted(leaders.items())})
     for robot, kinds in sorted(collected.items()):
         series.robots[robot] = {}
         for name, rows in kinds.items():
@@ -146,3 +160,43 @@ def read_bag(path) -> BagSeries:
     if not series.robots:
         raise BagError(f'{Path(path)}: no /<robot>/odom, formation_error, ... topics in the bag')
     return series
+
+
+@dataclass(frozen=True)
+class TerrainBox:
+    """A terrain feature seen from above: a box [m] at (x, y) turned by yaw [rad], with its
+    marker colour (r, g, b, a in 0..1)."""
+
+    x: float
+    y: float
+    yaw: float
+    length: float
+    width: float
+    rgba: Tuple[float, float, float, float]
+
+
+def terrain_boxes(marker_array) -> List[TerrainBox]:
+    """The terrain boxes of one visualization_msgs/MarkerArray of the plant: every added
+    CUBE except the robot bodies (a body is the cube a TEXT_VIEW_FACING name label of the
+    same namespace follows, as the plant publishes them)."""
+    markers = [m for m in marker_array.markers if m.action == Marker.ADD]
+    labelled = {(m.ns, m.id - 1) for m in markers if m.type == Marker.TEXT_VIEW_FACING}
+    out = []
+    for m in markers:
+        if m.type != Marker.CUBE or (m.ns, m.id) in labelled:
+            continue
+        out.append(TerrainBox(m.pose.position.x, m.pose.position.y,
+                              yaw_from_quaternion(m.pose.orientation), m.scale.x, m.scale.y,
+                              (m.color.r, m.color.g, m.color.b, m.color.a)))
+    return out
+
+
+def read_terrain(path) -> List[TerrainBox]:
+    """Terrain features of the bag's first /plant/markers message (they do not move);
+    [] when the bag has no markers. BagError if the bag cannot be read."""
+    bag = open_bag(path)
+    if MARKERS not in bag.topics:
+        return []
+    for message in bag.messages([MARKERS]):
+        return terrain_boxes(_decoded(bag, message))
+    return []

@@ -3,20 +3,26 @@
 usage: python -m sim_bridge.analysis.plot_cli BAG [BAG2 ...] --out DIR [--labels cm,pid]
        [--switch-times 60 | --scenario config/sim1_circle/scenario.yaml] [--leader r1]
        [--wheelbase 1.9] [--wheel-radius 0.4]
+       python -m sim_bridge.analysis.plot_cli BAG --animate out.gif|out.mp4|frame.png
+       [--speed 4] [--fps 15] [--size 800x600] [--frame-at T] [--force]
 
 Writes DIR/paths.png, position_error.png, angle_error.png, inner_loop.png,
 cm_parameters.png, load_mass.png (each only if some bag has its data), metrics.csv and
 metrics.md (per bag, follower and formation segment: final, peak, RMS position/angle
-error and convergence time, from formation_kinematics.metrics). Exit code 2 with one
-line naming the file when a bag is missing, truncated or corrupt (the bag layer's
-BagError) or the scenario file cannot be read.
+error and convergence time, from formation_kinematics.metrics). With --animate, a top
+view of the run (analysis.animate): a GIF or MP4, or one frame as PNG. Exit code 2 with
+one line naming the file when a bag is missing, truncated, corrupt (the bag layer's
+BagError) or has nothing to animate, the scenario file cannot be read, or the animation
+cannot be written (exists without --force, .mp4 without ffmpeg).
 """
 from __future__ import annotations
 
 import argparse
 import csv
 import dataclasses
+import math
 import sys
+import time
 from pathlib import Path
 from typing import List, Optional
 
@@ -25,8 +31,8 @@ from formation_base.parameters import ConfigError
 from formation_kinematics.metrics import (FormationMetrics, summarize_formation_errors,
                                           to_markdown_table)
 
-from sim_bridge.analysis import figures
-from sim_bridge.analysis.bagread import merge_switch_times, read_bag
+from sim_bridge.analysis import animation, figures
+from sim_bridge.analysis.bagread import merge_switch_times, read_bag, read_terrain
 from sim_bridge.bag.errors import BagError
 
 FIGURES = ('paths', 'position_error', 'angle_error', 'inner_loop', 'cm_parameters',
@@ -40,10 +46,28 @@ def _float_list(text: str) -> List[float]:
         raise argparse.ArgumentTypeError(f'must be comma-separated numbers, got {text!r}')
 
 
+def _positive(text: str) -> float:
+    try:
+        value = float(text)
+    except ValueError:
+        value = math.nan
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f'must be a number > 0, got {text!r}')
+    return value
+
+
+def _size(text: str):
+    try:
+        return animation.parse_size(text)
+    except ValueError as error:
+        raise argparse.ArgumentTypeError(str(error))
+
+
 def parse_args(argv):
     parser = argparse.ArgumentParser(prog='plot_bag', description=__doc__.split('\n')[0])
     parser.add_argument('bags', nargs='+', help='bag directories or .mcap files')
-    parser.add_argument('--out', required=True, help='output directory (created)')
+    parser.add_argument('--out', help='output directory of the figures (created); '
+                        'required unless --animate')
     parser.add_argument('--labels', help='comma-separated label per bag (default: bag names)')
     parser.add_argument('--switch-times', type=_float_list, default=None,
                         help='formation switch times [s], comma-separated, e.g. 60 (default: '
@@ -57,7 +81,25 @@ def parse_args(argv):
                         help='position error bound for convergence [m]')
     parser.add_argument('--settle-bound-angle', type=float, default=0.035,
                         help='angle error bound for convergence [rad]')
+    group = parser.add_argument_group('animation')
+    group.add_argument('--animate', metavar='FILE',
+                       help='write a top-view animation of the (one) bag: .gif, .mp4 '
+                       '(needs ffmpeg) or .png (one frame, at --frame-at)')
+    group.add_argument('--speed', type=_positive, default=animation.DEFAULT_SPEED,
+                       help='simulated seconds per second of video (default %(default)g)')
+    group.add_argument('--fps', type=_positive, default=animation.DEFAULT_FPS,
+                       help='frames per second of video (default %(default)g)')
+    group.add_argument('--size', type=_size, default=None, metavar='WxH',
+                       help='video size in pixels (default 800x600)')
+    group.add_argument('--frame-at', type=float, default=None, metavar='T',
+                       help='simulation time [s] of the .png frame (default: the end)')
+    group.add_argument('--force', action='store_true',
+                       help='overwrite an existing animation file')
     args = parser.parse_args(argv)
+    if args.out is None and args.animate is None:
+        parser.error('give --out DIR (figures) and/or --animate FILE')
+    if args.animate is not None and len(args.bags) != 1:
+        parser.error(f'--animate takes one bag, got {len(args.bags)}')
     labels = args.labels.split(',') if args.labels else [Path(b).name for b in args.bags]
     if len(labels) != len(args.bags):
         parser.error(f'--labels has {len(labels)} labels for {len(args.bags)} bags')
@@ -107,8 +149,51 @@ def metrics_rows(bags, followers, args):
     return rows, tables
 
 
+def _report_progress(done: int, total: int, elapsed_s: float) -> None:
+    """frame i/N, %, elapsed on stderr: every frame on a terminal, else every 10 %."""
+    line = f'plot_bag: animate: {animation.progress_line(done, total, elapsed_s)}'
+    if sys.stderr.isatty():
+        print(f'\r{line}', end='\n' if done == total else '', file=sys.stderr, flush=True)
+    elif done == total or done == 1 or (10 * done) // total != (10 * (done - 1)) // total:
+        print(line, file=sys.stderr, flush=True)
+
+
+def animate_bag(args) -> int:
+    """--animate: one bag to a GIF/MP4/PNG; 2 with one line on any bad input."""
+    from sim_bridge.analysis import animate   # matplotlib figures only when asked
+
+    out = Path(args.animate)
+    problem = animate.output_problem(out, args.force)
+    if problem:
+        print(f'plot_bag: {problem}', file=sys.stderr)
+        return 2
+    try:
+        series = read_bag(args.bags[0])
+        for warning in series.warnings:
+            print(f'plot_bag: warning: {warning}', file=sys.stderr)
+        terrain = read_terrain(args.bags[0])
+        out.parent.mkdir(parents=True, exist_ok=True)
+        started = time.monotonic()
+        frames = animate.render(series, terrain, out, speed=args.speed, fps=args.fps,
+                                size=args.size or animate.DEFAULT_SIZE,
+                                frame_at=args.frame_at, progress=_report_progress)
+    except (BagError, animate.AnimationError) as error:
+        print(f'plot_bag: {error}', file=sys.stderr)
+        return 2
+    except OSError as error:
+        print(f'plot_bag: cannot write {out}: {error}', file=sys.stderr)
+        return 2
+    print(f'animation: {out} ({frames} frame{"s" if frames != 1 else ""}, '
+          f'{time.monotonic() - started:.1f} s)')
+    return 0
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(sys.argv[1:] if argv is None else argv)
+    if args.animate is not None:
+        status = animate_bag(args)
+        if status or args.out is None:
+            return status
     try:
         bags = [(label, read_bag(path)) for label, path in zip(args.labels, args.bags)]
         for _, bag in bags:
