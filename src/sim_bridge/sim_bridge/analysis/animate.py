@@ -29,6 +29,7 @@ from sim_bridge.analysis import animation as anim  # noqa: E402
 
 DPI = 100
 DEFAULT_SIZE = (800, 600)      # [px]
+LINE_PX = 15                   # height of a 9 pt text line at DPI [px]
 FORMATS = ('.gif', '.mp4', '.png')
 
 
@@ -125,7 +126,10 @@ class AnimationFigure:
         self.formations = formation_texts(series, self.robots, times)
         width, height = size
         self.fig = plt.figure(figsize=(width / DPI, height / DPI), dpi=DPI)
-        ax = self.fig.add_axes((0.09, 0.08, 0.88, 0.86))
+        # a band above the axes for the clock and the formation, so they hide no robot
+        lines = 1 + max(text.count('\n') + 1 for text in self.formations)
+        top = 1.0 - (LINE_PX * lines + 12) / height
+        ax = self.fig.add_axes((0.09, 0.08, 0.88, top - 0.08))
         self.ax = ax
         shapes = [anim.box_corners(b.x, b.y, b.yaw, b.length, b.width) for b in terrain]
         for corners, box in zip(shapes, terrain):
@@ -134,7 +138,7 @@ class AnimationFigure:
                                  zorder=1))
         points = [r.path_xy for r in self.robots] + [r.virtual[:, :2] for r in self.robots
                                                       if r.virtual is not None]
-        box_w, box_h = 0.88 * width, 0.86 * height
+        box_w, box_h = 0.88 * width, (top - 0.08) * height
         # the view holds the paths; terrain beyond is clipped (a canyon outlasts a run)
         (x0, x1), (y0, y1) = anim.view_limits(points, params.chassis_length_m * 1.5,
                                               box_w / box_h)
@@ -145,7 +149,8 @@ class AnimationFigure:
         ax.set_ylabel('y [m]')
         ax.grid(True, alpha=0.3)
         if title:
-            ax.set_title(title, fontsize=9)
+            self.fig.text(0.99, 1.0 - 6 / height, f'{title}\nx: virtual robot (reference)',
+                          va='top', ha='right', fontsize=8, color='0.3', linespacing=1.3)
         self.artists = []
         for r in self.robots:
             path, = ax.plot([], [], '-', color=r.color, linewidth=1.2, zorder=2)
@@ -162,9 +167,8 @@ class AnimationFigure:
             label = ax.text(0, 0, r.name, fontsize=9, color=r.color, fontweight='bold',
                             zorder=6)
             self.artists.append((path, virtual, body, wheels, heading, label))
-        self.clock = ax.text(0.01, 0.99, '', transform=ax.transAxes, va='top', ha='left',
-                             fontsize=10, family='monospace', zorder=7,
-                             bbox=dict(facecolor='white', alpha=0.8, edgecolor='0.7'))
+        self.clock = self.fig.text(0.01, 1.0 - 6 / height, '', va='top', ha='left',
+                                   fontsize=9, family='monospace', linespacing=1.15)
 
     def draw(self, k: int) -> None:
         """Show frame k: paths up to its time, cars, virtual robots, clock, formation."""
