@@ -167,3 +167,14 @@ def test_bad_options_are_usage_errors(bag, argv, message, capsys):
     with pytest.raises(SystemExit) as exit_:
         main([str(bag), *argv])
     assert exit_.value.code == 2 and message in capsys.readouterr().err
+
+
+def test_the_formation_label_follows_the_switches_and_the_virtual_robot(bag):
+    from sim_bridge.analysis.animate import formation_texts, robot_frames
+
+    series = read_bag(bag)
+    series.switch_times = [2.0]
+    times = animation.frame_times(0.0, DURATION, SPEED, FPS)
+    texts = formation_texts(series, robot_frames(series, times), times)
+    assert texts[0] == 'formation 1\nr2 -> r1: rho 5.0 m, phi +0 deg'
+    assert texts[-1] == 'formation 2\nr2 -> r1: rho 5.0 m, phi +0 deg'
