@@ -116,7 +116,7 @@ def main(argv=None) -> int:
         launch.wait()
         log.close()
     summary = (run_dir / 'summary.md').read_text() if (run_dir / 'summary.md').exists() else ''
-    shutdown = next((line[2:] for line in summary.splitlines()
+    shutdown = next((line[len('- shutdown: '):] for line in summary.splitlines()
                      if line.startswith('- shutdown')), 'no shutdown line in the summary')
     rows = growth_rows(samples, args.warm_up)
     worst = max((r[3] for r in rows), default=float('nan'))
