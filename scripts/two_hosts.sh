@@ -110,8 +110,9 @@ plant_pid=$!
 plant_rc=0; wait "$plant_pid" || plant_rc=$?
 plant_pid=""
 # The robots' part ends by itself once the plant's run is over (and the plant's launcher
-# has read the last messages); if the plant's part failed, it is stopped at once.
-wait_s=60; [ "$plant_rc" = 0 ] || wait_s=2
+# has read the last messages), else (README: known problem) it is stopped 20 s after the
+# plant's part ended; if the plant's part failed, at once.
+wait_s=20; [ "$plant_rc" = 0 ] || wait_s=2
 for _ in $(seq $((wait_s * 10))); do kill -0 "$robots_pid" 2>/dev/null || break; sleep 0.1; done
 stop_part "$robots_pid"
 robots_rc=0; wait "$robots_pid" || robots_rc=$?
