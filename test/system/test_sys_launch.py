@@ -119,6 +119,16 @@ def _start_launch(repo_root, run_dir, *args):
     return proc, lines
 
 
+def _wait_for_sim_time(ros_node, spin_until, seconds, limit_s=120.0) -> bool:
+    """Spin until the run's /clock reaches ``seconds`` [s] (False after limit_s wall)."""
+    from rosgraph_msgs.msg import Clock
+    from rclpy.qos import QoSProfile, ReliabilityPolicy
+    now = []
+    ros_node.create_subscription(Clock, '/clock', lambda m: now.append(m.clock.sec),
+                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+    return spin_until(ros_node, lambda: bool(now) and now[-1] >= seconds, limit_s)
+
+
 def test_ctrl_c_stops_every_process(repo_root, tmp_path):
     run_dir = tmp_path / 'run'
     proc, _ = _start_launch(repo_root, run_dir, '--duration', '600')
@@ -145,9 +155,6 @@ def test_a_dying_node_is_reported_and_everything_cleaned_up(repo_root, tmp_path)
 
 def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path, ros_node,
                                                               spin_until):
-    from rosgraph_msgs.msg import Clock
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     from formation_kinematics.formation_cli import FormationClient
     from formation_base.messages import planar_state_from_odometry
     from sim_bridge.bag import decode, open_bag
@@ -158,11 +165,7 @@ def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path
                             cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env={**os.environ, 'REPO_ROOT': str(repo_root)})
     try:
-        now = []
-        ros_node.create_subscription(Clock, '/clock', lambda m: now.append(m.clock.sec),
-                                     QoSProfile(depth=10,
-                                                reliability=ReliabilityPolicy.BEST_EFFORT))
-        assert spin_until(ros_node, lambda: now and now[-1] >= 10, 120.0)
+        assert _wait_for_sim_time(ros_node, spin_until, 10)
         client = FormationClient(ros_node, timeout=10.0)
         refused = client.switch('r2', {'rho': -2.0, 'phi': -math.pi / 2})
         assert not refused.ok and 'rho' in refused.reason
@@ -193,20 +196,13 @@ def test_respawn_restarts_a_killed_node_with_the_formation_in_force(repo_root, t
     on the leader's left, is killed; it comes back with that formation (not the file's
     5 m behind), the plant waits for it, and the follower reaches the switched place."""
     import yaml
-    from rosgraph_msgs.msg import Clock
-    from rclpy.qos import QoSProfile, ReliabilityPolicy
-
     from formation_kinematics.formation_cli import FormationClient
 
     run_dir = tmp_path / 'run'
     proc, _ = _start_launch(repo_root, run_dir, '--duration', '30', '--supervision',
                             'respawn', '--respawn-delay', '0.5')
     try:
-        now = []
-        ros_node.create_subscription(Clock, '/clock', lambda m: now.append(m.clock.sec),
-                                     QoSProfile(depth=10,
-                                                reliability=ReliabilityPolicy.BEST_EFFORT))
-        assert spin_until(ros_node, lambda: now and now[-1] >= 3, 120.0)
+        assert _wait_for_sim_time(ros_node, spin_until, 3)
         switched = FormationClient(ros_node, timeout=10.0).switch(
             'r2', {'rho': 6.0, 'phi': -math.pi / 2})
         assert switched.ok, switched.reason

@@ -279,6 +279,7 @@ class Supervisor:
         self._host: Dict[str, str] = {}      # node name -> the process hosting it
         self.stopped_by: Dict[str, str] = {}  # process -> signal that stopped it at the end
         self.cut_teardown: List[str] = []    # processes whose hung ROS teardown was cut
+        self.stop_s = float('nan')           # [s wall] stop_all took (nan until then)
 
     def host(self, name: str) -> str:
         """The process that hosts node ``name`` (a process name stands for itself)."""

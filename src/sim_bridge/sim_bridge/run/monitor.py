@@ -605,13 +605,13 @@ class SupervisedRun:
                          'received; left out): ' + ', '.join(
                              f'{r}: {n}' for r, n in sorted(self.monitor.stale_errors.items())))
         escalated = self.supervisor.escalated()
-        stop_s = getattr(self.supervisor, 'stop_s', float('nan'))
+        stop_s = self.supervisor.stop_s
         if escalated:
             line = f'- shutdown: {stop_s:.1f} s; not stopped by SIGINT: ' + ', '.join(
                 f'{n} ({sig})' for n, sig in sorted(escalated.items()))
         else:
             line = f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s'
-        cut = getattr(self.supervisor, 'cut_teardown', [])
+        cut = self.supervisor.cut_teardown
         if cut:
             line += (f'; ROS teardown hung (in DDS) and was cut short after its work was done: '
                      f'{", ".join(cut)} (the stack is in its log)')
