@@ -151,3 +151,38 @@ def test_the_drill_reads_deaths_from_the_summary():
     assert summary_deaths(text, 'recorder') == [8.05]
     assert summary_deaths(text, 'r2/inner_loop') == [12.5]
     assert summary_deaths(text, 'r2') == []
+
+
+class _Stub:
+    def __init__(self, **kw):
+        self.__dict__.update(kw)
+
+
+def _run_waiting_for_the_plant(report):
+    """A SupervisedRun whose plant has (or has not) sent its end-of-run report."""
+    from sim_bridge.run import monitor as mon
+    run = mon.SupervisedRun.__new__(mon.SupervisedRun)
+    run.monitor = _Stub(run_report=report, sim_time=20.0, errors={})
+    run.supervisor = _Stub(host=lambda name: 'plant', log_path=lambda name: 'plant.log')
+    run.report_seen_wall = None
+    completed = []
+    run._complete = lambda: completed.append(True)
+    return run, completed
+
+
+def test_a_plant_that_reported_the_end_but_does_not_exit_is_stopped_after_the_limit():
+    from sim_bridge.run import monitor as mon
+    run, completed = _run_waiting_for_the_plant(_Stub(outcome='completed'))
+    assert not run._plant_exit_overdue(100.0)                 # the report just came
+    assert not run._plant_exit_overdue(100.0 + mon.PLANT_EXIT_LIMIT - 0.1)
+    assert not completed
+    assert run._plant_exit_overdue(100.0 + mon.PLANT_EXIT_LIMIT + 0.1)
+    assert completed and run.hung_at_exit == 'plant'
+
+
+def test_no_end_report_or_an_interrupted_one_never_stops_the_plant():
+    for report in (None, _Stub(outcome='interrupted'), _Stub(outcome='stalled')):
+        run, completed = _run_waiting_for_the_plant(report)
+        assert not run._plant_exit_overdue(0.0)
+        assert not run._plant_exit_overdue(1e6)
+        assert not completed

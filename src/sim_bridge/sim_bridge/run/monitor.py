@@ -45,6 +45,11 @@ PROGRESS_PERIOD = 5.0  # [s wall]
 # [s wall] until the plant is up (lockstep: it has said it holds t = 0; real time: the
 # clock advances). Past that point, in lockstep, every wait is bounded by the stall limit.
 STARTUP_TIMEOUT = 90.0
+# [s wall] from the plant's run report (it has reached its duration) until its process
+# must have exited: its own exit path is bounded by about 9 s (report delivery 5 s, ROS
+# teardown 3 s: plant.node, formation_base.node_main). Past it the run is complete but
+# the plant hung on the way out: the launcher stops it and says so.
+PLANT_EXIT_LIMIT = 15.0
 # Deep enough to hold every formation_error of a few seconds of simulation while the
 # launcher is busy (an event's service call blocks the loop): the summary misses nothing.
 # Transient-local like the kinematic controllers' publishers: what they sent before the
@@ -333,6 +338,8 @@ class SupervisedRun:
         self.first_clock_sim = None
         self.plant_end_wall = None        # [s wall] since launch, when the plant ended
         self.stop_requested = []
+        self.report_seen_wall = None      # [s monotonic] the plant's end-of-run report came
+        self.hung_at_exit = None          # the plant's process, if it did not exit after it
         self.degraded: List[str] = []     # deaths the run went on without (the recorder)
         sc, stall_s = self.sc, self.stall_s
         _say(f"scenario {sc.name}: {sc.description.splitlines()[0] if sc.description else ''}")
@@ -388,7 +395,7 @@ class SupervisedRun:
             if exited and self._on_exited(exited):
                 return
             self._restart_due(now)
-            if self._startup_overdue(now):
+            if self._startup_overdue(now) or self._plant_exit_overdue(now):
                 return
             paused = monitor.paused_at
             if paused is not None and paused >= 0.0 and paused != self.handled_pause:
@@ -492,6 +499,25 @@ class SupervisedRun:
             for line in lines:
                 _say(line)
             self.failures += names
+
+    def _plant_exit_overdue(self, now: float) -> bool:
+        """True (the run is over) if the plant reported that it reached its duration but
+        its process is still there PLANT_EXIT_LIMIT later: the results are complete (the
+        report came after the last step), so the run completes; stop() then stops the
+        plant like any other process, and the summary names it as not stopped cleanly."""
+        report = self.monitor.run_report
+        if report is None or report.outcome != 'completed':
+            return False
+        if self.report_seen_wall is None:
+            self.report_seen_wall = now
+        if now - self.report_seen_wall <= PLANT_EXIT_LIMIT:
+            return False
+        plant = self.supervisor.host(PLANT_NODE)
+        _say(f'warning: the plant reported the end of the run {PLANT_EXIT_LIMIT:g} s ago but '
+             f'its process has not exited; stopping it (see {self.supervisor.log_path(plant)})')
+        self.hung_at_exit = plant
+        self._complete()
+        return True
 
     def _startup_overdue(self, now: float) -> bool:
         """True (the run failed) if the plant is not up within the start-up limit."""
