@@ -16,7 +16,7 @@ if [ -n "${ROS_DISTRO:-}" ] && [ -z "${FORMATION_USE_VENV:-}" ]; then
     # Inside a sourced ROS 2 install (colcon build of src/, install/setup.bash sourced):
     # use it as it is; only the Python libraries ROS does not ship must be importable.
     missing=""
-    for mod in numpy pybullet mcap yaml matplotlib pytest hypothesis; do
+    for mod in numpy scipy pybullet mcap yaml matplotlib pytest hypothesis; do
         python3 -c "import $mod" 2>/dev/null || missing="$missing $mod"
     done
     if [ -n "$missing" ]; then
