@@ -21,11 +21,6 @@ def _seconds(cell: str):
     return float(match.group(1)) if match else None
 
 
-@pytest.mark.skip(reason='quarantined: in 1 of 2 fresh-clone CI runs (2026-12-15) the '
-                  'real-time run hung after the restart: the plant logged "duration 16.0 s '
-                  'reached" but its process never exited, and the launcher waits for it '
-                  'without a bound in real time (issue 10 note); the same fault is measured '
-                  'by scripts/fault_drill.sh, bench/fault_drill.md')
 def test_a_killed_inner_loop_is_braked_restarted_and_drives_again(repo_root, tmp_path):
     out = tmp_path / 'drill'
     result = subprocess.run(

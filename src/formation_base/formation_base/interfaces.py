@@ -25,6 +25,7 @@ def virtual_frame(robot: str) -> str:
 ODOM = 'odom'                    # nav_msgs/Odometry, plant -> controllers
 JOINT_STATES = 'joint_states'    # sensor_msgs/JointState, plant -> inner loop
 LOAD_MASS = 'load_mass'          # std_msgs/Float64, plant -> bags (ground truth)
+MODEL_TRUTH = 'model_truth'      # diagnostic_msgs/DiagnosticArray, plant -> bags (truth)
 VIRTUAL_ODOM = 'virtual_odom'    # nav_msgs/Odometry, reference -> kinematic controller
 FORMATION_LEADER = 'formation_leader'  # std_msgs/String (latched), virtual robot
 CMD_VEL = 'cmd_vel'              # geometry_msgs/TwistStamped, kinematic -> inner loop
@@ -46,6 +47,7 @@ TOPIC_TYPES = {
     ODOM: 'nav_msgs/msg/Odometry',
     JOINT_STATES: 'sensor_msgs/msg/JointState',
     LOAD_MASS: 'std_msgs/msg/Float64',
+    MODEL_TRUTH: 'diagnostic_msgs/msg/DiagnosticArray',
     VIRTUAL_ODOM: 'nav_msgs/msg/Odometry',
     FORMATION_LEADER: 'std_msgs/msg/String',
     CMD_VEL: 'geometry_msgs/msg/TwistStamped',
@@ -136,7 +138,7 @@ CONTROLLER_NODES = (
               node_class='InnerLoopNode'),
 )
 # What the plant publishes per robot, and reads.
-PLANT_PUBLISHES = (ODOM, JOINT_STATES, LOAD_MASS)
+PLANT_PUBLISHES = (ODOM, JOINT_STATES, LOAD_MASS, MODEL_TRUTH)
 PLANT_SUBSCRIBES = (CMD_EFFORT, CMD_DRIVE)
 
 

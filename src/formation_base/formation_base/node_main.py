@@ -15,7 +15,10 @@ Optional hooks a node may define: ``finished`` (property; True ends the spin),
 ``on_stop(reason)`` (called once after spinning, e.g. to log a summary or drain queues
 and close a file), ``run_in_foreground(stop_event)`` (a job that runs in the main thread
 while the executor spins in a helper thread, e.g. the bag player; one node per process
-only), ``close()`` (release resources; called before ``destroy_node``).
+only), ``close()`` (release resources; called before ``destroy_node``),
+``exit_limit_s`` (a node whose work is done when its spin ends, such as the plant: the
+wall time [s] its whole way out, on_stop and close included, may take before the
+teardown watchdog below cuts it; without it only the ROS teardown is bounded).
 
 The executor is ``rclpy.experimental.EventsExecutor`` where this rclpy has it: it reacts
 to each event instead of rebuilding a wait set of every entity (subscriptions, timers,
@@ -155,6 +158,7 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
         else:
             _spin(executor, nodes, stop.event)
         reason = f'signal {stop.signal_name}' if stop.signal_name else 'done'
+        _guard_the_way_out(nodes)
         for node in nodes:
             if hasattr(node, 'on_stop'):
                 node.on_stop(reason)
@@ -169,6 +173,15 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
         _tear_down(executor, nodes, code)
         stop.restore()
     return code
+
+
+def _guard_the_way_out(nodes) -> None:
+    """Arm the teardown watchdog for on_stop and close too, if every node bounds its way
+    out (``exit_limit_s``); _tear_down re-arms it with its own limit."""
+    limits = [getattr(node, 'exit_limit_s', None) for node in nodes]
+    guard = _fault_stream()
+    if guard is not None and limits and all(limit is not None for limit in limits):
+        faulthandler.dump_traceback_later(max(limits), exit=True, file=guard)
 
 
 def _tear_down(executor, nodes, code: int) -> None:

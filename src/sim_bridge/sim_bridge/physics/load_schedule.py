@@ -6,6 +6,7 @@ Python, no physics: the plant asks ``mass_at(t)`` every physics sub-step.
 """
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 from dataclasses import dataclass
@@ -99,6 +100,17 @@ class LoadSchedule:
             clamped = [min(max(m, float(self.floor_kg)), float(self.ceiling_kg)) for m in ends]
             return (min(clamped), max(clamped))
         return (float(min(self.masses_kg)), float(max(self.masses_kg)))
+
+    def scaled(self, factor: float) -> 'LoadSchedule':
+        """The same schedule with every mass (and rate) times ``factor`` > 0: the true
+        load of a robot whose load is uncertain (physics.uncertainty)."""
+        if finite_float('load factor', factor) <= 0.0:
+            raise ValueError(f'load factor must be > 0, got {factor!r}')
+        f = float(factor)
+        return dataclasses.replace(
+            self, initial_kg=self.initial_kg * f, rate_kg_per_s=self.rate_kg_per_s * f,
+            floor_kg=self.floor_kg * f, ceiling_kg=self.ceiling_kg * f,
+            masses_kg=tuple(m * f for m in self.masses_kg))
 
     @classmethod
     def from_dict(cls, config: Mapping) -> 'LoadSchedule':

@@ -466,6 +466,10 @@ class PlantSim:
         self._require_open()
         return tuple(self._robot(name).normal_force_n)
 
+    def drive_gains(self, name: str) -> DriveGains:
+        """The gains of robot ``name``'s own drive modules (in force with actuator drive)."""
+        return self._robot(name).gains
+
     def body_id(self, name: str) -> int:
         """PyBullet body id of robot ``name`` (for visualisation and tests)."""
         return self._robot(name).body

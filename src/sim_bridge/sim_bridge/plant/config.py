@@ -15,6 +15,7 @@ import math
 from formation_base.interfaces import ACTUATORS
 from formation_base.parameters import ConfigError, ParameterSpec
 from sim_bridge.physics import load_schedule, terrain
+from sim_bridge.physics.uncertainty import UncertaintyConfig, load_factor, perturbed_pose
 from formation_base.robot import RobotParams
 from formation_base.stamps import period_to_ns
 from sim_bridge.plant.lockstep import DEFAULT_POLICY, DEFAULT_STALL_TIMEOUT_S, POLICIES
@@ -23,7 +24,7 @@ MODES = ('lockstep', 'realtime')
 SCHEDULES = load_schedule.KINDS
 INTERPOLATIONS = load_schedule.INTERPOLATIONS
 # Longest first: the suffix stripped from a RobotParams field to name its parameter.
-UNIT_SUFFIXES = ('_nms_per_rad', '_kg_m2', '_m_s', '_rad', '_nm', '_kg', '_m')
+UNIT_SUFFIXES = ('_nms_per_rad', '_kg_m2', '_m_s', '_rad_s', '_rad', '_nm', '_kg', '_m')
 RESERVED_ROBOT_NAMES = ('world', 'plant', 'robots', 'use_sim_time')
 
 
@@ -76,6 +77,8 @@ class PlantConfig:
     robots: list                 # [RobotSpec]
     world: terrain.WorldConfig
     bounds: CommandBounds        # commands beyond these are refused
+    uncertainty: UncertaintyConfig = UncertaintyConfig()   # noise.*: off by default
+    model_truth_period: float = 0.1   # [s sim] between /<robot>/model_truth; 0 = off
 
 
 def param_name_of_field(field_name):
@@ -165,8 +168,18 @@ def global_param_specs():
                   0.0, 1e6),
         ParamSpec('world.terrain', 'string', 'flat', 'ground: flat or rough',
                   choices=('flat', 'rough')),
+        ParamSpec('model_truth_period', 'double', 0.1,
+                  'simulated time [s] between /<robot>/model_truth messages (the true eq. 12 '
+                  'coefficients of each axis at the current load); 0 = off', 0.0, 3600.0),
     ]
-    return specs + geometry_param_specs() + world_param_specs()
+    return specs + geometry_param_specs() + world_param_specs() + noise_param_specs()
+
+
+def noise_param_specs():
+    """noise.*: seeded measurement noise, load uncertainty, start perturbation (studies;
+    physics.uncertainty). All 0 by default: no noise."""
+    return _dataclass_param_specs(UncertaintyConfig, 'noise.',
+                                  'seeded uncertainty (0 = off)')
 
 
 def _dataclass_param_specs(cls, prefix, what, skip=()):
@@ -404,13 +417,27 @@ def build_world(values):
     return world
 
 
-def build_robot_specs(names, values, params):
-    """RobotSpec per robot, validated; ConfigError names the robot's parameter."""
+def build_uncertainty(values):
+    """UncertaintyConfig from the noise.* values; ConfigError names the parameter."""
+    try:
+        return _dataclass_from_values(UncertaintyConfig, 'noise.', values)
+    except ValueError as err:
+        text = str(err)
+        name = next((param_name_of_field(f.name) for f in fields(UncertaintyConfig)
+                     if f'noise.{f.name} ' in text), 'seed')
+        raise ConfigError(f'noise.{name}', text) from None
+
+
+def build_robot_specs(names, values, params, uncertainty=UncertaintyConfig()):
+    """RobotSpec per robot, validated; ConfigError names the robot's parameter. With
+    ``uncertainty`` the start is perturbed and the load scaled by the robot's seeded
+    factor (the truth differs from the scenario's nominal)."""
     from sim_bridge.physics.plant_sim import RobotSpec   # pybullet import deferred to here
     specs = []
     for index, name in enumerate(names):
         pose = values.get(f'{name}.initial_pose', [float(-5 * index), 0.0, 0.0])
-        load = _load_schedule(name, values)
+        pose = perturbed_pose(uncertainty, index, pose)
+        load = _load_schedule(name, values).scaled(load_factor(uncertainty, index))
         try:
             spec = RobotSpec(name=name, initial_pose=tuple(pose),
                              actuator=values.get(f'{name}.actuator', 'effort'), params=params,
@@ -445,9 +472,12 @@ def build_config(values):
                if name != 'robots'}
     settings = _settings(checked, global_param_specs())
     params = _robot_params(checked)
+    uncertainty = build_uncertainty(checked)
     return PlantConfig(settings=settings, robot_params=params,
-                       robots=build_robot_specs(names, checked, params),
-                       world=build_world(checked), bounds=_bounds(checked, params))
+                       robots=build_robot_specs(names, checked, params, uncertainty),
+                       world=build_world(checked), bounds=_bounds(checked, params),
+                       uncertainty=uncertainty,
+                       model_truth_period=checked.get('model_truth_period', 0.1))
 
 
 def runtime_change_error(specs, name, value):

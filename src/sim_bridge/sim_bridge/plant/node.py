@@ -38,12 +38,19 @@ from formation_base.ros_parameters import DeclaredParameters
 from sim_bridge.plant import lockstep
 from sim_bridge.plant import config as plant_config
 from sim_bridge.plant import conversions as conv
+from sim_bridge.physics import model_truth
+from sim_bridge.physics.uncertainty import measured_state
 
 WARN_THROTTLE_S = 2.0
 STARTUP_POLL_S = 0.05
 MATCH_POLL_S = 0.01        # [s wall] first release: how often to look at matching
 EXIT_STALLED = lockstep.EXIT_STALLED
 REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
+# [s wall] the plant's way out (report delivery, closing the physics) before node_main's
+# watchdog cuts it: the results are all published by then. Once, in a real-time run with
+# a killed and restarted node, the plant never exited after its duration (where it hung
+# is not known; not reproduced in 17 runs since).
+EXIT_LIMIT_S = REPORT_ACK_TIMEOUT_S + 3.0
 
 class PlantNode(Node):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
@@ -77,6 +84,9 @@ class PlantNode(Node):
         self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
+        truth_period = self.config.model_truth_period
+        self._truth_every = (max(1, round(truth_period / s.control_period))
+                             if truth_period > 0.0 else 0)
         self._duration_ns = round(s.duration * 1e9)
         self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
         self._create_topics()
@@ -103,7 +113,7 @@ class PlantNode(Node):
         """State publishers per robot, both command subscriptions per robot (the wrong
         actuator's topic is heard only to refuse it with a clear warning), /clock, markers."""
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._odom_pub, self._joint_pub, self._load_pub = {}, {}, {}
+        self._odom_pub, self._joint_pub, self._load_pub, self._truth_pub = {}, {}, {}, {}
         self._state_pubs = {}     # absolute topic -> its publisher (start-up matching)
         for name in self.robots:
             self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
@@ -111,6 +121,9 @@ class PlantNode(Node):
                                                           OUTPUT_QOS)
             self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass',
                                                          OUTPUT_QOS)
+            if self._truth_every:
+                self._truth_pub[name] = self.create_publisher(
+                    DiagnosticArray, f'/{name}/model_truth', OUTPUT_QOS)
             self._state_pubs[f'/{name}/odom'] = self._odom_pub[name]
             self._state_pubs[f'/{name}/joint_states'] = self._joint_pub[name]
             self.create_subscription(JointState, f'/{name}/cmd_effort',
@@ -538,14 +551,36 @@ class PlantNode(Node):
         stamp = conv.ns_to_time(stamp_ns)
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
-        for robot in self.robots:
+        noise = self.config.uncertainty
+        for index, robot in enumerate(self.robots):
             state = self.plant.state(robot)
             states[robot] = state
-            self._odom_pub[robot].publish(conv.odometry_from_state(robot, state, stamp_ns))
-            self._joint_pub[robot].publish(conv.joint_state_from_state(state, stamp_ns))
+            measured = measured_state(noise, index, self._step_index, state)
+            self._odom_pub[robot].publish(conv.odometry_from_state(robot, measured, stamp_ns))
+            self._joint_pub[robot].publish(conv.joint_state_from_state(measured, stamp_ns))
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
+            if self._truth_every and self._step_index % self._truth_every == 0:
+                self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
+
+    def _model_truth(self, robot, state, stamp):
+        """/<robot>/model_truth: the true eq. 12 coefficients of both axes at the current
+        load (physics.model_truth), one status per axis as the inner loop's cm_state."""
+        models = model_truth.axis_models(
+            self.config.robot_params, state.load_mass, self._actuator[robot],
+            self.settings.control_period, self.settings.physics_substeps,
+            self.plant.drive_gains(robot))
+        msg = DiagnosticArray()
+        msg.header.stamp = stamp
+        for axis, model in models.items():
+            msg.status.append(DiagnosticStatus(
+                level=DiagnosticStatus.OK, name=f'{robot}/model_truth/{axis}',
+                hardware_id=robot, message=f'{self._actuator[robot]} input',
+                values=[KeyValue(key=k, value=repr(float(v)))
+                        for k, v in model.as_dict().items()]
+                + [KeyValue(key='load_kg', value=repr(float(state.load_mass)))]))
+        return msg
 
     def _markers(self, states, stamp):
         """Robot bodies (chassis boxes) with name labels, canyon walls, friction patches."""
@@ -658,6 +693,8 @@ class PlantNode(Node):
     @property
     def finished(self):
         return self._phase.finished
+
+    exit_limit_s = EXIT_LIMIT_S     # formation_base.node_main bounds the way out with it
 
     def on_stop(self, reason):
         """Called once when spinning ends: a signal stops the run with a report and a

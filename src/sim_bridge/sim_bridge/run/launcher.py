@@ -279,6 +279,7 @@ class Supervisor:
         self._host: Dict[str, str] = {}      # node name -> the process hosting it
         self.stopped_by: Dict[str, str] = {}  # process -> signal that stopped it at the end
         self.cut_teardown: List[str] = []    # processes whose hung ROS teardown was cut
+        self.ended_on_their_own: List[str] = []   # done, exited without being stopped
         self.stop_s = float('nan')           # [s wall] stop_all took (nan until then)
 
     def host(self, name: str) -> str:
@@ -386,7 +387,8 @@ class Supervisor:
         for log in self._logs.values():
             log.close()
         self.cut_teardown = sorted(
-            n for n, c in codes.items() if c == 1 and n in self.stopped_by
+            n for n, c in codes.items() if c == 1
+            and (n in self.stopped_by or n in self.ended_on_their_own)
             and teardown_was_cut(self.log_path(n).read_text(errors='replace')))
         codes.update({n: 0 for n in self.cut_teardown})
         return codes

@@ -39,7 +39,8 @@ from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
                                      header_stamp_ns_from_cdr, silent_link)
-from sim_bridge.run.supervision import (CARRY_ON, END_RUN, ParameterMemory, RespawnBook)
+from sim_bridge.run.supervision import (CARRY_ON, END_RUN, ParameterMemory, RespawnBook,
+                                        teardown_was_cut)
 
 PROGRESS_PERIOD = 5.0  # [s wall]
 # [s wall] until the plant is up (lockstep: it has said it holds t = 0; real time: the
@@ -420,7 +421,9 @@ class SupervisedRun:
         """The plant alone exiting 0 is the end of the run; any other exit is a death,
         which the supervision policy ends the run for, or not. True if the run is over."""
         plant = self.supervisor.host(PLANT_NODE)
-        if plant in exited and exited[plant] == 0 and len(exited) == 1:
+        if plant in exited and len(exited) == 1 and (
+                exited[plant] == 0 or self._plant_cut_after_the_end(exited[plant])):
+            self.supervisor.ended_on_their_own.append(plant)
             self._complete()
             return True
         if exited.get(plant) == lockstep.EXIT_STALLED:
@@ -447,6 +450,15 @@ class SupervisedRun:
         if over:
             self.outcome = 'failed'
         return over
+
+    def _plant_cut_after_the_end(self, code: int) -> bool:
+        """Exit code 1 from the teardown watchdog (formation_base.node_main) after the
+        plant reported that it reached its duration: the run is complete, its way out hung."""
+        report = self.monitor.run_report
+        if code != 1 or report is None or report.outcome != 'completed':
+            return False
+        log = self.supervisor.log_path(self.supervisor.host(PLANT_NODE))
+        return teardown_was_cut(log.read_text(errors='replace'))
 
     def _restart_due(self, now: float) -> None:
         """Start again every dead process whose respawn delay has passed, with the
@@ -639,7 +651,8 @@ class SupervisedRun:
             line = f'- shutdown: every process stopped on SIGINT within {stop_s:.1f} s'
         cut = self.supervisor.cut_teardown
         if cut:
-            line += (f'; ROS teardown hung (in DDS) and was cut short after its work was done: '
+            line += ('; the way out (ROS teardown, or the plant\'s report delivery) hung '
+                     'and was cut short after the work was done: '
                      f'{", ".join(cut)} (the stack is in its log)')
         lines.append(line)
         return lines
