@@ -91,6 +91,7 @@ class RunOptions:
     supervision: SupervisionPolicy = SupervisionPolicy()   # what a death does
     part: str = 'all'             # what this computer runs: everything, the plant, robots
     part_robots: Optional[Tuple[str, ...]] = None   # --part robots: these (None: every one)
+    extra_params: Tuple[Path, ...] = ()   # --params: read after the scenario's params file
 
     @property
     def compose_label(self) -> str:
@@ -210,7 +211,10 @@ def launch_overrides(opts: RunOptions) -> dict:
 def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     """Every process of the run, in start order (pure: testable without starting them)."""
     sc = opts.scenario
-    params = ['--params-file', str(sc.params_file), '--params-file', str(overrides_path(opts))]
+    params = ['--params-file', str(sc.params_file)]
+    for extra in opts.extra_params:
+        params += ['--params-file', str(extra)]
+    params += ['--params-file', str(overrides_path(opts))]
     specs: List[ProcessSpec] = []
     if opts.record_dir is not None:
         specs.append(ProcessSpec('recorder', _module('sim_bridge.bag_nodes.recorder') + [
@@ -438,7 +442,27 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--robots', metavar='R1,R2',
                         help='with --part robots: start only these robots\' chains (the '
                         'others run on other computers; default: every robot)')
+    parser.add_argument('--params', type=Path, action='append', default=[], metavar='FILE',
+                        help='a ROS 2 params file read after the scenario\'s (repeatable, '
+                        'later files win): e.g. the plant\'s noise.* for a seeded run; the '
+                        'launch options (--mode, --duration, ...) still win over it')
     return parser.parse_args(argv)
+
+
+def check_params_file(path: Path) -> Path:
+    """A --params file: readable YAML mapping node names to {ros__parameters: {...}}."""
+    try:
+        data = yaml.safe_load(path.read_text())
+    except OSError as exc:
+        raise ScenarioError(f'--params {path}: cannot read it ({exc.strerror})') from None
+    except yaml.YAMLError as exc:
+        raise ScenarioError(f'--params {path}: not valid YAML: {exc}') from None
+    if not isinstance(data, dict) or not all(
+            isinstance(v, dict) and isinstance(v.get('ros__parameters'), dict)
+            for v in data.values()):
+        raise ScenarioError(f'--params {path}: must map node names to '
+                            '{ros__parameters: {...}}, as a ROS 2 params file does')
+    return path.resolve()
 
 
 def make_options(args: argparse.Namespace) -> RunOptions:
@@ -477,7 +501,8 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
                       plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
                       compose=args.compose, supervision=supervision_policy(args, scenario),
-                      part=args.part, part_robots=part_robots)
+                      part=args.part, part_robots=part_robots,
+                      extra_params=tuple(check_params_file(p) for p in args.params))
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
