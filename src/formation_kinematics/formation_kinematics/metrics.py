@@ -48,8 +48,9 @@ class FormationMetrics:
         return not math.isnan(self.convergence_time_s)
 
 
-def _settling_time(t: np.ndarray, within: np.ndarray) -> float:
-    """Time from t[0] after which ``within`` stays true; NaN if false at the end."""
+def settling_time(t: np.ndarray, within: np.ndarray) -> float:
+    """Time [s] from t[0] after which ``within`` stays true; NaN if false at the end
+    (t increasing, ``within`` a boolean array of its shape)."""
     outside = np.nonzero(~within)[0]
     if outside.size == 0:
         return 0.0
@@ -112,8 +113,8 @@ def summarize_formation_errors(t, x_e, y_e, theta_e, switch_times=(), settle_bou
         if not np.any(peak):
             peak = np.zeros_like(peak)
             peak[-1] = True
-        t_pos = _settling_time(ts, pos <= settle_bound_m)
-        t_ang = _settling_time(ts, ang <= settle_bound_rad)
+        t_pos = settling_time(ts, pos <= settle_bound_m)
+        t_ang = settling_time(ts, ang <= settle_bound_rad)
         result.append(FormationMetrics(
             segment=index, t_start=float(ts[0]), t_end=float(ts[-1]),
             final_position_error_m=float(np.mean(pos[final])),

@@ -24,8 +24,9 @@ from sim_bridge.bag.errors import BagError, BagFormatError
 from sim_bridge.bag.reader import decode, open_bag
 
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
-                   r'joint_states|cm_state|load_mass)$')
+                   r'joint_states|cm_state|load_mass|model_truth)$')
 CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+TRUTH_KEYS = ('f1', 'f2', 'g0', 'g1')   # the plant's true characteristic model, per axis
 LEADER_TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/formation_leader$')
 PARAMETER_EVENTS = '/parameter_events'
 MARKERS = '/plant/markers'
@@ -37,7 +38,8 @@ SWITCH_MERGE_S = 0.5   # followers switched within this window count as one swit
 class BagSeries:
     """Time series of one bag: ``robots[robot][kind]`` is a dict of equal-length arrays
     with key 't' [s]; kinds are the topic names without the robot prefix, and
-    'cm_speed' / 'cm_steering' for the two cm_state axes."""
+    'cm_speed' / 'cm_steering' for the two cm_state axes, 'truth_speed' /
+    'truth_steering' for the two model_truth axes (the plant's true f1, f2, g0, g1)."""
 
     path: Path
     robots: Dict[str, Dict[str, Dict[str, np.ndarray]]] = field(default_factory=dict)
@@ -78,21 +80,30 @@ def _row(kind: str, msg, log_time_ns: int, robot: str) -> Dict[str, Dict[str, fl
     if kind == 'load_mass':
         return {kind: {'t': log_time_ns * 1e-9, 'mass': msg.data}}
     if kind == 'cm_state':
-        rows = {}
-        for status in msg.status:
-            axis = status.name.split('/')[-1]
-            if axis not in ('speed', 'steering'):
-                continue
-            values = {kv.key: kv.value for kv in status.values}
-            row = {'t': _stamp_s(msg.header)}
-            for key in CM_KEYS:
-                try:
-                    row[key] = float(values.get(key, 'nan'))
-                except ValueError:
-                    row[key] = math.nan
-            rows[f'cm_{axis}'] = row
-        return rows
+        return _axis_rows(msg, 'cm', CM_KEYS)
+    if kind == 'model_truth':
+        return _axis_rows(msg, 'truth', TRUTH_KEYS)
     return {}
+
+
+def _axis_rows(msg, prefix: str, keys) -> Dict[str, Dict[str, float]]:
+    """{'<prefix>_speed': row, '<prefix>_steering': row} of a DiagnosticArray with one
+    status per axis (name ending in /speed or /steering); a missing or unreadable value
+    is NaN, so one bad key does not lose the row."""
+    rows = {}
+    for status in msg.status:
+        axis = status.name.split('/')[-1]
+        if axis not in ('speed', 'steering'):
+            continue
+        values = {kv.key: kv.value for kv in status.values}
+        row = {'t': _stamp_s(msg.header)}
+        for key in keys:
+            try:
+                row[key] = float(values.get(key, 'nan'))
+            except ValueError:
+                row[key] = math.nan
+        rows[f'{prefix}_{axis}'] = row
+    return rows
 
 
 def formation_switch_time(event) -> Optional[float]:
