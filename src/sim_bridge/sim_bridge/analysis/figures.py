@@ -14,6 +14,8 @@ matplotlib.use('Agg')
 import matplotlib.pyplot as plt  # noqa: E402  (backend first)
 import numpy as np  # noqa: E402
 
+from sim_bridge.analysis.run_metrics import commanded_steering_rad  # noqa: E402
+
 Bags = Sequence[Tuple[str, 'BagSeries']]  # noqa: F821
 LINESTYLES = ('-', '--', '-.', ':')
 
@@ -105,22 +107,6 @@ def angle_errors(bags: Bags, followers: Sequence[str], switch_times, path: Path)
     return _save(fig, path)
 
 
-def _commanded_steering(robot_data, wheelbase_m: float):
-    """Steering setpoint [rad]: cm_state reference, else cmd_drive, else atan(l w / v)."""
-    if 'cm_steering' in robot_data and np.isfinite(robot_data['cm_steering']['reference']).any():
-        d = robot_data['cm_steering']
-        return d['t'], d['reference'], 'steering reference (cm_state)'
-    if 'cmd_drive' in robot_data:
-        d = robot_data['cmd_drive']
-        return d['t'], d['z'], 'cmd_drive steering'
-    if 'cmd_vel' in robot_data:
-        d = robot_data['cmd_vel']
-        with np.errstate(divide='ignore', invalid='ignore'):
-            phi = np.where(np.abs(d['v']) > 1e-3, np.arctan(wheelbase_m * d['z'] / d['v']), 0.0)
-        return d['t'], phi, 'atan(l w / v) of cmd_vel'
-    return None
-
-
 def inner_loop_tracking(bags: Bags, wheelbase_m: float, wheel_radius_m: float, path: Path):
     """(4) commanded vs actual speed [m/s] and steering angle [rad] per robot."""
     robots = sorted(set(_robots_with(bags, 'cmd_vel')) | set(_robots_with(bags, 'cmd_drive'))
@@ -147,7 +133,7 @@ def inner_loop_tracking(bags: Bags, wheelbase_m: float, wheel_radius_m: float, p
                 js = data['joint_states']
                 row[0].plot(js['t'], js['wheel_speed'] * wheel_radius_m, '-', color=color,
                             label=f'{label} actual v (wheel)')
-            commanded = _commanded_steering(data, wheelbase_m)
+            commanded = commanded_steering_rad(data, wheelbase_m)
             if commanded is not None:
                 row[1].plot(commanded[0], commanded[1], '--', color=color,
                             label=f'{label} {commanded[2]}')
