@@ -1,8 +1,9 @@
 """Import rules that keep the layers apart (read from the source, nothing imported).
 
 - The math (formation_kinematics, cm_dynamics, leader_planner modules other than nodes and
-  CLIs), the pure part of formation_base, sim_bridge.physics and sim_bridge.bag never
-  import rclpy at module level: they are usable and testable without ROS.
+  CLIs), the pure part of formation_base, sim_bridge.physics, sim_bridge.bag and
+  sim_bridge.analysis.run_metrics never import rclpy at module level: they are usable and
+  testable without ROS.
 - sim_bridge.physics and sim_bridge.bag never import node, orchestration or tool code
   (sim_bridge.plant, .bag_nodes, .run, .tools, .analysis).
 - formation_base imports no other package of this repository.
@@ -39,6 +40,7 @@ def pure_modules():
             if p.stem not in ROS_MODULES]
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'physics')
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'bag')
+    out += [SRC / 'sim_bridge' / 'sim_bridge' / 'analysis' / 'run_metrics.py']   # a study's math
     return out
 
 
