@@ -55,6 +55,7 @@ def evaluate_run(spec: StudySpec, plan: RunPlan, where: Path) -> dict:
     metrics (run_metrics' flat dict)."""
     series = read_bag(where / 'bag')
     followers = list(spec.followers) or None
-    metrics = run_metrics(series, followers=followers)
+    # t = 0 counts as an event: the first seconds of identification are not judged
+    metrics = run_metrics(series, followers=followers, event_times=[0.0])
     np.savez_compressed(where / TRACES, **run_traces(series, followers))
     return {'metrics': metrics, 'switch_times': list(series.switch_times)}

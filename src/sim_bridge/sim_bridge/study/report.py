@@ -32,7 +32,7 @@ TABLE_METRICS = (
     ('tracking_rms', 'inner-loop tracking RMS', 4),
     ('effort', 'control effort ∫|u| dt', 3),
     ('chattering_tv_per_s', 'chattering: total variation of u per s', 3),
-    ('sign_changes_per_s', 'chattering: sign changes of u per s', 2),
+    ('chattering_sign_changes_per_s', 'chattering: sign changes of u per s', 2),
     ('g0_median_rel_error', 'ĝ0 median relative error (3 s after events left out)', 3),
 )
 SWEEP_METRICS = ('settling_s', 'iae_position_m_s', 'tracking_rms', 'g0_median_rel_error')
@@ -67,6 +67,7 @@ def cell_table(spec: StudySpec, results: Sequence[dict], variant: str) -> List[s
     """Markdown rows: one metric per row, one mode per column, mean ± std (n/a counted)."""
     keys = stats.common_metrics([r for r in results if r['variant'] == variant],
                                 [s for s, _, _ in TABLE_METRICS], spec.followers or None)
+    keys = [k for k in keys if '.run.' not in k]      # the segments add up to the run
     lines = ['| metric | ' + ' | '.join(f'`{m}`' for m in spec.modes) + ' |',
              '|---|' + '---:|' * len(spec.modes)]
     for key in keys:

@@ -38,6 +38,8 @@ class Spread:
     def describe(self, digits: int = 2) -> str:
         if self.n == 0:
             return f'- ({self.missing} n/a)'
+        if abs(self.mean) >= 100.0:
+            digits = 0                  # large values: 3 or more significant digits anyway
         text = f'{self.mean:.{digits}f} ± {self.std:.{digits}f}' if self.n > 1 \
             else f'{self.mean:.{digits}f}'
         return text + (f' ({self.missing} n/a)' if self.missing else '')

@@ -1,0 +1,70 @@
+"""Study files: what a run is made of, and clear refusals of bad files."""
+from pathlib import Path
+
+import pytest
+import yaml
+
+from sim_bridge.study.spec import StudyError, load_study, resolve_study
+
+REPO = Path(__file__).resolve().parents[2]
+
+
+def _write(tmp_path, study):
+    path = tmp_path / 'mine.yaml'
+    path.write_text(yaml.safe_dump({'study': study}))
+    return path
+
+
+BASE = {'scenario': 'quick', 'modes': ['cm_dynamics', 'pid'], 'seeds': 3,
+        'noise': {'odom_position_sigma': 0.01}}
+
+
+def test_every_shipped_study_loads_and_has_ten_seeds_per_cell():
+    for path in sorted((REPO / 'config' / 'studies').glob('*.yaml')):
+        spec = load_study(path)
+        if spec.name != 'smoke':
+            assert spec.seeds >= 10, spec.name
+        assert len(spec.runs()) == spec.seeds * len(spec.modes) * len(spec.variants)
+
+
+def test_a_run_gets_the_variant_the_noise_and_its_seed_as_a_params_file(tmp_path):
+    spec = load_study(_write(tmp_path, {**BASE, 'terrain_seed': True, 'variants': [
+        {'name': 'heavy', 'x': 2.0, 'params': {'plant': {'r2.load.initial': 4000.0}}}]}))
+    plan = spec.runs()[-1]
+    assert plan.run_id == 'heavy-pid-seed03'
+    params = spec.run_params(plan)['/plant']['ros__parameters']
+    assert params['r2'] == {'load': {'initial': 4000.0}}
+    assert params['noise'] == {'odom_position_sigma': 0.01, 'seed': 3}
+    assert params['world'] == {'rough': {'seed': 3}}
+    # the same seed in the other mode: the same params (paired runs), another fingerprint
+    other = next(p for p in spec.runs() if p.seed == 3 and p.mode == 'cm_dynamics')
+    assert spec.run_params(other) == spec.run_params(plan)
+    assert spec.fingerprint(other) != spec.fingerprint(plan)
+    assert spec.fingerprint(plan) != spec.with_duration(3.0).fingerprint(plan)
+
+
+def test_runs_are_seed_major_so_a_stopped_study_has_pairs(tmp_path):
+    spec = load_study(_write(tmp_path, BASE))
+    assert [(p.seed, p.mode) for p in spec.runs()[:4]] == [
+        (1, 'cm_dynamics'), (1, 'pid'), (2, 'cm_dynamics'), (2, 'pid')]
+
+
+@pytest.mark.parametrize('change, words', [
+    ({'modes': ['warp']}, 'modes'), ({'modes': []}, 'modes'), ({'seeds': 0}, 'seeds'),
+    ({'noise': {'seed': 3}}, 'set per run'), ({'noise': {'odom_position_sigma': 'x'}}, 'number'),
+    ({'bogus': 1}, 'unknown key'), ({'variants': [{'name': 'a b'}]}, 'name'),
+    ({'variants': [{'name': 'a'}, {'name': 'a'}]}, 'distinct'),
+    ({'claims': [{'name': 'c', 'metric': 'm', 'better': 'pid', 'than': 'x'}]}, 'not one of'),
+    ({'duration': -1}, 'duration')])
+def test_bad_studies_are_refused_naming_the_field(tmp_path, change, words):
+    with pytest.raises(StudyError, match=words):
+        load_study(_write(tmp_path, {**BASE, **change}))
+
+
+def test_unknown_studies_list_the_known_ones(tmp_path):
+    with pytest.raises(StudyError, match='sim1'):
+        resolve_study('nope', REPO / 'config' / 'studies')
+    bad = tmp_path / 'bad.yaml'
+    bad.write_text('study: [')
+    with pytest.raises(StudyError, match='not valid YAML'):
+        load_study(bad)
