@@ -1,6 +1,7 @@
 """scripts/study.sh: run a named study and write its report.
 
 usage: study.sh STUDY [--seeds N] [--jobs J] [--duration S] [--out DIR] [--report-only]
+       study.sh --list | --readme
 
 STUDY is a name of config/studies/ (``study.sh --list`` lists them) or a YAML file.
 Finished runs are kept in ``<out>/runs/``; the same command again resumes (only runs
@@ -40,9 +41,16 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--report-only', action='store_true',
                         help='write the report from the finished runs, run nothing')
     parser.add_argument('--list', action='store_true', help='list the studies and exit')
+    parser.add_argument('--readme', action='store_true',
+                        help='rewrite the README\'s study block from every study\'s finished '
+                        'runs, run nothing')
     args = parser.parse_args(argv)
     root = _repo_root()
     studies = root / 'config' / 'studies'
+    if args.readme:
+        from sim_bridge.study.readme import rewrite_readme
+        _say(f'rewrote {rewrite_readme(root)}')
+        return 0
     if args.list or not args.study:
         for path in sorted(studies.glob('*.yaml')):
             try:

@@ -280,8 +280,10 @@ def write_report(spec: StudySpec, out: Path, wall_s: Optional[float] = None,
              f'{len(spec.variants)} variants){f"; {runs_failed} failed" if runs_failed else ""}.',
              f'Scenario `{spec.scenario}`, {spec.duration or "its"} s simulated, lockstep, '
              f'hosting `--compose {spec.compose}`. Machine: {_machine()}.']
-    if wall_s is not None:
-        lines.append(f'Wall time of this invocation: {wall_s / 60.0:.1f} min.')
+    run_wall = sum(float(r.get('wall_s', 0.0)) for r in results)
+    lines.append(f'Wall time: the finished runs took {run_wall / 60.0:.1f} min in all (launch '
+                 'to evaluated bag, each)' + (f'; the last invocation of the study '
+                 f'{wall_s / 60.0:.1f} min.' if wall_s is not None else '.'))
     noise = ', '.join(f'{k} = {v:g}' for k, v in spec.noise.items()) or 'none'
     lines += ['', f'Per run, the plant\'s seeded uncertainty (`noise.seed` = the seed): {noise}'
               + ('; the rough terrain is drawn from the seed too.' if spec.terrain_seed else '.'),

@@ -184,6 +184,7 @@ class StudyRunner:
         env = {**os.environ, 'ROS_DOMAIN_ID': str(domain), 'REPO_ROOT': str(self.repo_root),
                'ROS_AUTOMATIC_DISCOVERY_RANGE': os.environ.get(
                    'ROS_AUTOMATIC_DISCOVERY_RANGE', 'LOCALHOST')}
+        began = time.monotonic()
         sim_s = self.spec.duration or 120.0
         limit = max(RUN_TIMEOUT_MIN_S, RUN_TIMEOUT_FACTOR * sim_s)
         with open(where / 'launch.log', 'w') as log:
@@ -210,7 +211,8 @@ class StudyRunner:
         except Exception as exc:    # noqa: BLE001 - a bad bag must not end the study
             return RunOutcome(plan, False, 0.0, f'evaluating its bag failed: {exc}')
         result.update(run_id=plan.run_id, variant=plan.variant.name, mode=plan.mode,
-                      seed=plan.seed, fingerprint=self.spec.fingerprint(plan))
+                      seed=plan.seed, fingerprint=self.spec.fingerprint(plan),
+                      wall_s=time.monotonic() - began)
         partial = where / (RESULT + '.partial')
         partial.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
         partial.replace(where / RESULT)

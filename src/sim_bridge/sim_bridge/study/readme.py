@@ -1,0 +1,71 @@
+"""The README's "What the paper claims and what we measured" block, from the studies.
+
+``scripts/study.sh --readme`` rewrites the text between the two marker lines of
+README.md from the finished runs of every study of config/studies (except the smoke
+study): per claim and variant the two modes' mean ± std, the verdict and its test, and
+the identification error. Nothing is typed by hand, so the README says what the runs say.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+from typing import List
+
+from sim_bridge.study import stats
+from sim_bridge.study.report import load_results, verdicts
+from sim_bridge.study.spec import load_study
+
+BEGIN = '<!-- study results: begin (scripts/study.sh --readme writes this block) -->'
+END = '<!-- study results: end -->'
+SKIPPED = ('smoke',)
+
+
+def _identification_line(results, spec) -> str:
+    parts = []
+    for mode in spec.modes:
+        for key in sorted({k for r in results for k in r['metrics']
+                           if k.endswith('g0_median_rel_error')}):
+            s = stats.spread([r['metrics'].get(key, float('nan')) for r in results
+                              if r['mode'] == mode])
+            if s.n:
+                parts.append(f'{mode} {key.rsplit(".", 1)[0]} {100 * s.median:.0f} %')
+    return ('ĝ0 against the plant\'s truth (median over runs of the median relative error, '
+            'first 3 s after each event left out): ' + '; '.join(parts)) if parts else ''
+
+
+def study_block(root: Path) -> List[str]:
+    lines = []
+    for path in sorted((root / 'config' / 'studies').glob('*.yaml')):
+        spec = load_study(path)
+        if spec.name in SKIPPED:
+            continue
+        out = root / 'study' / spec.name
+        results = load_results(spec, out)
+        total = len(spec.runs())
+        lines += [f'**`{spec.name}`** — {spec.description}. '
+                  f'[report](study/{spec.name}/report.md); {len(results)} of {total} runs '
+                  'finished.', '']
+        if not results:
+            lines += ['Not run yet: `scripts/study.sh ' + spec.name + '`.', '']
+            continue
+        lines += ['| claim | variant | A | B | A | B | verdict |',
+                  '|---|---|---|---|---:|---:|---|']
+        for v in verdicts(spec, results):
+            d = 2 if not v['metric'].endswith('tracking_rms') else 4
+            lines.append(f"| {v['claim']} | {v['variant']} | `{v['a']}` | `{v['b']}` | "
+                         f"{v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
+                         f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
+        ident = _identification_line(results, spec)
+        lines += ([''] + [ident] if ident else []) + ['']
+    return lines
+
+
+def rewrite_readme(root: Path) -> Path:
+    """Replace the block between the markers of README.md; ValueError if they are missing."""
+    path = root / 'README.md'
+    text = path.read_text()
+    if BEGIN not in text or END not in text:
+        raise ValueError(f'{path}: the marker lines of the study block are missing')
+    head, rest = text.split(BEGIN, 1)
+    _, tail = rest.split(END, 1)
+    path.write_text(head + BEGIN + '\n' + '\n'.join(study_block(root)) + '\n' + END + tail)
+    return path
