@@ -17,10 +17,22 @@ study:
     load_uncertainty: 0.15         # true load = nominal x U[0.85, 1.15]
     initial_position_sigma: 0.3    # [m]
     initial_yaw_sigma: 0.02        # [rad]
+  # base: the study's noise as above; quiet: no sensor noise, only the uncertain load and
+  # start (the paper's simulation is noise-free: this is its claim on its own terms)
+  variants:
+    - {name: base, label: 'sensor noise, uncertain load and start'}
+    - name: quiet
+      label: 'no sensor noise (uncertain load and start)'
+      params:
+        plant: {noise.odom_position_sigma: 0.0, noise.odom_yaw_sigma: 0.0,
+                noise.odom_speed_sigma: 0.0, noise.odom_yaw_rate_sigma: 0.0,
+                noise.wheel_speed_sigma: 0.0, noise.steering_sigma: 0.0}
+  # Settling of the position error (0.2 m): with sensor noise the heading error jitters
+  # beyond the 2 degree angle tolerance of the full settling time (also in the tables).
   claims:
-    - {name: 'the adaptive loop converges faster (start)', metric: r2.seg0.settling_s,
+    - {name: 'the adaptive loop converges faster (start)', metric: r2.seg0.settling_position_s,
        better: cm_dynamics, than: pid}
-    - {name: 'the adaptive loop converges faster (after the switch)', metric: r2.seg1.settling_s,
+    - {name: 'the adaptive loop converges faster (after the switch)', metric: r2.seg1.settling_position_s,
        better: cm_dynamics, than: pid}
     - {name: 'smaller integrated error after the switch', metric: r2.seg1.iae_position_m_s,
        better: cm_dynamics, than: pid}

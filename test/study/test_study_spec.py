@@ -43,6 +43,14 @@ def test_a_run_gets_the_variant_the_noise_and_its_seed_as_a_params_file(tmp_path
     assert spec.fingerprint(plan) != spec.with_duration(3.0).fingerprint(plan)
 
 
+def test_a_variant_may_turn_the_noise_off_but_not_the_seed(tmp_path):
+    spec = load_study(_write(tmp_path, {**BASE, 'variants': [
+        {'name': 'quiet', 'params': {'plant': {'noise.odom_position_sigma': 0.0,
+                                               'noise.seed': 99}}}]}))
+    params = spec.run_params(spec.runs()[0])['/plant']['ros__parameters']
+    assert params['noise'] == {'odom_position_sigma': 0.0, 'seed': 1}
+
+
 def test_runs_are_seed_major_so_a_stopped_study_has_pairs(tmp_path):
     spec = load_study(_write(tmp_path, BASE))
     assert [(p.seed, p.mode) for p in spec.runs()[:4]] == [

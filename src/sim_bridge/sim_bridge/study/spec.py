@@ -117,14 +117,13 @@ class StudySpec:
         return StudySpec(**{**self.__dict__, 'duration': _positive_float('duration', duration)})
 
     def run_params(self, plan: RunPlan) -> Dict[str, dict]:
-        """The ROS 2 params file of one run (read after the scenario's): the variant's
-        overrides, the noise with the run's seed, the terrain seed."""
-        nodes: Dict[str, Dict[str, object]] = {}
-        for node, values in plan.variant.params.items():
+        """The ROS 2 params file of one run (read after the scenario's): the study's
+        noise, the variant's overrides (which may change the noise), the run's seed as
+        noise.seed, the terrain seed."""
+        plant = {f'noise.{key}': value for key, value in self.noise.items()}
+        nodes: Dict[str, Dict[str, object]] = {'/plant': plant}
+        for node, values in plan.variant.params.items():     # a variant may change noise.*
             nodes.setdefault(_node_name(node), {}).update(values)
-        plant = nodes.setdefault('/plant', {})
-        for key, value in self.noise.items():
-            plant[f'noise.{key}'] = value
         plant['noise.seed'] = int(plan.seed)
         if self.terrain_seed:
             plant['world.rough.seed'] = int(plan.seed)
