@@ -19,7 +19,7 @@ def make(kind, i):
     if kind == 'float64':
         return Float64(data=float(i))
     msg = Odometry()
-    msg.header.frame_id = 'world'
+    msg.header.frame_id = 'map'
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(i, 1000)
     msg.header.stamp.nanosec *= 1_000_000
     msg.child_frame_id = f'c{i}'

@@ -74,7 +74,7 @@ def probe():
 def odom(stamp_ns):
     msg = Odometry()
     msg.header.stamp.sec, msg.header.stamp.nanosec = divmod(stamp_ns, 1_000_000_000)
-    msg.header.frame_id = 'world'
+    msg.header.frame_id = 'map'
     msg.child_frame_id = 'r1/base_link'
     msg.pose.pose.orientation.w = 1.0
     return msg
@@ -112,7 +112,7 @@ def test_one_reference_per_stamp_and_parameter_checks(planner, probe):
     for msg in received:
         ref = expected.state(stamp_ns(msg) * 1e-9)
         pose, twist = msg.pose.pose, msg.twist.twist
-        assert msg.header.frame_id == 'world' and msg.child_frame_id == 'r1/virtual'
+        assert msg.header.frame_id == 'map' and msg.child_frame_id == 'r1/virtual'
         assert (pose.position.x, pose.position.y) == pytest.approx((ref.x, ref.y), abs=1e-9)
         assert 2 * math.atan2(pose.orientation.z, pose.orientation.w) == \
             pytest.approx(ref.theta, abs=1e-9)

@@ -25,7 +25,7 @@ SMALL = '160x120'       # [px], enough to see that frames differ, fast to encode
 
 
 def header(t):
-    h = Header(frame_id='world')
+    h = Header(frame_id='map')
     h.stamp.sec = int(math.floor(t))
     h.stamp.nanosec = int(round((t - h.stamp.sec) * 1e9))
     return h
@@ -41,7 +41,7 @@ def odometry(t, x, y, theta):
 
 def marker(mid, kind, x, y, sx, sy, text=''):
     m = Marker(ns='plant', id=mid, type=kind, action=Marker.ADD, text=text)
-    m.header.frame_id = 'world'
+    m.header.frame_id = 'map'
     m.pose.position.x, m.pose.position.y, m.pose.orientation.w = x, y, 1.0
     m.scale.x, m.scale.y, m.scale.z = sx, sy, 1.0
     m.color.r, m.color.g, m.color.b, m.color.a = 0.5, 0.45, 0.4, 0.8

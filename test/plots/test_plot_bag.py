@@ -32,7 +32,7 @@ TYPES = {'/r1/odom': 'nav_msgs/msg/Odometry', '/r1/virtual_odom': 'nav_msgs/msg/
 
 def header(t):
     sec = int(math.floor(t))
-    h = Header(frame_id='world')
+    h = Header(frame_id='map')
     h.stamp.sec, h.stamp.nanosec = sec, int(round((t - sec) * 1e9))
     return h
 

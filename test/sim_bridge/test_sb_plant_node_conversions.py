@@ -32,7 +32,7 @@ def test_quaternion_matches_pybullet(roll, pitch, yaw):
 def test_odometry_fields():
     msg = rc.odometry_from_state('r2', STATE, 1_525_000_000)
     assert (msg.header.stamp.sec, msg.header.stamp.nanosec) == (1, 525_000_000)
-    assert msg.header.frame_id == 'world' and msg.child_frame_id == 'r2/base_link'
+    assert msg.header.frame_id == 'map' and msg.child_frame_id == 'r2/base_link'
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     assert (p.x, p.y, p.z) == (1.5, -2.25, 0.4)
     yaw = math.atan2(2.0 * (q.w * q.z + q.x * q.y), 1.0 - 2.0 * (q.y * q.y + q.z * q.z))

@@ -93,7 +93,7 @@ def test_waits_for_commands_then_steps_exactly_one_period_per_command(tmp_path, 
         assert {(0, 250_000_000), (0, 500_000_000)} & marker_stamps, marker_stamps
         assert marker_stamps <= {(0, 0), (0, 250_000_000), (0, 500_000_000)}
         body = markers[-1].markers[0]
-        assert body.type == body.CUBE and body.header.frame_id == 'world'
+        assert body.type == body.CUBE and body.header.frame_id == 'map'
         assert body.pose.position.x == pytest.approx(client.odom['r1'][-1].pose.pose.position.x
                                                      + 0.95, abs=0.05)
         assert plant.stop() == 0

@@ -57,7 +57,7 @@ def test_markers_show_robots_canyon_and_patches(context):
         assert all(w.scale.x == 30.0 and w.pose.position.x == 40.0 for w in walls)
         patch = markers[6]
         assert (patch.pose.position.x, patch.scale.x, patch.scale.y) == (10.0, 4.0, 2.0)
-        assert all(m.header.frame_id == 'world' for m in markers)
+        assert all(m.header.frame_id == 'map' for m in markers)
     finally:
         plant = node.plant
         node.close()

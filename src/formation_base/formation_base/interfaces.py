@@ -9,7 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Dict, List, Tuple
 
-WORLD_FRAME = 'world'            # REP 105: the fixed frame of poses, markers and paths
+WORLD_FRAME = 'map'              # REP 105: the one fixed frame of poses, markers and paths
 
 
 def base_frame(robot: str) -> str:

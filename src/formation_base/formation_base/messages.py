@@ -1,6 +1,6 @@
 """Conversions between ROS messages and the planar state the math works on.
 
-Frames follow REP 103/105: poses in the fixed frame ``world``, yaw about z.
+Frames follow REP 103/105: poses in the fixed frame ``map`` (``interfaces.WORLD_FRAME``), yaw about z.
 """
 from __future__ import annotations
 

@@ -1,7 +1,7 @@
 """leader_planner: the leader's reference, answered per odometry stamp (lockstep).
 
 Runs in the leader's namespace (``/r1``). For each ``odom`` message stamped t_k it
-publishes ``virtual_odom`` stamped t_k: the reference pose at t_k in frame ``world``,
+publishes ``virtual_odom`` stamped t_k: the reference pose at t_k in frame ``map``,
 ``twist.linear.x`` = v, ``twist.angular.z`` = omega. One output per stamp; older stamps
 are ignored, a repeat of the last one gets the same output again. Parameters (``trajectory.*``, ``start_time``, ``pauses``)
 are validated on every change; an accepted change continues the reference without a

@@ -27,7 +27,7 @@ time_to_ns = stamp_to_ns   # builtin_interfaces/Time -> integer nanoseconds, exa
 
 
 def odometry_from_state(robot, state, stamp_ns):
-    """RobotState -> nav_msgs/Odometry: rear-axle pose in `world`, body-frame twist."""
+    """RobotState -> nav_msgs/Odometry: rear-axle pose in `map` (WORLD_FRAME), body-frame twist."""
     msg = Odometry()
     msg.header.stamp = ns_to_time(stamp_ns)
     msg.header.frame_id = WORLD_FRAME

@@ -30,7 +30,7 @@ from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
-from formation_base.interfaces import CM_STATE_KEYS, JOINT_NAMES
+from formation_base.interfaces import CM_STATE_KEYS, JOINT_NAMES, WORLD_FRAME
 from formation_base.node_main import executor_kind, make_executor
 from formation_base.qos import CLOCK_QOS, OUTPUT_QOS, STATE_QOS
 from formation_base.stamps import LastAnswer, StampPairer, ns_to_stamp, stamp_to_ns
@@ -62,7 +62,7 @@ class StandInPlant(Node):
         for robot, (odom_pub, joint_pub, load_pub) in self._pubs.items():
             odom = Odometry()
             odom.header.stamp = stamp
-            odom.header.frame_id = 'world'
+            odom.header.frame_id = WORLD_FRAME
             odom.child_frame_id = f'{robot}/base_link'
             odom.pose.pose.orientation.w = 1.0
             joints = JointState(name=list(JOINT_NAMES), position=[0.0, 0.0],
@@ -111,7 +111,7 @@ class ReferenceRelay(_Relay):
     def answer(self, stamp):
         out = Odometry()
         out.header.stamp = stamp
-        out.header.frame_id = 'world'
+        out.header.frame_id = WORLD_FRAME
         return [(self.pub, out)]
 
 

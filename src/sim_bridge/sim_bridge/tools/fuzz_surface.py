@@ -157,7 +157,7 @@ def content_faults(topic: str, type_name: str, robots: List[str]) -> List[Tuple[
         vectors = [f'pose.pose.position.{a}' for a in 'xyz'] + \
                   [f'pose.pose.orientation.{a}' for a in 'xyzw'] + \
                   [f'twist.twist.{k}.{a}' for k in ('linear', 'angular') for a in 'xyz']
-        for frame in ('', 'map', 'odom', f'{robot}/base_link'):
+        for frame in ('', 'world', 'odom', f'{robot}/base_link'):
             faults.append((f'header.frame_id={frame!r}',
                            lambda m, f=frame: _set_path(m, 'header.frame_id', f)))
         for frame in ('', itf.WORLD_FRAME, f'{other}/base_link', f'{robot}/base_link ',
@@ -169,7 +169,7 @@ def content_faults(topic: str, type_name: str, robots: List[str]) -> List[Tuple[
                        lambda m: _set_path(m, 'pose.pose.orientation.w', 3.0)))
     elif type_name == 'geometry_msgs/msg/TwistStamped':
         vectors = [f'twist.{k}.{a}' for k in ('linear', 'angular') for a in 'xyz']
-        for frame in ('map', itf.WORLD_FRAME, f'{other}/base_link') + \
+        for frame in ('world', itf.WORLD_FRAME, f'{other}/base_link') + \
                 (('',) if topic.endswith(itf.CMD_VEL) else ()):
             faults.append((f'header.frame_id={frame!r}',
                            lambda m, f=frame: _set_path(m, 'header.frame_id', f)))
