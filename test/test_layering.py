@@ -39,6 +39,7 @@ def pure_modules():
             if p.stem not in ROS_MODULES]
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'physics')
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'bag')
+    out.append(SRC / 'sim_bridge' / 'sim_bridge' / 'foxglove' / 'bridge.py')
     return out
 
 

@@ -21,6 +21,7 @@ setup(
             'plant = sim_bridge.plant.node:main',
             'recorder = sim_bridge.bag_nodes.recorder:main',
             'player = sim_bridge.bag_nodes.player:main',
+            'foxglove_bridge = sim_bridge.foxglove.node:main',
         ],
     },
 )
