@@ -7,7 +7,8 @@ rolling resistance as a wheel torque c_rr N r (smoothed near standstill), a load
 from a schedule every physics sub-step. Poses are those of the rear-axle centre.
 
 The simulation is deterministic: a private DIRECT client, fixed time step, explicit
-stepping; two runs with the same commands give bit-identical states.
+stepping; two runs with the same commands give bit-identical states. (``gui`` builds the
+same world in PyBullet's window, for physics_gui.GuiMirror to show a DIRECT plant in.)
 """
 from __future__ import annotations
 
@@ -35,6 +36,7 @@ __all__ = ['PlantSim', 'RobotSpec', 'RobotState', 'WorldConfig', 'RoughTerrainCo
            'constant', 'ramp', 'piecewise']
 
 ACTUATORS = ('effort', 'drive')
+GUI_WINDOW_SIZE = (1024, 768)   # [px] of the --gui window
 SPAWN_CLEARANCE_M = 0.02   # robots are dropped from this height above the surface
 
 
@@ -140,7 +142,7 @@ class PlantSim:
     """Robots in a PyBullet world, stepped one control period at a time."""
 
     def __init__(self, world: WorldConfig, robots: list, control_period: float = 0.025,
-                 physics_substeps: int = 6):
+                 physics_substeps: int = 6, gui: bool = False):
         self._client = None
         self._tmpdir = None
         if not isinstance(world, WorldConfig):
@@ -171,8 +173,20 @@ class PlantSim:
         self.robot_names = names
         self._steps = 0
         self._robots = {}
-        self._client = p.connect(p.DIRECT)
+        # gui: in PyBullet's own window. The plant's physics never runs there (every API
+        # call waits for the window's thread: ~25x slower); GuiMirror shows a DIRECT
+        # plant's poses in such a world, which is built and settled but never stepped.
+        self.gui = bool(gui)
+        self._client = (p.connect(p.GUI, options='--width=%d --height=%d' % GUI_WINDOW_SIZE)
+                        if self.gui else p.connect(p.DIRECT))
+        if self._client < 0:
+            self._client = None
+            raise RuntimeError('PyBullet could not open its GUI window (no display?)')
         try:
+            if self.gui:
+                for flag in (p.COV_ENABLE_GUI, p.COV_ENABLE_KEYBOARD_SHORTCUTS,
+                             p.COV_ENABLE_RENDERING):
+                    p.configureDebugVisualizer(flag, 0, physicsClientId=self._client)
             self._tmpdir = tempfile.TemporaryDirectory(prefix='plant_urdf_')
             cid = self._client
             p.resetSimulation(physicsClientId=cid)
@@ -185,6 +199,9 @@ class PlantSim:
                 self._robots[spec.name] = self._spawn(spec)
             self._check_spawn_overlaps()
             self._settle(world.settle_time_s)
+            if self.gui:
+                p.configureDebugVisualizer(p.COV_ENABLE_RENDERING, 1,
+                                           physicsClientId=self._client)
         except BaseException:
             self.close()
             raise
@@ -465,6 +482,34 @@ class PlantSim:
         front right) in the last physics step."""
         self._require_open()
         return tuple(self._robot(name).normal_force_n)
+
+    def pose_snapshot(self, name: str) -> tuple:
+        """(base position, base orientation, every joint's position) of robot ``name``:
+        what a view needs to draw it (GuiMirror); reads only."""
+        self._require_open()
+        robot, cid = self._robot(name), self._client
+        pos, orn = p.getBasePositionAndOrientation(robot.body, physicsClientId=cid)
+        movable = self._movable_joints(robot)
+        joints = tuple(j[0] for j in p.getJointStates(robot.body, movable, physicsClientId=cid))
+        return pos, orn, joints
+
+    def _movable_joints(self, robot: _Robot) -> list:
+        if getattr(robot, 'movable', None) is None:
+            cid = self._client
+            robot.movable = [j for j in range(p.getNumJoints(robot.body, physicsClientId=cid))
+                             if p.getJointInfo(robot.body, j, physicsClientId=cid)[2]
+                             != p.JOINT_FIXED]
+        return robot.movable
+
+    def show_snapshot(self, name: str, snapshot: tuple) -> None:
+        """Put robot ``name`` where a snapshot says (a view's world only: it moves bodies
+        without stepping, so never call it on the world that simulates)."""
+        self._require_open()
+        robot, cid = self._robot(name), self._client
+        pos, orn, joints = snapshot
+        p.resetBasePositionAndOrientation(robot.body, pos, orn, physicsClientId=cid)
+        p.resetJointStatesMultiDof(robot.body, self._movable_joints(robot),
+                                   [[q] for q in joints], physicsClientId=cid)
 
     def body_id(self, name: str) -> int:
         """PyBullet body id of robot ``name`` (for visualisation and tests)."""

@@ -24,7 +24,7 @@ SCHEDULES = load_schedule.KINDS
 INTERPOLATIONS = load_schedule.INTERPOLATIONS
 # Longest first: the suffix stripped from a RobotParams field to name its parameter.
 UNIT_SUFFIXES = ('_nms_per_rad', '_kg_m2', '_m_s', '_rad', '_nm', '_kg', '_m')
-RESERVED_ROBOT_NAMES = ('world', 'plant', 'robots', 'use_sim_time')
+RESERVED_ROBOT_NAMES = ('world', 'gui', 'plant', 'robots', 'use_sim_time')
 
 
 @dataclass(frozen=True)
@@ -67,6 +67,9 @@ class NodeSettings:
     start_paused: bool = False   # lockstep: hold t_0 until /plant/resume
     pause_at: tuple = ()         # [s sim] lockstep: hold before publishing these states
     pause_timeout: float = 0.0   # [s wall] a pause nobody resumes ends by itself; 0 = never
+    gui: bool = False            # PyBullet's GUI window instead of DIRECT (it only draws)
+    gui_follow: str = 'centroid'  # the window's camera follows: centroid or leader
+    gui_leader: str = ''         # the robot the camera follows in 'leader' ('' = the first)
 
 
 @dataclass(frozen=True)
@@ -165,6 +168,15 @@ def global_param_specs():
                   0.0, 1e6),
         ParamSpec('world.terrain', 'string', 'flat', 'ground: flat or rough',
                   choices=('flat', 'rough')),
+        ParamSpec('gui.enabled', 'bool', False,
+                  'open PyBullet\'s own 3-D window (needs a display) instead of running '
+                  'headless; it only draws: the physics is the same'),
+        ParamSpec('gui.follow', 'string', 'centroid',
+                  'the window\'s camera follows the robots\' centroid or the leader (keys '
+                  'c and l switch)', choices=('centroid', 'leader')),
+        ParamSpec('gui.leader', 'string', '',
+                  'the robot the camera follows in gui.follow leader (empty: the first of '
+                  'robots)'),
     ]
     return specs + geometry_param_specs() + world_param_specs()
 
@@ -328,7 +340,8 @@ def _settings(values, specs):
         startup_timeout=v['startup_timeout'],
         duration=v['duration'], progress_period=v['progress_period'],
         marker_period=v['marker_period'], start_paused=v['start_paused'],
-        pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'])
+        pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'],
+        gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'])
 
 
 def _bounds(values, params):

@@ -31,6 +31,7 @@ from visualization_msgs.msg import Marker, MarkerArray
 
 from formation_base.input_checks import Refusal
 from formation_base.node_main import run_node
+from formation_base.messages import yaw_from_quaternion
 from formation_base.interfaces import DIAGNOSTICS, plant_startup_links
 from formation_base.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS,
                                 STATE_QOS)
@@ -44,6 +45,7 @@ STARTUP_POLL_S = 0.05
 MATCH_POLL_S = 0.01        # [s wall] first release: how often to look at matching
 EXIT_STALLED = lockstep.EXIT_STALLED
 REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to have it
+GUI_EVERY = 2               # --gui: redraw the camera and markers every this many steps
 
 class PlantNode(Node):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
@@ -81,6 +83,9 @@ class PlantNode(Node):
         self._pauses_ns = [round(t * 1e9) for t in s.pause_at]
         self._create_topics()
         self._republished = 0         # states published again for a late reader
+        self._gui = None              # --gui: the window's camera, labels, virtual robots
+        if s.gui:
+            self._start_gui()
 
         self._wall_start = time.monotonic()
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)  # from t = 0 out
@@ -526,6 +531,35 @@ class PlantNode(Node):
             else:
                 self._finish()
 
+    def _start_gui(self):
+        """The window's view, and the virtual robots' poses it draws (read only here:
+        nothing the plant does depends on them)."""
+        from sim_bridge.physics.gui_view import GuiMirror
+        from sim_bridge.physics.plant_sim import PlantSim
+        s = self.settings
+        leader = s.gui_leader or self.robots[0]
+        if leader not in self.robots:
+            raise plant_config.ConfigError('gui.leader', f'{leader!r} is not one of robots '
+                                           f'{self.robots}')
+        try:     # the window's own copy of the world, never stepped
+            view = PlantSim(self.config.world, self.config.robots,
+                            control_period=s.control_period,
+                            physics_substeps=s.physics_substeps, gui=True)
+        except RuntimeError as err:
+            raise plant_config.ConfigError('gui.enabled', str(err)) from None
+        self._gui = GuiMirror(view, self.robots, s.gui_follow, leader)
+        self._virtual = {}
+        for name in self.robots:
+            self.create_subscription(Odometry, f'/{name}/virtual_odom',
+                                     lambda msg, n=name: self._on_virtual(n, msg), STATE_QOS)
+        self.get_logger().info(f'gui: window open, camera follows {s.gui_follow} '
+                               f'(leader {leader}; keys c / l switch)')
+
+    def _on_virtual(self, robot, msg):
+        pose = msg.pose.pose
+        self._virtual[robot] = (pose.position.x, pose.position.y,
+                                yaw_from_quaternion(pose.orientation))
+
     def _advance(self):
         self._step()
         if not self._phase.finished:
@@ -546,6 +580,8 @@ class PlantNode(Node):
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
+        if self._gui is not None and self._step_index % GUI_EVERY == 0:
+            self._gui.update(self.plant, states, self._virtual)
 
     def _markers(self, states, stamp):
         """Robot bodies (chassis boxes) with name labels, canyon walls, friction patches."""
@@ -670,10 +706,13 @@ class PlantNode(Node):
         self.wait_for_report_delivery()
 
     def close(self):
-        """Release the physics (idempotent)."""
+        """Release the physics and the window (idempotent)."""
         plant, self.plant = getattr(self, 'plant', None), None
         if plant is not None:
             plant.close()
+        gui, self._gui = getattr(self, '_gui', None), None
+        if gui is not None:
+            gui.close()
 
 
 def main(args=None):

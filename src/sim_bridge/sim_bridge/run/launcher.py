@@ -6,6 +6,8 @@
                                 [--supervision fail|respawn] [--respawn-delay S]
                                 [--respawn-limit N]
                                 [--part all|plant|robots] [--robots R1,R2,...]
+                                [--gui] [--gui-follow centroid|leader]
+                                [--foxglove [PORT]] [--foxglove-address ADDR]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -27,6 +29,12 @@ and writes ``summary.md``.
 ``--part`` splits a run over computers that share a ROS domain: ``plant`` starts the plant
 (and the recorder) and does all of the above; ``robots`` starts only the robots' chain
 nodes (``--robots``: a subset of them), reports a death and ends with the plant's run.
+
+``--gui`` opens the plant's PyBullet window (it needs an X display: without one the launch
+says so and exits 2 before starting anything); ``--foxglove [PORT]`` adds one supervised
+process, ``sim_bridge.foxglove.node``, serving every topic over the Foxglove WebSocket
+protocol on 127.0.0.1:PORT (8765; ``--foxglove-address`` for another address). Neither
+costs anything when not asked for.
 """
 from __future__ import annotations
 
@@ -60,6 +68,10 @@ PLANT_NODE = 'plant'
 PLANT_COMPONENT = 'sim_bridge.plant.node:PlantNode'
 COMPOSE_MODES = ('none', 'robot', 'all')
 PARTS = ('all', 'plant', 'robots')   # --part: what this computer runs of a run
+FOXGLOVE_NODE = 'foxglove_bridge'
+FOXGLOVE_DEFAULT_PORT = 8765         # sim_bridge.foxglove.bridge.DEFAULT_PORT (no import:
+FOXGLOVE_DEFAULT_ADDRESS = '127.0.0.1'   # a run without --foxglove loads nothing of it)
+GUI_FOLLOW = ('centroid', 'leader')
 
 
 @dataclass
@@ -91,6 +103,10 @@ class RunOptions:
     supervision: SupervisionPolicy = SupervisionPolicy()   # what a death does
     part: str = 'all'             # what this computer runs: everything, the plant, robots
     part_robots: Optional[Tuple[str, ...]] = None   # --part robots: these (None: every one)
+    gui: bool = False             # the plant's PyBullet window
+    gui_follow: str = 'centroid'  # what its camera follows
+    foxglove_port: Optional[int] = None   # None: no Foxglove bridge
+    foxglove_address: str = FOXGLOVE_DEFAULT_ADDRESS
 
     @property
     def compose_label(self) -> str:
@@ -197,6 +213,9 @@ def launch_overrides(opts: RunOptions) -> dict:
         plant['pause_at'] = [float(e.time) for e in sc.events]
     if opts.stall_timeout is not None:
         plant['stall_timeout'] = float(opts.stall_timeout)
+    if opts.gui:
+        plant.update({'gui.enabled': True, 'gui.follow': opts.gui_follow,
+                      'gui.leader': sc.leader})
     overrides = {'/plant': {'ros__parameters': plant}}
     # One source for the control period: the plant's. The inner loop's identifier and
     # sliding law run at it, so it gets the plant's value, never a default of its own.
@@ -212,6 +231,10 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     sc = opts.scenario
     params = ['--params-file', str(sc.params_file), '--params-file', str(overrides_path(opts))]
     specs: List[ProcessSpec] = []
+    if opts.foxglove_port is not None:
+        specs.append(ProcessSpec(FOXGLOVE_NODE, _module('sim_bridge.foxglove.node') + [
+            '--ros-args', '-p', f'port:={opts.foxglove_port}',
+            '-p', f'address:={opts.foxglove_address}', '-p', 'use_sim_time:=true']))
     if opts.record_dir is not None:
         specs.append(ProcessSpec('recorder', _module('sim_bridge.bag_nodes.recorder') + [
             '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
@@ -433,6 +456,20 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='split the run over computers in one ROS domain: the plant '
                         '(with the recorder, events, summary) or the robots\' chain nodes; '
                         'give both parts the same scenario and options (default: all)')
+    parser.add_argument('--gui', action='store_true',
+                        help='open the plant\'s PyBullet 3-D window (needs an X display); '
+                        'it only draws: the results are those of a headless run')
+    parser.add_argument('--gui-follow', choices=GUI_FOLLOW, default='centroid',
+                        help='with --gui: the camera follows the formation\'s centroid '
+                        '(default) or the leader; keys c and l switch in the window')
+    parser.add_argument('--foxglove', nargs='?', type=int, const=FOXGLOVE_DEFAULT_PORT,
+                        metavar='PORT', help='serve every topic live over the Foxglove '
+                        f'WebSocket protocol on PORT (default {FOXGLOVE_DEFAULT_PORT}), '
+                        f'bound to {FOXGLOVE_DEFAULT_ADDRESS} unless --foxglove-address')
+    parser.add_argument('--foxglove-address', metavar='ADDR',
+                        help='with --foxglove: the address to bind (e.g. 0.0.0.0 for every '
+                        'interface: reachable from other computers; default '
+                        f'{FOXGLOVE_DEFAULT_ADDRESS}, this computer only)')
     parser.add_argument('--robots', metavar='R1,R2',
                         help='with --part robots: start only these robots\' chains (the '
                         'others run on other computers; default: every robot)')
@@ -468,6 +505,23 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                    if args.robots is not None else None)
     if args.part == 'robots':
         record = None            # the plant's part records the run
+    if args.gui and args.part == 'robots':
+        raise ScenarioError('--gui opens the plant\'s window: give it to the plant\'s part')
+    if args.gui_follow != 'centroid' and not args.gui:
+        raise ScenarioError('--gui-follow goes with --gui')
+    if args.foxglove_address is not None and args.foxglove is None:
+        raise ScenarioError('--foxglove-address goes with --foxglove [PORT]')
+    address = args.foxglove_address or FOXGLOVE_DEFAULT_ADDRESS
+    if args.foxglove is not None:
+        from sim_bridge.foxglove.bridge import address_problem
+        if not 0 <= args.foxglove <= 65535:
+            raise ScenarioError(f'--foxglove {args.foxglove}: a TCP port is 0..65535 '
+                                '(0: any free port, named in the bridge\'s log)')
+        problem = address_problem(address)
+        if problem:
+            raise ScenarioError(f'--foxglove-address: {problem}')
+        if args.part == 'robots':
+            raise ScenarioError('--foxglove goes with the plant\'s part of a split run')
     if record is not None and record.exists():
         raise ScenarioError(f'--record {record}: already exists; choose a new directory '
                             '(nothing was overwritten)')
@@ -475,7 +529,9 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
                       plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
                       compose=args.compose, supervision=supervision_policy(args, scenario),
-                      part=args.part, part_robots=part_robots)
+                      part=args.part, part_robots=part_robots, gui=args.gui,
+                      gui_follow=args.gui_follow, foxglove_port=args.foxglove,
+                      foxglove_address=address)
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
@@ -498,6 +554,14 @@ def main(argv: Optional[List[str]] = None) -> int:
     except ScenarioError as exc:
         print(f'launch_formation: {exc}', file=sys.stderr)
         return 2
+    if opts.gui:
+        # Before anything starts: a plant that cannot open its window would fail later,
+        # after the robots' nodes are up.
+        from sim_bridge.physics.gui_view import display_problem
+        problem = display_problem(os.environ)
+        if problem:
+            print(f'launch_formation: {problem}', file=sys.stderr)
+            return 2
     opts.run_dir.mkdir(parents=True, exist_ok=True)
     overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
     specs = part_specs(opts, build_process_specs(opts))
