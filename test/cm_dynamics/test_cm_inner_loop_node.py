@@ -39,7 +39,7 @@ def _publish_step(pubs, k, v_cmd, omega_cmd, wheel_speed, angle, v_odom, names=N
     js.header.stamp = stamp
     odom = Odometry()
     odom.header.stamp = stamp
-    odom.header.frame_id, odom.child_frame_id = 'world', 'r2/base_link'
+    odom.header.frame_id, odom.child_frame_id = 'map', 'r2/base_link'
     odom.twist.twist.linear.x = v_odom
     pubs['cmd_vel'].publish(cmd)
     pubs['joint_states'].publish(js)
@@ -121,7 +121,7 @@ def test_wrong_frames_and_far_future_stamps_are_refused(start_node, ros_node, sp
     assert spin_until(ros_node, lambda: len(out) == 1, 10.0)
     at(2)
     _publish_step(pubs, 10 ** 6, 2.0, 0.0, 0.0, 0.0, 0.0)       # 25000 s ahead
-    _publish_step(pubs, 2, 2.0, 0.0, 0.0, 0.0, 0.0, cmd_frame='map')
+    _publish_step(pubs, 2, 2.0, 0.0, 0.0, 0.0, 0.0, cmd_frame='world')
     spin_until(ros_node, lambda: False, 1.0)
     assert len(out) == 1
     for k in (2, 3):   # the real stamps are still answered (step 2's odom and
@@ -131,7 +131,7 @@ def test_wrong_frames_and_far_future_stamps_are_refused(start_node, ros_node, sp
                           == {j * T_NS for j in range(1, k + 1)}, 10.0), proc.output()
     text = proc.output()
     assert 'is more than 1 s ahead of this node\'s clock' in text
-    assert "refused /r2/cmd_vel: header.frame_id must be 'r2/base_link', got 'map'" in text
+    assert "refused /r2/cmd_vel: header.frame_id must be 'r2/base_link', got 'world'" in text
     # throttled: the three inputs of the future step, one line each (per topic and rule)
     assert text.count('[future stamp; 1 so far]') == 3
 

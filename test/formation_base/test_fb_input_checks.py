@@ -16,7 +16,7 @@ T = 25_000_000
 
 def odom(**fields):
     msg = Odometry()
-    msg.header.frame_id, msg.child_frame_id = 'world', 'r1/base_link'
+    msg.header.frame_id, msg.child_frame_id = 'map', 'r1/base_link'
     msg.pose.pose.orientation.w = 1.0
     for path, value in fields.items():
         obj = msg
@@ -28,13 +28,13 @@ def odom(**fields):
 
 
 def test_a_plant_like_odometry_passes():
-    assert odometry_problem(odom(), 'world', 'r1/base_link') is None
+    assert odometry_problem(odom(), 'map', 'r1/base_link') is None
     q = odom(pose__pose__orientation__z=math.sin(0.3), pose__pose__orientation__w=math.cos(0.3))
-    assert odometry_problem(q, 'world', 'r1/base_link') is None
+    assert odometry_problem(q, 'map', 'r1/base_link') is None
 
 
 @pytest.mark.parametrize('fields, rule', [
-    ({'header__frame_id': 'map'}, 'header.frame_id'),
+    ({'header__frame_id': 'world'}, 'header.frame_id'),
     ({'child_frame_id': ''}, 'child_frame_id'),
     ({'child_frame_id': 'r2/base_link'}, 'child_frame_id'),
     ({'pose__pose__position__x': math.nan}, 'non-finite'),
@@ -46,7 +46,7 @@ def test_a_plant_like_odometry_passes():
     ({'twist__twist__angular__x': -1e308}, 'out of range'),
 ])
 def test_bad_odometry_is_refused_naming_the_rule(fields, rule):
-    problem = odometry_problem(odom(**fields), 'world', 'r1/base_link')
+    problem = odometry_problem(odom(**fields), 'map', 'r1/base_link')
     assert problem is not None and problem.rule == rule, problem
 
 
