@@ -41,6 +41,7 @@ def pure_modules():
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'physics')
     out += modules(SRC / 'sim_bridge' / 'sim_bridge' / 'bag')
     out += [SRC / 'sim_bridge' / 'sim_bridge' / 'analysis' / 'run_metrics.py']   # a study's math
+    out.append(SRC / 'sim_bridge' / 'sim_bridge' / 'foxglove' / 'bridge.py')
     return out
 
 
