@@ -24,6 +24,7 @@ can represent. Pure numpy and scipy.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 from typing import Dict
 
 import numpy as np
@@ -90,6 +91,7 @@ def speed_torque_model(effective_mass_kg: float, wheel_radius_m: float,
                      g1=0.0)
 
 
+@lru_cache(maxsize=64)      # no load in it: the plant asks for the same one every time
 def steering_torque_model(inertia_kg_m2: float, damping_nms_per_rad: float,
                           period_s: float) -> AxisModel:
     """Steering axis, rack torque [N m] in, angle [rad] out: J phi'' + b phi' = tau."""
@@ -111,6 +113,7 @@ def speed_drive_module_model(effective_mass_kg: float, wheel_radius_m: float, kp
                                                                substeps), [1.0, 0.0])
 
 
+@lru_cache(maxsize=64)
 def steering_drive_module_model(inertia_kg_m2: float, damping_nms_per_rad: float, kp: float,
                                 kd: float, period_s: float, substeps: int) -> AxisModel:
     """Steering axis through the factory PD servo: angle setpoint in, angle out.

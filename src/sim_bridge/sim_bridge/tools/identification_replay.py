@@ -47,6 +47,8 @@ VARIANTS = {
     'known_structure': _known_structure,
     'known_structure_0.995': lambda c: {**_known_structure(c), 'forgetting_factor': 0.995},
     'levels': lambda c: {**c, 'with_bias': False},
+    'levels_0.995': lambda c: {**c, 'with_bias': False, 'forgetting_factor': 0.995},
+    'levels_0.999': lambda c: {**c, 'with_bias': False, 'forgetting_factor': 0.999},
 }
 
 
