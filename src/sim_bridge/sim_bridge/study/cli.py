@@ -38,6 +38,8 @@ def main(argv: Optional[List[str]] = None) -> int:
     parser.add_argument('--duration', type=float, help='[s] simulated per run (default: '
                         'the study\'s, else the scenario\'s)')
     parser.add_argument('--out', type=Path, help='default: study/<name>')
+    parser.add_argument('--rerun', action='store_true',
+                        help='run every run again, also the finished ones (after a code change)')
     parser.add_argument('--report-only', action='store_true',
                         help='write the report from the finished runs, run nothing')
     parser.add_argument('--list', action='store_true', help='list the studies and exit')
@@ -79,6 +81,7 @@ def main(argv: Optional[List[str]] = None) -> int:
         from sim_bridge.study.evaluate import evaluate_run
         from sim_bridge.study.runner import StudyRunner
         runner = StudyRunner(spec, out, args.jobs, root, evaluate_run, say=_say)
+        runner.rerun = args.rerun
         outcomes = runner.run()
         failed = sum(1 for o in outcomes if not o.ok)
         interrupted = runner.interrupted

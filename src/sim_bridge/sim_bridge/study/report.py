@@ -280,6 +280,8 @@ def write_report(spec: StudySpec, out: Path, wall_s: Optional[float] = None,
              f'{len(spec.variants)} variants){f"; {runs_failed} failed" if runs_failed else ""}.',
              f'Scenario `{spec.scenario}`, {spec.duration or "its"} s simulated, lockstep, '
              f'hosting `--compose {spec.compose}`. Machine: {_machine()}.']
+    commits = sorted({str(r.get('commit', 'unknown')) for r in results})
+    lines.append(f'Code of the runs: {", ".join(commits)} (per run in its result.json).')
     run_wall = sum(float(r.get('wall_s', 0.0)) for r in results)
     lines.append(f'Wall time: the finished runs took {run_wall / 60.0:.1f} min in all (launch '
                  'to evaluated bag, each)' + (f'; the last invocation of the study '

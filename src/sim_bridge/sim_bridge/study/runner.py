@@ -44,6 +44,20 @@ class RunOutcome:
     reused: bool = False
 
 
+def code_version(repo_root: Path) -> str:
+    """The commit the run's code came from ('+' if the tree had changes), or 'unknown'.
+    Not part of the fingerprint: a study resumes across commits; --rerun runs it all again."""
+    try:
+        commit = subprocess.run(['git', 'rev-parse', '--short', 'HEAD'], cwd=repo_root,
+                                capture_output=True, text=True, timeout=10).stdout.strip()
+        dirty = subprocess.run(['git', 'status', '--porcelain', '--untracked-files=no'],
+                               cwd=repo_root, capture_output=True, text=True,
+                               timeout=10).stdout.strip()
+    except (OSError, subprocess.SubprocessError):
+        return 'unknown'
+    return (commit + ('+' if dirty else '')) or 'unknown'
+
+
 def run_dir(out: Path, plan: RunPlan) -> Path:
     return out / 'runs' / plan.run_id
 
@@ -110,7 +124,11 @@ class StudyRunner:
         self._stop = threading.Event()
         self._procs: Dict[str, subprocess.Popen] = {}
 
+    rerun = False       # run every run again, finished or not
+
     def pending(self) -> List[RunPlan]:
+        if self.rerun:
+            return self.spec.runs()
         return [p for p in self.spec.runs() if finished_result(self.out, self.spec, p) is None]
 
     def run(self) -> List[RunOutcome]:
@@ -212,7 +230,7 @@ class StudyRunner:
             return RunOutcome(plan, False, 0.0, f'evaluating its bag failed: {exc}')
         result.update(run_id=plan.run_id, variant=plan.variant.name, mode=plan.mode,
                       seed=plan.seed, fingerprint=self.spec.fingerprint(plan),
-                      wall_s=time.monotonic() - began)
+                      wall_s=time.monotonic() - began, commit=code_version(self.repo_root))
         partial = where / (RESULT + '.partial')
         partial.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
         partial.replace(where / RESULT)
