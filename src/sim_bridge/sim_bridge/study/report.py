@@ -8,6 +8,7 @@ import json
 import math
 import os
 import platform
+import warnings
 from pathlib import Path
 from typing import Dict, List, Optional, Sequence
 
@@ -213,13 +214,16 @@ def identification_traces(spec: StudySpec, out: Path, variant: str, robots, path
                 continue
             n = min(len(t['t']) for t in runs)
             values = np.vstack([t[f'{robot}.{axis}.g0_rel_error'][:n] for t in runs])
-            with np.errstate(invalid='ignore'):
+            if not np.isfinite(values).any():      # a PID identifies nothing
+                continue
+            with np.errstate(invalid='ignore'), warnings.catch_warnings():
+                warnings.simplefilter('ignore', RuntimeWarning)    # all-NaN instants
                 med = np.nanmedian(values, axis=0)
             ax.plot(runs[0]['t'][:n], 100.0 * med, color=f'C{i}', label=f'{mode} (median of {len(runs)})')
             drawn = True
         ax.axhline(10.0, color='k', linestyle=':', linewidth=1, label='10 %')
         ax.set_ylabel(f'{robot} {axis}\n|ĝ0 − g0| / g0 [%]')
-        ax.set_yscale('symlog', linthresh=10.0)
+        ax.set_ylim(0.0, 60.0)           # [%]; larger errors run off the top
         ax.grid(True, alpha=0.3)
         ax.legend(fontsize=8)
     axes[-1, 0].set_xlabel('t [s]')
