@@ -67,3 +67,5 @@ def test_by_seed_and_metric_selection():
     assert stats.common_metrics(results, ['settling_s'], ['r2']) == ['r2.seg0.settling_s']
     assert stats.common_metrics(results, ['tracking_rms'], ['r2']) == []
     assert stats.is_censored_metric('r2.seg1.settling_s')
+    assert stats.is_censored_metric('r2.seg1.settling_position_s')
+    assert not stats.is_censored_metric('r2.seg1.iae_position_m_s')

@@ -135,8 +135,9 @@ def by_seed(results: Sequence[dict], variant: str, mode: str, metric: str) -> Di
 
 
 def is_censored_metric(metric: str) -> bool:
-    """Settling times are NaN when the error never settled within the segment."""
-    return metric.endswith('settling_s')
+    """Settling times (settling_s, settling_position_s, settling_angle_s) are NaN when the
+    error never settled within the segment: censored, not missing."""
+    return metric.rsplit('.', 1)[-1].startswith('settling')
 
 
 def common_metrics(results: Sequence[dict], suffixes: Sequence[str],
