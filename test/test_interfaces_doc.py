@@ -125,7 +125,8 @@ def _graph_endpoints():
             for topic in (commands if name == itf.COMMAND else (name,)):
                 pubs.setdefault(topic, set()).add(node.name)
         for name in node.subscribes:
-            topic = itf.ODOM if name == itf.LEADER_ODOM else name
+            topic = {itf.LEADER_ODOM: itf.ODOM,
+                     itf.LEADER_VIRTUAL_ODOM: itf.VIRTUAL_ODOM}.get(name, name)
             subs.setdefault(topic, set()).add(node.name)
     for topic in itf.PLANT_PUBLISHES:
         pubs.setdefault(topic, set()).add('plant')

@@ -27,6 +27,8 @@ JOINT_STATES = 'joint_states'    # sensor_msgs/JointState, plant -> inner loop
 LOAD_MASS = 'load_mass'          # std_msgs/Float64, plant -> bags (ground truth)
 VIRTUAL_ODOM = 'virtual_odom'    # nav_msgs/Odometry, reference -> kinematic controller
 FORMATION_LEADER = 'formation_leader'  # std_msgs/String (latched), virtual robot
+# diagnostic_msgs/DiagnosticArray (latched), virtual robot: can a car drive its reference?
+FORMATION_FEASIBILITY = 'formation_feasibility'
 CMD_VEL = 'cmd_vel'              # geometry_msgs/TwistStamped, kinematic -> inner loop
 FORMATION_ERROR = 'formation_error'    # geometry_msgs/Vector3Stamped (eq. 3)
 CMD_EFFORT = 'cmd_effort'        # sensor_msgs/JointState, inner loop -> plant (torques)
@@ -48,6 +50,7 @@ TOPIC_TYPES = {
     LOAD_MASS: 'std_msgs/msg/Float64',
     VIRTUAL_ODOM: 'nav_msgs/msg/Odometry',
     FORMATION_LEADER: 'std_msgs/msg/String',
+    FORMATION_FEASIBILITY: 'diagnostic_msgs/msg/DiagnosticArray',
     CMD_VEL: 'geometry_msgs/msg/TwistStamped',
     FORMATION_ERROR: 'geometry_msgs/msg/Vector3Stamped',
     CMD_EFFORT: 'sensor_msgs/msg/JointState',
@@ -117,13 +120,18 @@ class ChainNode:
 
 
 LEADER_ODOM = '<leader>/odom'
+# the leader's reference, read in a chain (a leader that is itself a follower) by the
+# chain_reference options that feed it forward (formation_kinematics.chain)
+LEADER_VIRTUAL_ODOM = '<leader>/virtual_odom'
 COMMAND = '<command>'
 
 REFERENCE_NODES = {
     'leader': ChainNode('leader_planner', 'leader_planner.planner_node',
                         (ODOM,), (VIRTUAL_ODOM,), node_class='LeaderPlannerNode'),
     'follower': ChainNode('virtual_robot', 'formation_kinematics.virtual_robot_node',
-                          (LEADER_ODOM,), (VIRTUAL_ODOM, FORMATION_LEADER),
+                          (LEADER_ODOM, LEADER_VIRTUAL_ODOM),
+                          (VIRTUAL_ODOM, FORMATION_LEADER, FORMATION_FEASIBILITY),
+                          optional=(LEADER_VIRTUAL_ODOM,),   # only in a chain
                           node_class='VirtualRobotNode'),
 }
 CONTROLLER_NODES = (
@@ -151,6 +159,8 @@ def resolve_topic(robot: str, name: str, mode: str, leader: str = '') -> str:
         name = command_topic(mode)
     if name == LEADER_ODOM:
         return robot_topic(leader, ODOM)
+    if name == LEADER_VIRTUAL_ODOM:
+        return robot_topic(leader, VIRTUAL_ODOM)
     return robot_topic(robot, name)
 
 
@@ -160,7 +170,8 @@ def required_readers(robot: str, role: str, mode: str, leader: str = '') -> Dict
     out: Dict[str, set] = {}
     for node in chain_nodes(role):
         for name in node.subscribes:
-            if name in node.optional or (name == LEADER_ODOM and not leader):
+            if name in node.optional or (name in (LEADER_ODOM, LEADER_VIRTUAL_ODOM)
+                                         and not leader):
                 continue
             topic = resolve_topic(robot, name, mode, leader)
             out.setdefault(topic, set()).add(f'/{robot}/{node.name}')

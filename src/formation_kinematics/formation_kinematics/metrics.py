@@ -159,3 +159,115 @@ def to_markdown_table(metrics: Union[Sequence[FormationMetrics],
                 _cell(m.convergence_time_s, 2)]
             lines.append('| ' + ' | '.join(cells) + ' |')
     return '\n'.join(lines) + '\n'
+
+
+# ---- string stability of chains ---------------------------------------------------------
+def chain_positions(leaders: Mapping[str, str]) -> dict:
+    """Each follower's position in its chain: 1 follows a head leader (a robot that
+    follows no one), 2 follows a robot at position 1, and so on.
+
+    ``leaders`` maps each follower to the robot it follows. A leader cycle has no
+    position and raises ValueError naming it.
+    """
+    positions: dict = {}
+    for robot in leaders:
+        chain, current = [robot], robot
+        while current in leaders:
+            current = leaders[current]
+            if current in chain:
+                raise ValueError(f"leader cycle {' -> '.join(chain + [current])}")
+            chain.append(current)
+        positions[robot] = len(chain) - 1
+    return positions
+
+
+@dataclass(frozen=True)
+class ChainRobotErrors:
+    """One follower's error over a whole run, against its position in the chain."""
+
+    robot: str
+    leader: str
+    position: int
+    peak_position_error_m: float
+    rms_position_error_m: float
+    peak_angle_error_rad: float
+    rms_angle_error_rad: float
+
+
+@dataclass(frozen=True)
+class Amplification:
+    """How the error grows from a follower (``leader``) to the one that follows it."""
+
+    leader: str
+    follower: str
+    peak_ratio: float    # peak position error of follower / of leader
+    rms_ratio: float     # RMS position error of follower / of leader
+
+
+@dataclass(frozen=True)
+class StringStability:
+    robots: tuple        # ChainRobotErrors, ordered by chain position, then name
+    ratios: tuple        # Amplification, one per follower whose leader is a follower
+
+    @property
+    def max_peak_ratio(self) -> float:
+        """The largest peak amplification ratio (NaN when there is no follower of a
+        follower): <= 1 means the error does not grow down the chain."""
+        return max((a.peak_ratio for a in self.ratios), default=math.nan)
+
+
+def _ratio(num: float, den: float) -> float:
+    if den > 0.0:
+        return num / den
+    return math.nan if num == 0.0 else math.inf
+
+
+def string_stability(errors: Mapping[str, Sequence], leaders: Mapping[str, str],
+                     after_s: float = 0.0) -> StringStability:
+    """Peak and RMS errors per follower against its chain position, and the
+    amplification ratios from each follower to the next.
+
+    ``errors`` maps a follower to its (t, x_e, y_e, theta_e) series (eq. 3; samples
+    with t < ``after_s`` [s] are left out); ``leaders`` maps each follower to the robot it
+    follows. The amplification ratio of a follower F whose leader L is itself a follower
+    is peak|e_F| / peak|e_L| (and the same of the RMS values): a chain is string-stable
+    on a run when every ratio is <= 1. Followers without data are left out.
+    """
+    after_s = finite_float('after_s', after_s)
+    positions = chain_positions(leaders)
+    rows = {}
+    for robot, leader in leaders.items():
+        if robot not in errors:
+            continue
+        t, x_e, y_e, theta_e = (np.asarray(c, dtype=float) for c in errors[robot])
+        keep = t >= after_s
+        if not keep.any():
+            continue
+        pos = position_error_norm(x_e[keep], y_e[keep])
+        ang = np.abs(finite_array('theta_e', theta_e[keep]))
+        rows[robot] = ChainRobotErrors(
+            robot, leader, positions[robot], float(pos.max()),
+            float(np.sqrt(np.mean(pos ** 2))), float(ang.max()),
+            float(np.sqrt(np.mean(ang ** 2))))
+    ordered = tuple(sorted(rows.values(), key=lambda r: (r.position, r.robot)))
+    ratios = tuple(
+        Amplification(r.leader, r.robot,
+                      _ratio(r.peak_position_error_m, rows[r.leader].peak_position_error_m),
+                      _ratio(r.rms_position_error_m, rows[r.leader].rms_position_error_m))
+        for r in ordered if r.leader in rows)
+    return StringStability(ordered, ratios)
+
+
+def string_stability_table(result: StringStability) -> str:
+    """A Markdown table: one row per follower along the chain, with its amplification
+    ratio against its leader ('-' for a robot that follows a head leader)."""
+    ratio_of = {a.follower: a for a in result.ratios}
+    lines = ['| robot | follows | chain position | peak pos [m] | RMS pos [m] | '
+             'peak |θ| [deg] | peak ratio | RMS ratio |', '|' + '---|' * 8]
+    for r in result.robots:
+        a = ratio_of.get(r.robot)
+        lines.append(
+            f'| {r.robot} | {r.leader} | {r.position} | {r.peak_position_error_m:.3f} | '
+            f'{r.rms_position_error_m:.3f} | {math.degrees(r.peak_angle_error_rad):.2f} | '
+            + (f'{a.peak_ratio:.3f} | {a.rms_ratio:.3f} |' if a else '- | - |'))
+    return '\n'.join(lines) + '\n'

@@ -46,6 +46,7 @@ import yaml
 
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
+from formation_kinematics.chain import CHAIN_REFERENCES
 from sim_bridge.plant.lockstep import check_stall_timeout
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
@@ -91,6 +92,7 @@ class RunOptions:
     supervision: SupervisionPolicy = SupervisionPolicy()   # what a death does
     part: str = 'all'             # what this computer runs: everything, the plant, robots
     part_robots: Optional[Tuple[str, ...]] = None   # --part robots: these (None: every one)
+    chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
 
     @property
     def compose_label(self) -> str:
@@ -204,6 +206,14 @@ def launch_overrides(opts: RunOptions) -> dict:
     for robot in sc.robots:
         overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {
             'mode': opts.mode, 'control_period': period}}
+    # Which robots are followers (a chain option applies to a follower of a follower):
+    # from the scenario's roles, so it never depends on what a node has heard yet.
+    for robot in sc.followers:
+        overrides[f'/{robot}/virtual_robot'] = {'ros__parameters': {
+            'followers': list(sc.followers)}}
+        if opts.chain_reference is not None:
+            overrides[f'/{robot}/virtual_robot']['ros__parameters']['chain_reference'] = \
+                opts.chain_reference
     return overrides
 
 
@@ -436,6 +446,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
     parser.add_argument('--robots', metavar='R1,R2',
                         help='with --part robots: start only these robots\' chains (the '
                         'others run on other computers; default: every robot)')
+    parser.add_argument('--chain-reference', choices=CHAIN_REFERENCES,
+                        help='what a follower of a follower builds its reference from '
+                        '(the virtual robots\' chain_reference; default: the params file\'s, '
+                        'else path)')
     return parser.parse_args(argv)
 
 
@@ -475,7 +489,8 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       realtime=args.realtime, run_dir=run_dir, record_dir=record,
                       plots=not args.no_plots, quiet=args.quiet, stall_timeout=stall_timeout,
                       compose=args.compose, supervision=supervision_policy(args, scenario),
-                      part=args.part, part_robots=part_robots)
+                      part=args.part, part_robots=part_robots,
+                      chain_reference=args.chain_reference)
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:

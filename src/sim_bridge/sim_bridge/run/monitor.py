@@ -31,6 +31,7 @@ from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
 from formation_kinematics.formation_cli import FormationClient
+from formation_kinematics.metrics import string_stability, string_stability_table
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
 from formation_base.interfaces import DIAGNOSTICS, chain_links, required_readers
 from formation_base.node_main import make_executor
@@ -717,10 +718,27 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
                      f'{math.degrees(last.final_angle_error_rad):.3f} | {peak:.3f} | {len(t)} |')
         detail.append(f'\n## {robot} ({role}), per formation segment\n')
         detail.append(to_markdown_table(segments))
+    detail += string_stability_lines(sc, errors)
     text = '\n'.join(lines + detail) + '\n'
     (opts.run_dir / 'summary.md').write_text(text)
     write_error_series(opts.run_dir / 'formation_errors.csv', errors)
     return text
+
+
+def string_stability_lines(scenario, errors: Dict[str, list]) -> List[str]:
+    """For a chain (a follower follows a follower at t = 0): the summary's section on
+    string stability, peak and RMS errors per follower along the chain and the
+    amplification ratios (sim_bridge.analysis.convoy)."""
+    from sim_bridge.analysis.convoy import chain_leaders, is_chain
+    if not is_chain(scenario):
+        return []
+    series = {robot: tuple(list(c) for c in zip(*rows)) for robot, rows in errors.items()
+              if rows}
+    result = string_stability(series, chain_leaders(scenario))
+    return ['\n## String stability (the chain at t = 0)\n',
+            f'- largest amplification ratio (peak error of a follower / of its leader): '
+            f'{result.max_peak_ratio:.3f}\n',
+            string_stability_table(result)]
 
 
 def write_error_series(path: Path, errors: Dict[str, list]) -> None:

@@ -88,8 +88,8 @@ def subscribed_topics(robots: List[str]) -> Dict[str, str]:
         for role in itf.ROLES:
             for node in itf.chain_nodes(role):
                 for name in node.subscribes:
-                    if name == itf.LEADER_ODOM:
-                        continue        # a robot's odom: every robot's odom is listed
+                    if name in (itf.LEADER_ODOM, itf.LEADER_VIRTUAL_ODOM):
+                        continue        # a robot's odom, virtual_odom: listed for every robot
                     topics[itf.robot_topic(robot, name)] = itf.TOPIC_TYPES[name]
         for name in itf.PLANT_SUBSCRIBES:
             topics[itf.robot_topic(robot, name)] = itf.TOPIC_TYPES[name]
