@@ -62,7 +62,8 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
                         rho_accel: float = 0.0, phi_accel: float = 0.0,
                         leader_accel: float = 0.0, leader_yaw_accel: float = 0.0,
                         min_point_speed: float = 1e-3,
-                        previous_heading: Optional[float] = None) -> PlanarState:
+                        previous_heading: Optional[float] = None,
+                        rest_speed: float = 1e-2) -> PlanarState:
     """The offset point of eq. 1 with the speed, heading and yaw rate it really has.
 
     In the leader's frame the point's velocity is (a, b) with alpha' = omega_L + phi'
@@ -80,6 +81,12 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     headings along the point's path (forward or reversing) the one nearer to it is taken.
     Without it the sign rule above decides; with it, a point whose velocity swings through
     sideways keeps its heading continuous instead of flipping by pi (and v_v its sign).
+
+    A point slower than ``rest_speed`` [m/s] is (nearly) at rest and its direction of
+    motion is noise (the direction of (a, b) when both are ~0, e.g. behind a leader
+    standing still): it keeps ``previous_heading`` (the leader's heading when there is
+    none) and turns with the leader, omega_v = omega_L; v_v is the speed, signed by the
+    velocity's side of that heading.
     """
     leader = _check_leader(leader)
     rho, phi = _check_formation(rho, phi)
@@ -101,6 +108,14 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
               - rho * alpha_accel * c + rho * alpha_rate * phi_rate * s)
 
     speed = math.hypot(a, b)
+    rest_speed = finite_float('rest_speed', rest_speed)
+    x_v, y_v = virtual_position(leader, rho, phi)
+    if speed < rest_speed:
+        theta_v = (leader.theta if previous_heading is None
+                   else finite_float('previous_heading', previous_heading))
+        along = a * math.cos(theta_v - leader.theta) + b * math.sin(theta_v - leader.theta)
+        return PlanarState(x_v, y_v, theta_v, speed if along >= 0.0 else -speed,
+                           leader.omega)
     direction = 1.0 if a >= 0.0 else -1.0
     delta = math.atan2(direction * b, direction * a) if speed > 0.0 else 0.0
     if previous_heading is not None:
@@ -111,7 +126,6 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     if previous_heading is not None:
         theta_v = previous_heading + wrap_angle(theta_v - previous_heading)
     delta_rate = (a * b_rate - b * a_rate) / max(speed ** 2, min_point_speed ** 2)
-    x_v, y_v = virtual_position(leader, rho, phi)
     return PlanarState(x_v, y_v, theta_v, direction * speed,
                        leader.omega + delta_rate)
 
