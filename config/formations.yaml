@@ -9,3 +9,9 @@ formations:
   wedge:          {r2: {leader: r1, rho: 7.0, phi_deg: 30},  r3: {leader: r1, rho: 7.0, phi_deg: -30}}
   column:         {r2: {leader: r1, rho: 5.0, phi_deg: 0},   r3: {leader: r1, rho: 10.0, phi_deg: 0}}
   line_abreast:   {r2: {leader: r1, rho: 7.0, phi_deg: 90},  r3: {leader: r1, rho: 7.0, phi_deg: -90}}
+  # Chains (convoys): each robot follows the one ahead; a follower of a follower builds
+  # its reference as its virtual_robot's chain_reference says (docs/method.md, Chains)
+  chain:          {r2: {leader: r1, rho: 5.0, phi_deg: 0},   r3: {leader: r2, rho: 5.0, phi_deg: 0}}
+  convoy:         {r2: {leader: r1, rho: 6.0, phi_deg: 0},   r3: {leader: r2, rho: 6.0, phi_deg: 0},
+                   r4: {leader: r3, rho: 6.0, phi_deg: 0},   r5: {leader: r4, rho: 6.0, phi_deg: 0},
+                   r6: {leader: r5, rho: 6.0, phi_deg: 0}}

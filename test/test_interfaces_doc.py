@@ -312,6 +312,10 @@ def facts(tmp_path_factory):
     for role, node_spec in itf.REFERENCE_NODES.items():
         with in_process(_chain_node(node_spec.module), *ns) as node:
             out[node_spec.name] = [read(node)]
+    # a follower of a follower (a chain): it reads its leader's reference too
+    with in_process(_chain_node('formation_kinematics.virtual_robot_node'), *ns,
+                    '-p', 'followers:=[r1, r2]') as node:
+        out['virtual_robot'].append(read(node))
     with in_process(_chain_node('formation_kinematics.kinematic_controller_node'), *ns) as n:
         out['kinematic_controller'] = [read(n)]
     out['inner_loop'] = []
