@@ -83,3 +83,33 @@ def test_a_follower_of_a_follower_builds_on_the_option(start_node, ros_node, spi
     assert len(refs) == 1 and stamp_to_ns(refs[0].header.stamp) == T_NS
     got = planar_state_from_odometry(refs[0])
     assert (got.x, got.y) == pytest.approx((-6.0, 1.0 if option == 'odom' else 0.0))
+
+
+def test_switching_to_a_chain_at_run_time_reads_the_new_leaders_reference(
+        start_node, ros_node, spin_until):
+    """The named formation `chain` (r3 follows r2) applied at run time, as
+    scripts/set_formation.sh --formation chain does it."""
+    from formation_kinematics.formation_cli import FormationClient, load_named_formations
+    from pathlib import Path
+    chain = load_named_formations(
+        Path(__file__).resolve().parents[2] / 'config' / 'formations.yaml')['chain']
+    assert chain['r3'] == {'leader': 'r2', 'rho': 5.0, 'phi': 0.0}
+    start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r3',
+               '-p', 'robots:=[r1, r2, r3]', '-p', 'followers:=[r2, r3]', '-p', 'leader:=r1',
+               '-p', 'rho:=10.0', '-p', 'phi:=0.0')
+    refs = []
+    ros_node.create_subscription(Odometry, '/r3/virtual_odom', refs.append, STATE_QOS)
+    client = FormationClient(ros_node, timeout=15.0)
+    result = client.switch('r3', chain['r3'])
+    assert result.ok, result.reason
+    odom_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
+    ref_pub = ros_node.create_publisher(Odometry, '/r2/virtual_odom', STATE_QOS)
+    _wait_matched(ros_node, spin_until, [odom_pub, ref_pub], '/r3/virtual_odom')
+    stamp = ns_to_stamp(T_NS)
+    odom_pub.publish(odometry_from_planar_state(PlanarState(0.0, 1.0, 0.0, 0.0, 0.0), stamp,
+                                                child_frame_id='r2/base_link'))
+    ref_pub.publish(odometry_from_planar_state(PlanarState(0.0, 0.0, 0.0, 0.0, 0.0), stamp,
+                                               child_frame_id='r2/virtual'))
+    assert spin_until(ros_node, lambda: len(refs) >= 1, 10.0)
+    got = planar_state_from_odometry(refs[0])
+    assert (got.x, got.y) == pytest.approx((-5.0, 0.0))      # on r2's reference, 5 m back

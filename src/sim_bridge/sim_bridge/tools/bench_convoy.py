@@ -35,12 +35,25 @@ WHAT = {
 }
 
 
-def run_one(scenario: str, option: str, run_dir: Path) -> dict:
+def run_one(scenario: str, option: str, run_dir: Path, reuse: bool = False,
+            run: bool = True) -> dict:
     start = time.monotonic()
-    result = subprocess.run(
-        [sys.executable, '-m', 'sim_bridge.run.launcher', scenario, '--chain-reference',
-         option, '--compose', 'all', '--run-dir', str(run_dir), '--no-record', '--no-plots',
-         '--quiet'], capture_output=True, text=True)
+    if not run and not (run_dir / 'summary.md').exists():
+        return {'scenario': scenario, 'option': option, 'exit': None, 'wall_s': 0.0,
+                'outcome': 'not run'}
+    if reuse and (run_dir / 'summary.md').exists():
+        # a run of an earlier call (--keep DIR): lockstep, so running it again would
+        # give the same numbers
+        result = subprocess.CompletedProcess([], 0, '', '')
+        text = (run_dir / 'summary.md').read_text()
+        if '- outcome: completed' not in text:
+            result.returncode = 1
+            result.stdout = text
+    else:
+        result = subprocess.run(
+            [sys.executable, '-m', 'sim_bridge.run.launcher', scenario, '--chain-reference',
+             option, '--compose', 'all', '--run-dir', str(run_dir), '--no-record',
+             '--no-plots', '--quiet'], capture_output=True, text=True)
     row = {'scenario': scenario, 'option': option, 'exit': result.returncode,
            'wall_s': time.monotonic() - start}
     summary = run_dir / 'summary.md'
@@ -58,7 +71,7 @@ def run_one(scenario: str, option: str, run_dir: Path) -> dict:
     row['result'] = string_stability(series, chain_leaders(sc))
     if result.returncode != 0:
         for line in (result.stdout + result.stderr).splitlines():
-            if 'ERROR' in line:
+            if 'ERROR' in line or 'stalled' in line:
                 row['note'] = line.strip()[:200]
                 break
     return row
@@ -121,8 +134,13 @@ def main(argv=None) -> int:
     parser.add_argument('--scenarios', default='convoy6,convoy6_rough')
     parser.add_argument('--options', default=','.join(CHAIN_REFERENCES))
     parser.add_argument('--out', type=Path, default=Path('bench/convoy.md'))
-    parser.add_argument('--keep', type=Path, help='keep the run directories here')
+    parser.add_argument('--keep', type=Path, help='keep the run directories here; a run '
+                        'already there (an earlier call) is read, not run again')
+    parser.add_argument('--no-run', action='store_true', help='with --keep: only read the '
+                        'runs already there (the others are reported as not run)')
     args = parser.parse_args(argv)
+    if args.no_run and args.keep is None:
+        parser.error('--no-run needs --keep DIR')
     options = [o for o in args.options.split(',') if o]
     bad = [o for o in options if o not in CHAIN_REFERENCES]
     if bad:
@@ -132,7 +150,8 @@ def main(argv=None) -> int:
     for scenario in [s for s in args.scenarios.split(',') if s]:
         for option in options:
             print(f'[bench_convoy] {scenario} --chain-reference {option} ...', flush=True)
-            rows.append(run_one(scenario, option, base / f'{scenario}-{option}'))
+            rows.append(run_one(scenario, option, base / f'{scenario}-{option}',
+                                reuse=args.keep is not None, run=not args.no_run))
             print(f"[bench_convoy]   {rows[-1]['outcome']}, {rows[-1]['wall_s']:.0f} s wall",
                   flush=True)
     print(write_report(rows, args.out))
