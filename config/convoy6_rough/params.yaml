@@ -38,8 +38,12 @@
       corner_radius: 15.0      # [m]
 
 # Each robot follows the one ahead (a chain): formation "convoy" of config/formations.yaml.
+# On rough ground r1's odometry carries the bumps' yaw rate, which eq. 1 multiplies by
+# rho (sim2_canyon uses the paper's variant for that reason); r2 follows r1's planned
+# path instead (head_reference: path, docs/method.md section 6), so the whole column
+# drives r1's route.
 /r2/virtual_robot:
-  ros__parameters: {leader: r1, rho: 6.0, phi: 0.0}
+  ros__parameters: {leader: r1, rho: 6.0, phi: 0.0, head_reference: path}
 /r3/virtual_robot:
   ros__parameters: {leader: r2, rho: 6.0, phi: 0.0}
 /r4/virtual_robot:

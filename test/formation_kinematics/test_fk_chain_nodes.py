@@ -113,3 +113,25 @@ def test_switching_to_a_chain_at_run_time_reads_the_new_leaders_reference(
     assert spin_until(ros_node, lambda: len(refs) >= 1, 10.0)
     got = planar_state_from_odometry(refs[0])
     assert (got.x, got.y) == pytest.approx((-5.0, 0.0))      # on r2's reference, 5 m back
+
+
+@pytest.mark.parametrize('head_reference', ['odom', 'path'])
+def test_a_follower_of_the_head_uses_its_odometry_unless_head_reference_says(
+        start_node, ros_node, spin_until, head_reference):
+    start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r2',
+               '-p', 'robots:=[r1, r2]', '-p', 'followers:=[r2]', '-p', 'rho:=6.0',
+               '-p', f'head_reference:={head_reference}')
+    refs = []
+    ros_node.create_subscription(Odometry, '/r2/virtual_odom', refs.append, STATE_QOS)
+    odom_pub = ros_node.create_publisher(Odometry, '/r1/odom', STATE_QOS)
+    ref_pub = ros_node.create_publisher(Odometry, '/r1/virtual_odom', STATE_QOS)
+    pubs = [odom_pub] + ([ref_pub] if head_reference == 'path' else [])
+    _wait_matched(ros_node, spin_until, pubs, '/r2/virtual_odom')
+    stamp = ns_to_stamp(T_NS)
+    odom_pub.publish(odometry_from_planar_state(PlanarState(0.0, 1.0, 0.0, 0.0, 0.0), stamp,
+                                                child_frame_id='r1/base_link'))
+    ref_pub.publish(odometry_from_planar_state(PlanarState(0.0, 0.0, 0.0, 0.0, 0.0), stamp,
+                                               child_frame_id='r1/virtual'))
+    assert spin_until(ros_node, lambda: len(refs) >= 1, 10.0)
+    got = planar_state_from_odometry(refs[0])
+    assert (got.x, got.y) == pytest.approx((-6.0, 1.0 if head_reference == 'odom' else 0.0))

@@ -117,6 +117,11 @@ class VirtualRobotNode(Node):
                           'by eq. 1 ("reference"), its reference\'s path at an arc-length '
                           'delay ("path"), or its measured path ("odom_path")',
                           choices=CHAIN_REFERENCES, read_only=True),
+            ParameterSpec('head_reference', 'odom',
+                          'for a follower of a head leader (a robot with a leader planner): '
+                          'the same choices as chain_reference; "odom" is eq. 1 on its '
+                          'odometry as in the paper, "path" follows its planned path',
+                          choices=CHAIN_REFERENCES, read_only=True),
             ParameterSpec('followers', [], 'the robots that follow another (have a '
                           'virtual_robot; the launcher sets it from the scenario); empty: '
                           'those heard on /<robot>/formation_leader', kind='string_array',
@@ -150,7 +155,7 @@ class VirtualRobotNode(Node):
         self.get_logger().info(
             f"{self.robot} follows {p['leader']} at rho={p['rho']:.3f} m, "
             f"phi={math.degrees(wrap_angle(p['phi'])):.1f} deg ({p['variant']} virtual robot"
-            f"{', chain: ' + self._chain_kind if self._chain_kind != 'odom' else ''})")
+            f"{', reference from the leader: ' + self._chain_kind if self._chain_kind != 'odom' else ''})")
 
     # -- chains ----------------------------------------------------------------------
     def _check_followers(self, value) -> Optional[str]:
@@ -166,16 +171,17 @@ class VirtualRobotNode(Node):
         return leader in followers if followers else leader in self._known_leaders
 
     def chain_kind(self, leader: str) -> str:
-        """What the reference is built from for this leader: 'odom' for a head leader,
-        else the chain_reference option."""
-        return self.params['chain_reference'] if self._leader_is_follower(leader) else 'odom'
+        """What the reference is built from for this leader: the chain_reference option
+        for a follower, else head_reference ('odom' unless set)."""
+        return self.params['chain_reference' if self._leader_is_follower(leader)
+                           else 'head_reference']
 
     def _make_virtual(self, kind: str):
         p = self.params
         rho, phi = p['rho'], wrap_angle(p['phi'])
         if FOLLOWS_PATH[kind]:
             return PathFollowingVirtualRobot(rho, phi, p['max_rho_rate'], p['max_phi_rate'])
-        if kind == 'reference':   # the leader's reference is smooth: the exact variant
+        if kind == 'reference':   # a reference is smooth: the exact variant
             return make_virtual_robot('exact', rho, phi, max_rho_rate=p['max_rho_rate'],
                                       max_phi_rate=p['max_phi_rate'])
         return make_virtual_robot(
