@@ -152,10 +152,11 @@ class VirtualRobotNode(Node):
                                          lambda msg, r=other: self._on_peer_leader(r, msg),
                                          LATCHED_QOS)
         self._subscribe_leader(p['leader'])
+        source = '' if self._chain_kind == 'odom' else f', built on: {self._chain_kind}'
         self.get_logger().info(
             f"{self.robot} follows {p['leader']} at rho={p['rho']:.3f} m, "
             f"phi={math.degrees(wrap_angle(p['phi'])):.1f} deg ({p['variant']} virtual robot"
-            f"{', reference from the leader: ' + self._chain_kind if self._chain_kind != 'odom' else ''})")
+            f"{source})")
 
     # -- chains ----------------------------------------------------------------------
     def _check_followers(self, value) -> Optional[str]:
