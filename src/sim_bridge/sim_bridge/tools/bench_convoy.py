@@ -35,6 +35,26 @@ WHAT = {
 }
 
 
+NOTES = (
+    'r2 follows the head leader r1, so `chain_reference` does not change its reference: '
+    'on convoy6 it is eq. 1 (exact variant) on r1\'s odometry; on convoy6_rough r2 has '
+    '`head_reference: path` (r1\'s planned path), because with eq. 1 on r1\'s bumpy '
+    'odometry r2 lost its place within 3 s of the start (peak error 73 m, and the '
+    'whole column with it, with `path` too).',
+    'The option does not change r2\'s reference, yet with `reference` r2 too left its '
+    'place, from 20 s on (r3 had left its place at 2 s): most likely robots behind it '
+    'ran into it (the plant simulates contacts); this was not examined further.',
+    '`reference` places eq. 1 (exact variant) on the leader\'s reference, whose yaw rate '
+    'already holds the leader\'s estimated accelerations: every robot down the chain '
+    'adds a derivative, and from rest the column was flagged infeasible (turn radius '
+    'and reversing) at t = 0.05 s and never settled.',
+    '`path`: every follower of the column drives the same path at the same speed, so its '
+    'error repeats the one ahead (ratios within 1 % of 1) instead of growing; the '
+    'remaining 0.1 m on flat ground is the tracking lag in the turns\' clothoid '
+    'transitions, the same for every robot.',
+)
+
+
 def run_one(scenario: str, option: str, run_dir: Path, reuse: bool = False,
             run: bool = True) -> dict:
     start = time.monotonic()
@@ -116,13 +136,14 @@ def write_report(rows, out: Path) -> str:
             cells = [f"`{r['option']}`", outcome]
             cells += [f'{_f(by[x].peak_position_error_m)} / {_f(by[x].rms_position_error_m)}'
                       if x in by else '-' for x in robots]
-            cells.append(', '.join(_f(a.peak_ratio, 2) for a in res.ratios))
-            cells.append(_f(res.max_peak_ratio, 2))
+            cells.append(', '.join(_f(a.peak_ratio, 3) for a in res.ratios))
+            cells.append(_f(res.max_peak_ratio, 3))
             lines.append('| ' + ' | '.join(cells) + ' |')
         notes = [r for r in sub if r.get('note')]
         if notes:
             lines.append('')
             lines += [f"- `{r['option']}`: {r['note']}" for r in notes]
+    lines += ['', '## Notes', ''] + [f'- {n}' for n in NOTES]
     text = '\n'.join(lines) + '\n'
     out.parent.mkdir(parents=True, exist_ok=True)
     out.write_text(text)
