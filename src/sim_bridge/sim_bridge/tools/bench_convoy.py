@@ -52,6 +52,12 @@ NOTES = (
     'error repeats the one ahead (ratios within 1 % of 1) instead of growing; the '
     'remaining 0.1 m on flat ground is the tracking lag in the turns\' clothoid '
     'transitions, the same for every robot.',
+    '`odom_path`: each follower drives the path its leader really drove, smoothed by '
+    'that robot\'s own dynamics, so its error against its own reference is smaller '
+    '(0.03 m), but the ratios exceed 1 (up to 1.08) and every tracking error stays in '
+    'the path of all the robots behind: the column drifts off the route robot by robot. '
+    '`path` keeps every robot on one path with ratios at 1, and is the default.',
+    'Not run (time): `reference` and `odom_path` on rough ground.',
 )
 
 
