@@ -125,7 +125,8 @@ def _graph_endpoints():
             for topic in (commands if name == itf.COMMAND else (name,)):
                 pubs.setdefault(topic, set()).add(node.name)
         for name in node.subscribes:
-            topic = itf.ODOM if name == itf.LEADER_ODOM else name
+            topic = {itf.LEADER_ODOM: itf.ODOM,
+                     itf.LEADER_VIRTUAL_ODOM: itf.VIRTUAL_ODOM}.get(name, name)
             subs.setdefault(topic, set()).add(node.name)
     for topic in itf.PLANT_PUBLISHES:
         pubs.setdefault(topic, set()).add('plant')
@@ -311,6 +312,10 @@ def facts(tmp_path_factory):
     for role, node_spec in itf.REFERENCE_NODES.items():
         with in_process(_chain_node(node_spec.module), *ns) as node:
             out[node_spec.name] = [read(node)]
+    # a follower of a follower (a chain): it reads its leader's reference too
+    with in_process(_chain_node('formation_kinematics.virtual_robot_node'), *ns,
+                    '-p', 'followers:=[r1, r2]') as node:
+        out['virtual_robot'].append(read(node))
     with in_process(_chain_node('formation_kinematics.kinematic_controller_node'), *ns) as n:
         out['kinematic_controller'] = [read(n)]
     out['inner_loop'] = []

@@ -54,6 +54,7 @@ import yaml
 
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
+from formation_kinematics.chain import CHAIN_REFERENCES
 from sim_bridge.plant.lockstep import check_stall_timeout
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
@@ -108,6 +109,7 @@ class RunOptions:
     gui_follow: str = 'centroid'  # what its camera follows
     foxglove_port: Optional[int] = None   # None: no Foxglove bridge
     foxglove_address: str = FOXGLOVE_DEFAULT_ADDRESS
+    chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
 
     @property
     def compose_label(self) -> str:
@@ -224,6 +226,14 @@ def launch_overrides(opts: RunOptions) -> dict:
     for robot in sc.robots:
         overrides[f'/{robot}/inner_loop'] = {'ros__parameters': {
             'mode': opts.mode, 'control_period': period}}
+    # Which robots are followers (a chain option applies to a follower of a follower):
+    # from the scenario's roles, so it never depends on what a node has heard yet.
+    for robot in sc.followers:
+        overrides[f'/{robot}/virtual_robot'] = {'ros__parameters': {
+            'followers': list(sc.followers)}}
+        if opts.chain_reference is not None:
+            overrides[f'/{robot}/virtual_robot']['ros__parameters']['chain_reference'] = \
+                opts.chain_reference
     return overrides
 
 
@@ -483,6 +493,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='a ROS 2 params file read after the scenario\'s (repeatable, '
                         'later files win): e.g. the plant\'s noise.* for a seeded run; the '
                         'launch options (--mode, --duration, ...) still win over it')
+    parser.add_argument('--chain-reference', choices=CHAIN_REFERENCES,
+                        help='what a follower of a follower builds its reference from '
+                        '(the virtual robots\' chain_reference; default: the params file\'s, '
+                        'else path)')
     return parser.parse_args(argv)
 
 
@@ -558,7 +572,8 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       part=args.part, part_robots=part_robots, gui=args.gui,
                       gui_follow=args.gui_follow, foxglove_port=args.foxglove,
                       foxglove_address=address,
-                      extra_params=tuple(check_params_file(p) for p in args.params))
+                      extra_params=tuple(check_params_file(p) for p in args.params),
+                      chain_reference=args.chain_reference)
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
