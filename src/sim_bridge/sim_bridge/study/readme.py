@@ -17,41 +17,47 @@ from sim_bridge.study.spec import load_study
 BEGIN = '<!-- study results: begin (scripts/study.sh --readme writes this block) -->'
 END = '<!-- study results: end -->'
 SKIPPED = ('smoke',)
+ORDER = ('sim1', 'sim2', 'load_sweep', 'terrain_sweep')   # (a)-(d) of the README
 
 
 def _identification_line(results, spec) -> str:
     parts = []
-    for mode in spec.modes:
-        for key in sorted({k for r in results for k in r['metrics']
-                           if k.endswith('g0_median_rel_error')}):
-            s = stats.spread([r['metrics'].get(key, float('nan')) for r in results
-                              if r['mode'] == mode])
-            if s.n:
-                parts.append(f'{mode} {key.rsplit(".", 1)[0]} {100 * s.median:.0f} %')
+    keys = sorted({k for r in results for k in r['metrics'] if k.endswith('g0_median_rel_error')})
+    for variant in spec.variants:
+        for mode in spec.modes:
+            for key in keys:
+                s = stats.spread([r['metrics'].get(key, float('nan')) for r in results
+                                  if r['mode'] == mode and r['variant'] == variant.name])
+                if s.n:
+                    parts.append(f'{variant.title}, {mode} {key.rsplit(".", 1)[0]}: '
+                                 f'{100 * s.median:.0f} %')
     return ('ĝ0 against the plant\'s truth (median over runs of the median relative error, '
-            'first 3 s after each event left out): ' + '; '.join(parts)) if parts else ''
+            'first 3 s after each event left out): ' + '; '.join(parts) + '.') if parts else ''
 
 
 def study_block(root: Path) -> List[str]:
     lines = []
-    for path in sorted((root / 'config' / 'studies').glob('*.yaml')):
+    paths = sorted((root / 'config' / 'studies').glob('*.yaml'),
+                   key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER else len(ORDER), p.stem))
+    for path in paths:
         spec = load_study(path)
         if spec.name in SKIPPED:
             continue
         out = root / 'study' / spec.name
         results = load_results(spec, out)
         total = len(spec.runs())
-        lines += [f'**`{spec.name}`** — {spec.description}. '
-                  f'[report](study/{spec.name}/report.md); {len(results)} of {total} runs '
-                  'finished.', '']
+        report = (f'[report](study/{spec.name}/report.md); '
+                  if (out / 'report.md').is_file() else '')
+        lines += [f'**`{spec.name}`** — {spec.description}. {report}{len(results)} of '
+                  f'{total} runs finished.', '']
         if not results:
             lines += ['Not run yet: `scripts/study.sh ' + spec.name + '`.', '']
             continue
-        lines += ['| claim | variant | A | B | A | B | verdict |',
-                  '|---|---|---|---|---:|---:|---|']
+        lines += ['| claim | variant | metric | A | B | A | B | verdict |',
+                  '|---|---|---|---|---|---:|---:|---|']
         for v in verdicts(spec, results):
             d = 2 if not v['metric'].endswith('tracking_rms') else 4
-            lines.append(f"| {v['claim']} | {v['variant']} | `{v['a']}` | `{v['b']}` | "
+            lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | `{v['a']}` | `{v['b']}` | "
                          f"{v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
                          f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
         ident = _identification_line(results, spec)
