@@ -25,7 +25,8 @@ REPORT = 'report.md'
 # Metric families in the tables (key suffixes of sim_bridge.analysis.run_metrics), with
 # how they are written.
 TABLE_METRICS = (
-    ('settling_s', 'settling time [s]', 1),
+    ('settling_s', 'settling time, position and angle [s]', 1),
+    ('settling_position_s', 'settling time of the position error [s]', 1),
     ('iae_position_m_s', 'IAE of the position error [m s]', 2),
     ('ise_position_m2_s', 'ISE of the position error [m² s]', 2),
     ('peak_position_m', 'peak position error [m]', 2),
@@ -137,7 +138,7 @@ def box_plot(spec: StudySpec, results, key: str, path: Path) -> Optional[Path]:
             if len(values):
                 groups.append(values[np.isfinite(values)])
                 missing = int(np.sum(~np.isfinite(values)))
-                name = mode if len(spec.variants) == 1 else f'{variant.title}\n{mode}'
+                name = mode if len(spec.variants) == 1 else f'{variant.name}\n{mode}'
                 labels.append(name + (f'\n({missing} n/a)' if missing else ''))
     if not groups or all(len(g) == 0 for g in groups):
         return None
@@ -299,8 +300,9 @@ def write_report(spec: StudySpec, out: Path, wall_s: Optional[float] = None,
     if spec.claims:
         lines += ['## Claims', ''] + claim_rows(spec, results) + ['']
     figures = []
-    figure_keys = [k for k in stats.common_metrics(results, ('settling_s', 'iae_position_m_s'),
-                                                   followers)]
+    figure_keys = [k for k in stats.common_metrics(
+        results, ('settling_s', 'settling_position_s', 'iae_position_m_s'), followers)
+        if '.run.' not in k]
     for key in figure_keys:
         figures.append(box_plot(spec, results, key, out / f'box_{key.replace(".", "_")}.png'))
     for key in stats.common_metrics(results, SWEEP_METRICS, None):
