@@ -201,6 +201,8 @@ def content_faults(topic: str, type_name: str, robots: List[str]) -> List[Tuple[
 
 
 # ---- parameters ------------------------------------------------------------------------
+PARAMETER_ATTEMPTS = 3      # asks per node for its parameters (10 s each at most)
+
 def _pv(kind: int, value) -> ParameterValue:
     v = ParameterValue(type=kind)
     attr = {ParameterType.PARAMETER_BOOL: 'bool_value',
@@ -524,8 +526,23 @@ def run(argv=None) -> int:
         fuzzer.open_publishers()
         requests = []
         if not opts.no_parameters:
-            for node in sorted(targets):
-                requests += [(node, *r) for r in fuzzer.parameter_requests(node)]
+            # A node may not answer its parameter services yet (the plant builds its world
+            # before it spins): ask again, a few times, within the time limit.
+            unanswered = sorted(targets)
+            for _attempt in range(PARAMETER_ATTEMPTS):
+                if not unanswered or time.monotonic() > deadline:
+                    break
+                later = []
+                for node in unanswered:
+                    surface = fuzzer.parameter_requests(node)
+                    if surface:
+                        requests += [(node, *r) for r in surface]
+                    else:
+                        later.append(node)
+                unanswered = later
+            if unanswered:
+                print(f'fuzz_surface: no parameter services answered on {unanswered}',
+                      flush=True)
             fuzzer.rng.shuffle(requests)
         topics = sorted(fuzzer.topics)
         sent, last_check, running = 0, 0.0, True
