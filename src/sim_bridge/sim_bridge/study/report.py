@@ -10,7 +10,7 @@ import os
 import platform
 import warnings
 from pathlib import Path
-from typing import Dict, List, Optional, Sequence
+from typing import List, Optional, Sequence
 
 import matplotlib
 matplotlib.use('Agg')
