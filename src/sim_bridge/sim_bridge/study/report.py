@@ -83,22 +83,14 @@ def cell_table(spec: StudySpec, results: Sequence[dict], variant: str) -> List[s
 
 
 def claim_rows(spec: StudySpec, results: Sequence[dict]) -> List[str]:
+    """Markdown rows of the claims table, one per claim and variant (from verdicts)."""
     lines = ['| claim | variant | metric | A | B | A (mean ± std) | B (mean ± std) | verdict |',
              '|---|---|---|---|---|---:|---:|---|']
-    for claim in spec.claims:
-        for variant in spec.variants:
-            if claim.variants and variant.name not in claim.variants:
-                continue
-            a = stats.by_seed(results, variant.name, claim.better, claim.metric)
-            b = stats.by_seed(results, variant.name, claim.than, claim.metric)
-            result = stats.paired_comparison(a, b, claim.lower_is_better,
-                                             censored=stats.is_censored_metric(claim.metric))
-            d = _digits(claim.metric)
-            lines.append(f'| {claim.name} | {variant.title} | `{claim.metric}` | '
-                         f'`{claim.better}` | `{claim.than}` | '
-                         f'{stats.spread(list(a.values())).describe(d)} | '
-                         f'{stats.spread(list(b.values())).describe(d)} | '
-                         f'**{result.verdict}** ({result.describe()}) |')
+    for v in verdicts(spec, results):
+        d = _digits(v['metric'])
+        lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | `{v['a']}` | "
+                     f"`{v['b']}` | {v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
+                     f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
     return lines
 
 
