@@ -193,6 +193,25 @@ class PidAxis:
         return u
 
 
+def identifier_from_config(config):
+    """The characteristic-model identifier of a complete flat 'cm' axis config (the keys
+    of defaults.default_axis_config)."""
+    bounds = CharacteristicModelBounds(
+        f1=config['f1_bounds'], f2=config['f2_bounds'], g0=config['g0_bounds'],
+        g1=config['g1_bounds'], d=config['d_bounds'],
+        g1_over_g0_max=config['g1_over_g0_max'])
+    initial = CharacteristicModelEstimate(
+        f1=config['f1_init'], f2=config['f2_init'], g0=config['g0_init'],
+        g1=config['g1_init'] if config['order'] == 12 else 0.0)
+    return CharacteristicModelIdentifier(
+        bounds, initial, order=config['order'], forgetting_factor=config['forgetting_factor'],
+        input_scale=config['input_scale'], with_bias=config['with_bias'],
+        bias_gain=config['bias_gain'], increment_scale=config['increment_scale'],
+        initial_covariance=config['initial_covariance'],
+        covariance_trace_max=config['covariance_trace_max'],
+        covariance_trace_min=config['covariance_trace_min'], dead_zone=config['dead_zone'])
+
+
 def make_axis_controller(kind, axis, config=None):
     """Build a 'cm' or 'pid' controller for the 'speed' or 'steering' axis.
 
@@ -215,22 +234,8 @@ def make_axis_controller(kind, axis, config=None):
     if kind == 'pid':
         return PidAxis(PID(**{key: merged[key] for key in (
             'kp', 'ki', 'kd', 'period', 'u_min', 'u_max', 'derivative_filter_tau')}))
-    bounds = CharacteristicModelBounds(
-        f1=merged['f1_bounds'], f2=merged['f2_bounds'], g0=merged['g0_bounds'],
-        g1=merged['g1_bounds'], d=merged['d_bounds'],
-        g1_over_g0_max=merged['g1_over_g0_max'])
-    initial = CharacteristicModelEstimate(
-        f1=merged['f1_init'], f2=merged['f2_init'], g0=merged['g0_init'],
-        g1=merged['g1_init'] if merged['order'] == 12 else 0.0)
-    identifier = CharacteristicModelIdentifier(
-        bounds, initial, order=merged['order'], forgetting_factor=merged['forgetting_factor'],
-        input_scale=merged['input_scale'], with_bias=merged['with_bias'],
-        bias_gain=merged['bias_gain'], increment_scale=merged['increment_scale'],
-        initial_covariance=merged['initial_covariance'],
-        covariance_trace_max=merged['covariance_trace_max'],
-        covariance_trace_min=merged['covariance_trace_min'], dead_zone=merged['dead_zone'])
     return CharacteristicModelAxis(
-        identifier, merged['period'], merged['u_min'], merged['u_max'], merged['q'],
+        identifier_from_config(merged), merged['period'], merged['u_min'], merged['u_max'], merged['q'],
         merged['epsilon'], merged['boundary_layer'], law=merged['law'],
         reference_prediction=merged['reference_prediction'],
         compensation=merged['mode'] == 'compensation', adapt=merged['adapt'],

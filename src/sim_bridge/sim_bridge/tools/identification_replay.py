@@ -7,8 +7,9 @@ For each bag (recorded with /<robot>/cm_state and /<robot>/model_truth) and robo
 measured x and applied input of every period are fed to a fresh
 ``CharacteristicModelIdentifier`` built like the inner loop's, with one setting changed
 per variant; its g0 is compared with the plant's truth (median relative error outside
-3 s after t = 0 and each formation switch). The variant ``default`` must reproduce the
-recorded online estimate (printed as a check). This compares identifier settings on the
+3 s after t = 0 and each formation switch). The variant ``default`` is compared with the
+recorded online estimate (printed as a check: 0 on some runs, up to 2 % on others,
+not explained yet). This compares identifier settings on the
 same data in seconds; the closed loop (the estimate shapes u) is then checked by a study.
 """
 from __future__ import annotations
@@ -21,8 +22,7 @@ from typing import Dict, List
 import numpy as np
 
 from cm_dynamics import defaults
-from cm_dynamics.identification import (CharacteristicModelBounds, CharacteristicModelEstimate,
-                                        CharacteristicModelIdentifier)
+from cm_dynamics.axis_controller import identifier_from_config
 from sim_bridge.analysis.bagread import read_bag
 from sim_bridge.analysis.run_metrics import median_outside_events, truth_at
 
@@ -51,26 +51,9 @@ VARIANTS = {
 }
 
 
-def make_identifier(config) -> CharacteristicModelIdentifier:
-    """The identifier make_axis_controller builds from a flat axis config."""
-    bounds = CharacteristicModelBounds(
-        f1=config['f1_bounds'], f2=config['f2_bounds'], g0=config['g0_bounds'],
-        g1=config['g1_bounds'], d=config['d_bounds'], g1_over_g0_max=config['g1_over_g0_max'])
-    initial = CharacteristicModelEstimate(
-        f1=config['f1_init'], f2=config['f2_init'], g0=config['g0_init'],
-        g1=config['g1_init'] if config['order'] == 12 else 0.0)
-    return CharacteristicModelIdentifier(
-        bounds, initial, order=config['order'], forgetting_factor=config['forgetting_factor'],
-        input_scale=config['input_scale'], with_bias=config['with_bias'],
-        bias_gain=config['bias_gain'], increment_scale=config['increment_scale'],
-        initial_covariance=config['initial_covariance'],
-        covariance_trace_max=config['covariance_trace_max'],
-        covariance_trace_min=config['covariance_trace_min'], dead_zone=config['dead_zone'])
-
-
 def replay(cm_row: Dict[str, np.ndarray], config, compensation: bool) -> np.ndarray:
     """g0 after each period's update, as the inner loop computes it (axis_controller)."""
-    identifier = make_identifier(config)
+    identifier = identifier_from_config(config)
     x, u, ref = cm_row['measured'], cm_row['u'], cm_row['reference']
     w = u + ref if compensation else u          # the input the identifier regresses
     g0 = np.empty(len(x))
