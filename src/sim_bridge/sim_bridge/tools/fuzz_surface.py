@@ -494,6 +494,15 @@ def table(fuzzer: Fuzzer, targets: Set[str]) -> str:
     return '\n'.join(rows)
 
 
+def round_robin(per_node: Dict[str, list]) -> list:
+    """Every node's requests (each list already shuffled) taken in turn, so that a run
+    that ends before all are sent has still reached every node; popped from the end."""
+    turns = []
+    for i in range(max((len(r) for r in per_node.values()), default=0)):
+        turns += [reqs[i] for _node, reqs in sorted(per_node.items()) if i < len(reqs)]
+    return turns[::-1]
+
+
 def parse_args(argv):
     p = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     p.add_argument('--seed', type=int, default=1)
@@ -529,6 +538,7 @@ def run(argv=None) -> int:
             # A node may not answer its parameter services yet (the plant builds its world
             # before it spins): ask again, a few times, within the time limit.
             unanswered = sorted(targets)
+            per_node = {}
             for _attempt in range(PARAMETER_ATTEMPTS):
                 if not unanswered or time.monotonic() > deadline:
                     break
@@ -536,14 +546,14 @@ def run(argv=None) -> int:
                 for node in unanswered:
                     surface = fuzzer.parameter_requests(node)
                     if surface:
-                        requests += [(node, *r) for r in surface]
+                        per_node[node] = [(node, *r) for r in surface]
                     else:
                         later.append(node)
                 unanswered = later
             if unanswered:
                 print(f'fuzz_surface: no parameter services answered on {unanswered}',
                       flush=True)
-            fuzzer.rng.shuffle(requests)
+            requests = round_robin(per_node)
         topics = sorted(fuzzer.topics)
         sent, last_check, running = 0, 0.0, True
         period = 1.0 / opts.rate
