@@ -278,6 +278,8 @@ def test_formation_validation(variant, rho, phi, message):
     (dict(max_leader_accel=-1.0), 'max_leader_accel must be a finite number > 0, got -1.0'),
     (dict(max_leader_yaw_accel=math.inf), 'max_leader_yaw_accel must be a finite number > 0'),
     (dict(min_point_speed=0.0), 'min_point_speed must be a finite number > 0, got 0.0'),
+    (dict(rest_speed=-0.01), 'rest_speed must be a finite number > 0, got -0.01'),
+    (dict(rest_noise_factor=math.nan), 'rest_noise_factor must be a finite number > 0'),
 ])
 def test_exact_option_validation(kwargs, message):
     with pytest.raises(ValueError, match=message):
@@ -317,3 +319,38 @@ def test_exact_update_rate_validation_keeps_state(name):
     with pytest.raises(ValueError, match=f'{name} must be a finite number, got inf'):
         vr.update(LEADER, 1.0, **{name: math.inf})
     vr.update(LEADER, 0.5)  # time did not advance to 1.0
+
+
+def _noisy_leader_start(seed, rest_s=3.0, h=0.01, sigma_v=0.01, sigma_w=0.005):
+    """A leader at rest for rest_s [s], then accelerating at 1 m/s^2 to 2 m/s on a
+    straight line, its measured v and omega noisy as a study's odometry [m/s, rad/s]."""
+    rng = np.random.default_rng(seed)
+    x = 0.0
+    for k in range(int(round((rest_s + 4.0) / h))):
+        t = k * h
+        v = min(2.0, max(0.0, t - rest_s))
+        x += v * h
+        yield t, PlanarState(x, 0.0, 0.4, v + rng.normal(0, sigma_v), rng.normal(0, sigma_w))
+
+
+@pytest.mark.parametrize('seed', range(8))
+@pytest.mark.parametrize('rho, phi', [(5.0, 0.0), (5.0, -math.pi / 2), (8.0, math.pi)])
+def test_exact_noisy_start_at_rest_drives_forward_with_the_leader(seed, rho, phi):
+    """Measurement noise on a leader at rest is not motion: once the leader drives off,
+    the virtual robot drives forward with it, headed as the leader is (a straight line),
+    instead of reversing along a heading the noise picked."""
+    vr = ExactVirtualRobot(rho, phi)
+    for t, leader in _noisy_leader_start(seed):
+        out = vr.update(leader, t)
+        if t > 3.5:   # the leader is moving at >= 0.5 m/s
+            assert out.v > 0.3, (t, out)
+            assert abs(wrap_angle(out.theta - 0.4)) < 0.2, (t, out)
+
+
+def test_exact_noise_threshold_leaves_a_quiet_run_alone():
+    """Without noise the rest threshold stays the configured rest_speed: a leader
+    creeping at 0.05 m/s is motion, with its own heading."""
+    vr = ExactVirtualRobot(5.0, 0.0)
+    for k in range(100):
+        out = vr.update(PlanarState(0.05 * k * 0.01, 0.0, 0.0, 0.05, 0.0), k * 0.01)
+    assert out.v == pytest.approx(0.05) and out.theta == pytest.approx(0.0)

@@ -63,7 +63,8 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
                         leader_accel: float = 0.0, leader_yaw_accel: float = 0.0,
                         min_point_speed: float = 1e-3,
                         previous_heading: Optional[float] = None,
-                        rest_speed: float = 1e-2) -> PlanarState:
+                        rest_speed: float = 1e-2,
+                        previous_moving: bool = True) -> PlanarState:
     """The offset point of eq. 1 with the speed, heading and yaw rate it really has.
 
     In the leader's frame the point's velocity is (a, b) with alpha' = omega_L + phi'
@@ -81,6 +82,9 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     headings along the point's path (forward or reversing) the one nearer to it is taken.
     Without it the sign rule above decides; with it, a point whose velocity swings through
     sideways keeps its heading continuous instead of flipping by pi (and v_v its sign).
+    ``previous_moving`` False says the previous heading was kept at rest, not taken from
+    motion: the sign rule picks the branch again (a point that stopped and moves off does
+    so along the leader's side, not along whatever heading noise left it at rest).
 
     A point slower than ``rest_speed`` [m/s] is (nearly) at rest and its direction of
     motion is noise (the direction of (a, b) when both are ~0, e.g. behind a leader
@@ -120,7 +124,8 @@ def exact_virtual_robot(leader: PlanarState, rho: float, phi: float,
     delta = math.atan2(direction * b, direction * a) if speed > 0.0 else 0.0
     if previous_heading is not None:
         previous_heading = finite_float('previous_heading', previous_heading)
-        if abs(wrap_angle(leader.theta + delta - previous_heading)) > math.pi / 2:
+        if previous_moving and \
+                abs(wrap_angle(leader.theta + delta - previous_heading)) > math.pi / 2:
             direction, delta = -direction, wrap_angle(delta + math.pi)
     theta_v = leader.theta + delta
     if previous_heading is not None:
@@ -198,13 +203,22 @@ class ExactVirtualRobot(_VirtualRobotBase):
     estimating. A switch moves rho and phi along quintics with
     |rho'| <= max_rho_rate [m/s] and |phi'| <= max_phi_rate [rad/s], phi the short way
     round, starting at the first update after ``set_formation``.
+
+    The point is at rest (see ``exact_virtual_robot``) below ``rest_speed`` [m/s] or below
+    ``rest_noise_factor`` times the noise of its velocity, whichever is larger: the noise
+    is the scatter of the leader's v and omega about that same line (sigma_v, sigma_omega),
+    sqrt(sigma_v^2 + (rho sigma_omega)^2). Measured odometry of a leader standing still
+    is then rest, not motion in a random direction.
     """
 
     def __init__(self, rho: float, phi: float, max_rho_rate: float = 1.0,
                  max_phi_rate: float = 0.2, estimate_leader_rates: bool = True,
                  rate_window_s: float = 0.5, max_leader_accel: float = 5.0,
-                 max_leader_yaw_accel: float = 2.0, min_point_speed: float = 1e-3):
+                 max_leader_yaw_accel: float = 2.0, min_point_speed: float = 1e-3,
+                 rest_speed: float = 1e-2, rest_noise_factor: float = 4.0):
         rho, phi = _check_formation(rho, phi)
+        self._rest_speed = positive_float('rest_speed', rest_speed)
+        self._rest_noise_factor = positive_float('rest_noise_factor', rest_noise_factor)
         self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
         self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
         if not isinstance(estimate_leader_rates, bool):
@@ -267,6 +281,8 @@ class ExactVirtualRobot(_VirtualRobotBase):
         self._last_output: Optional[PlanarState] = None
         self._accel_estimate = 0.0
         self._yaw_accel_estimate = 0.0
+        self._leader_noise = (0.0, 0.0)   # (sigma_v [m/s], sigma_omega [rad/s])
+        self._moving = False              # the last output's heading came from motion
 
     def _now(self) -> float:
         return self._last_t if self._last_t is not None else -math.inf
@@ -300,18 +316,27 @@ class ExactVirtualRobot(_VirtualRobotBase):
             self._pending = None
         rho, rho_rate, rho_accel = self._rho_path.state(t)
         phi, phi_rate, phi_accel = self._phi_path.state(t)
+        rest_speed = self.rest_speed_now(rho)
         out = exact_virtual_robot(
             leader, rho, phi, rho_rate, phi_rate, rho_accel, phi_accel,
             self._accel_estimate if leader_accel is None else leader_accel,
             self._yaw_accel_estimate if leader_yaw_accel is None else leader_yaw_accel,
             self._min_point_speed,
-            None if self._last_output is None else self._last_output.theta)
+            None if self._last_output is None else self._last_output.theta,
+            rest_speed, self._moving)
+        self._moving = abs(out.v) >= rest_speed   # |v_v| is the point's speed either way
         self._last_t, self._last_output = t, out
         return out
 
+    def rest_speed_now(self, rho: float) -> float:
+        """Speed [m/s] below which the point at distance rho [m] counts as at rest."""
+        sigma_v, sigma_omega = self._leader_noise
+        return max(self._rest_speed,
+                   self._rest_noise_factor * math.hypot(sigma_v, rho * sigma_omega))
+
     def _estimate_leader_rates(self, leader: PlanarState, t: float) -> None:
-        if not self._estimating:
-            return
+        """The line through the leader's recent (v, omega): its slopes (the rates, if
+        estimating) and the scatter about it (the noise)."""
         history = self._leader_history
         history.append((t, leader.v, leader.omega))
         while history and history[0][0] < t - self._window - 1e-9:
@@ -320,7 +345,14 @@ class ExactVirtualRobot(_VirtualRobotBase):
             return
         samples = np.array(history)
         dt = samples[:, 0] - samples[:, 0].mean()
-        slopes = dt @ (samples[:, 1:] - samples[:, 1:].mean(axis=0)) / (dt @ dt)
+        centred = samples[:, 1:] - samples[:, 1:].mean(axis=0)
+        slopes = dt @ centred / (dt @ dt)
+        if len(history) > 2:
+            residuals = centred - np.outer(dt, slopes)
+            sigma = np.sqrt((residuals ** 2).sum(axis=0) / (len(history) - 2))
+            self._leader_noise = (float(sigma[0]), float(sigma[1]))
+        if not self._estimating:
+            return
         self._accel_estimate = float(np.clip(slopes[0], -self._max_accel, self._max_accel))
         self._yaw_accel_estimate = float(np.clip(slopes[1], -self._max_yaw_accel,
                                                  self._max_yaw_accel))
