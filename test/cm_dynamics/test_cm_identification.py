@@ -158,3 +158,35 @@ def test_the_estimate_checks_every_one_of_its_fields():
     for name in _COEFFICIENTS:
         with pytest.raises(ValueError, match=f'estimate.{name}'):
             CharacteristicModelEstimate(**{'f1': 1.5, 'f2': -0.5, 'g0': 1.0, name: math.nan})
+
+
+@pytest.mark.parametrize('with_bias', [False, True])
+def test_prefiltered_rls_recovers_the_same_coefficients(with_bias):
+    """x and u through the same low-pass: a linear model holds for the filtered signals
+    with the same coefficients, so the estimate is unbiased (white input, alpha 0.3). The
+    filtered input excites less: twice the steps of the plain test (with 3000 and a bias,
+    f2 was still 3.6 % off; with 6000, 0.2 %)."""
+    truth = dict(f1=1.6, f2=-0.65, g0=2.0e-4)
+    plant = LinearCharacteristicPlant(**truth, d=0.002 if with_bias else 0.0,
+                                      noise_std=3e-5, seed=7)
+    bounds = CharacteristicModelBounds(g0=(1e-5, 1e-2))
+    identifier = CharacteristicModelIdentifier(
+        bounds, CharacteristicModelEstimate(1.5, -0.5, 1e-3), order=13,
+        forgetting_factor=0.999, input_scale=100.0, with_bias=with_bias,
+        prefilter_alpha=0.3)
+    estimate = _identify(plant, identifier, 6000, seed=1, u_amplitude=100.0)
+    for name, value in truth.items():
+        assert getattr(estimate, name) == pytest.approx(value, rel=0.02), name
+
+
+def test_prefilter_is_validated_and_reset_restarts_it():
+    bounds = CharacteristicModelBounds(g0=(1e-5, 1e-2))
+    for bad in (0.0, 1.5, math.nan, 'x'):
+        with pytest.raises(ValueError, match='prefilter_alpha must be'):
+            CharacteristicModelIdentifier(bounds, prefilter_alpha=bad)
+    identifier = CharacteristicModelIdentifier(bounds, input_scale=100.0, prefilter_alpha=0.2)
+    plant = LinearCharacteristicPlant(f1=1.6, f2=-0.65, g0=2e-4)
+    first = _identify(plant, identifier, 200, seed=3, u_amplitude=100.0)
+    identifier.reset()
+    plant = LinearCharacteristicPlant(f1=1.6, f2=-0.65, g0=2e-4)
+    assert _identify(plant, identifier, 200, seed=3, u_amplitude=100.0) == first

@@ -12,6 +12,7 @@ Modes:
   the measurement, since that is the plant input; the law solves for w and returns
   u = w - x_r.
 """
+import math
 from dataclasses import dataclass
 
 from cm_dynamics import defaults, sliding_mode
@@ -209,7 +210,16 @@ def identifier_from_config(config):
         bias_gain=config['bias_gain'], increment_scale=config['increment_scale'],
         initial_covariance=config['initial_covariance'],
         covariance_trace_max=config['covariance_trace_max'],
-        covariance_trace_min=config['covariance_trace_min'], dead_zone=config['dead_zone'])
+        covariance_trace_min=config['covariance_trace_min'], dead_zone=config['dead_zone'],
+        prefilter_alpha=prefilter_alpha(config['prefilter_cutoff_hz'], config['period']))
+
+
+def prefilter_alpha(cutoff_hz, period):
+    """Smoothing factor per step of a first-order low-pass with cutoff ``cutoff_hz`` [Hz]
+    at ``period`` [s]; a cutoff of 0 means no filter (1)."""
+    cutoff_hz = checks.non_negative_float('prefilter_cutoff_hz', cutoff_hz)
+    period = checks.positive_float('period', period)
+    return 1.0 if cutoff_hz == 0.0 else 1.0 - math.exp(-2.0 * math.pi * cutoff_hz * period)
 
 
 def make_axis_controller(kind, axis, config=None):

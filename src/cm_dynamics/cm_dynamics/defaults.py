@@ -13,6 +13,13 @@ Choices, each measured on plants.py (numbers in the test suite):
   ones (0.5..2, -1..0.5) made 20 mm/s of noise cost 5x more tracking error).
 * steering, torque mode, and both axes in compensation mode: eq. 12. The rack's ZOH model
   has g1 ~ 0.9 g0; eq. 13 lumps both into g0 and the inversion then overshoots by ~30 %.
+* torque mode, both axes: the regression runs on x and u low-passed at 0.5 Hz
+  (identification.py, "measurement noise"): in closed loop with 0.01 m/s (speed) and
+  0.001 rad (steering) of measurement noise the median g0 error fell from 250 % and 99 %
+  to 5 % and 7 % (test_cm_identification_in_loop.py), at the same tracking without
+  noise. The speed axis' increments are scaled by 10 with a trace bound of 1000: its
+  input increments are tiny in closed loop, and at scale 1 g0 lagged a drifting mass by
+  17 %; now 6 %.
 * practical law (incremental model inversion), reference extrapolated linearly,
   boundary layer 2 x the minimum epsilon T / (1 - qT). The paper law (eq. 17) gets
   epsilon above the steady disturbance acceleration and the sgn switching, as in the
@@ -91,7 +98,7 @@ def _cm_defaults(mode, axis, law, period):
                                  speed_g0(period, MASS_RANGE[0])),
                       g1_bounds=(-1.0, 1.0), d_bounds=(-0.05, 0.05),
                       f1_init=1.0, f2_init=0.0, g0_init=speed_g0(period, NOMINAL_MASS),
-                      g1_init=0.0, dead_zone=1e-5)
+                      g1_init=0.0, dead_zone=1e-5, increment_scale=10.0)
     elif mode == 'torque':
         config = dict(order=12, u_min=-MAX_STEERING_TORQUE, u_max=MAX_STEERING_TORQUE,
                       input_scale=100.0,
@@ -119,10 +126,11 @@ def _cm_defaults(mode, axis, law, period):
     config.setdefault('g1_over_g0_max', 0.98)
     config.setdefault('freeze_when_saturated', False)
     config.setdefault('increment_scale', 1.0)
+    config.setdefault('prefilter_cutoff_hz', 0.0)
+    config.setdefault('covariance_trace_max', 100.0)
     config.setdefault('forgetting_factor', 0.98)
     config.update(period=period, law=law, with_bias=law != 'paper',
-                  bias_gain=0.3, covariance_trace_max=100.0,
-                  covariance_trace_min=1e-6,
+                  bias_gain=0.3, covariance_trace_min=1e-6,
                   reference_prediction='linear', adapt=True)
     config['boundary_layer'] = (2.0 * minimum_boundary_layer(period, config['q'],
                                                              config['epsilon'])

@@ -30,6 +30,15 @@ model at rest leaves P alone), a trace bound (P is scaled down when trace(P) exc
 below ``covariance_trace_min``, so a long exciting run cannot make the estimator deaf to
 a later drift). The estimate is projected into the configured bounds after every update,
 which keeps g0 away from zero with its sign fixed.
+
+Measurement noise (``prefilter_alpha`` < 1): in closed loop the input reacts to the noise
+that is also in the next output increment, and increments of white noise are mostly
+high-frequency, so a plain regression drifts (g0 to its upper bound, measured). The
+regression then runs on x and u both passed through the same low-pass filter (two
+first-order stages, x_f += alpha (x - x_f)): a linear model holds for filtered signals
+with the same coefficients (the filter commutes with the shift), while the noise above
+the cutoff, where the loop's excitation is not, is gone. alpha = 1 - exp(-2 pi f_c T) for
+a cutoff f_c [Hz] per stage; 1 turns the filter off (the paper's plain RLS).
 """
 from dataclasses import dataclass, replace
 
@@ -126,7 +135,8 @@ class CharacteristicModelIdentifier:
     def __init__(self, bounds, initial_estimate=None, order=13, forgetting_factor=0.98,
                  input_scale=1.0, with_bias=False, bias_gain=0.3, increment_scale=1.0,
                  initial_covariance=100.0,
-                 covariance_trace_max=1.0e4, covariance_trace_min=1.0e-6, dead_zone=0.0):
+                 covariance_trace_max=1.0e4, covariance_trace_min=1.0e-6, dead_zone=0.0,
+                 prefilter_alpha=1.0):
         if not isinstance(bounds, CharacteristicModelBounds):
             raise ValueError(f'bounds must be a CharacteristicModelBounds, got {bounds!r}')
         if isinstance(order, bool) or order not in (12, 13):
@@ -144,6 +154,8 @@ class CharacteristicModelIdentifier:
             raise ValueError(f'covariance_trace_min must be < covariance_trace_max, got '
                              f'{self._trace_min!r} >= {self._trace_max!r}')
         self._dead_zone = checks.non_negative_float('dead_zone', dead_zone)
+        self._prefilter_alpha = checks.float_in_range('prefilter_alpha', prefilter_alpha,
+                                                      0.0, 1.0, low_open=True)
         if not isinstance(with_bias, bool):
             raise ValueError(f'with_bias must be a bool, got {with_bias!r}')
         self._order = order
@@ -178,6 +190,7 @@ class CharacteristicModelIdentifier:
         self._estimate = self._initial
         self._covariance = self._p0 * np.eye(self._size())
         self._previous = None
+        self._filtered = None   # ([x(k+1), x(k), x(k-1)], [u(k), u(k-1)], stage states)
         self.n_updates = 0
         self.n_skipped = 0
         self.n_covariance_resets = 0
@@ -232,6 +245,10 @@ class CharacteristicModelIdentifier:
         """
         sample = tuple(checks.finite_float(name, value) for name, value in (
             ('x_next', x_next), ('x', x), ('x_prev', x_prev), ('u', u), ('u_prev', u_prev)))
+        if self._prefilter_alpha < 1.0:
+            sample = self._prefiltered(sample)
+            if sample is None:
+                return self._estimate
         if self._with_bias:
             previous, self._previous = self._previous, sample
             if previous is not None:
@@ -244,6 +261,29 @@ class CharacteristicModelIdentifier:
         else:
             self._rls_step(*sample)
         return self._estimate
+
+    def _prefiltered(self, sample):
+        """The sample of filtered x and u, or None while the filtered history is not
+        yet long enough. Each call brings the new x(k+1) and u(k) (the rest of the
+        sample is the previous calls'); the first call starts the filter at rest on them,
+        and only filtered values ever enter the regression (a raw value next to filtered
+        ones is a step the RLS would fit)."""
+        x_next, _x, _x_prev, u, _u_prev = sample
+        if self._filtered is None:
+            self._filtered = ([x_next], [u], [x_next, x_next], [u, u])
+            return None
+        xs, us, x_stages, u_stages = self._filtered
+        alpha = self._prefilter_alpha
+        for stages, value in ((x_stages, x_next), (u_stages, u)):
+            for i in range(len(stages)):
+                stages[i] += alpha * (value - stages[i])
+                value = stages[i]
+        xs.insert(0, x_stages[-1])
+        us.insert(0, u_stages[-1])
+        del xs[3:], us[2:]
+        if len(xs) < 3:
+            return None
+        return (xs[0], xs[1], xs[2], us[0], us[1])
 
     def _rls_step(self, y, x, x_prev, u, u_prev):
         """RLS with forgetting on y = phi . theta, then the covariance guards and projection."""
