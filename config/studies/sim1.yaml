@@ -20,7 +20,14 @@ study:
   # base: the study's noise as above; quiet: no sensor noise, only the uncertain load and
   # start (the paper's simulation is noise-free: this is its claim on its own terms)
   variants:
-    - {name: base, label: 'sensor noise, uncertain load and start'}
+    # with sensor noise the characteristic-model loops low-pass what their speed-axis
+    # identifier regresses (prefilter_cutoff_hz: plain RLS drifts with noisy increments;
+    # the PID runs ignore it)
+    - name: base
+      label: 'sensor noise, uncertain load and start'
+      params:
+        /r1/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
+        /r2/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
     - name: quiet
       label: 'no sensor noise (uncertain load and start)'
       params:
