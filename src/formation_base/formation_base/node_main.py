@@ -25,10 +25,12 @@ to each event instead of rebuilding a wait set of every entity (subscriptions, t
 each node's parameter services) at every wake-up, ~5x less overhead per message in one
 process (docs/design.md, Performance). ``FORMATION_EXECUTOR=single`` selects the
 ``SingleThreadedExecutor`` instead (for comparison; results are the same). The bag
-recorder and player keep the ``SingleThreadedExecutor`` (``run_node(..., executor=
-'single')``): the recorder's raw callbacks take the message info (the publisher's source
-timestamp), which the EventsExecutor of these wheels does not pass (the call fails with a
-SystemError), and the player publishes from a second thread.
+player keeps the ``SingleThreadedExecutor`` (``run_node(..., executor='single')``): it
+publishes from a second thread. So does the recorder in real time, where its raw
+callbacks take the message info (the publisher's source timestamp), which the
+EventsExecutor of these wheels does not pass (the call fails with a SystemError); under
+sim time it needs none and runs on the default. ``executor`` may be a function of the
+nodes (built before the executor) that returns the kind.
 """
 from __future__ import annotations
 
@@ -139,16 +141,17 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
     stop.install()
     logger = rclpy.logging.get_logger('main')
     nodes: List[Any] = []
-    kind = executor          # the executor's kind ('events', 'single' or None: the default)
-    executor = None
+    kind = executor          # the executor's kind ('events', 'single' or None: the default,
+    executor = None          # or a function of the nodes that says which)
     code = 0
     try:
-        executor = make_executor(kind=kind)
         for factory in node_factories:
             logger = rclpy.logging.get_logger(getattr(factory, 'label', 'main'))
             node = factory()
             nodes.append(node)
             logger = node.get_logger()
+        executor = make_executor(kind=kind(nodes) if callable(kind) else kind)
+        for node in nodes:
             executor.add_node(node)
         foreground = [n for n in nodes if hasattr(n, 'run_in_foreground')]
         if foreground:

@@ -4,6 +4,13 @@ Topics are discovered by polling the graph; each is subscribed raw with a QoS co
 with all its publishers and a deep queue; every message is written from its callback
 (receive time from the node's clock) and the open chunk is flushed every
 ``flush_period`` so a SIGKILL loses at most that much. SIGINT/SIGTERM finalize the bag.
+
+Executor: in real time a message's publish time is the publisher's source timestamp,
+which only the SingleThreadedExecutor passes to a raw callback (with the message info);
+under sim time both times are the receive time, so the recorder runs on the
+EventsExecutor, whose cost per message is a fraction of the wait set the other rebuilds
+at every wake-up (that was 72 % of the recorder's time in a lockstep run of sim 1,
+where the recorder took as much CPU as the whole simulation).
 """
 import re
 import sys
@@ -87,6 +94,8 @@ class RecorderNode(Node):
         self._exclude = compile_regex('exclude_regex', p['exclude_regex'])
         self._depth = p['queue_depth']
         self._use_sim_time = self.get_parameter('use_sim_time').value
+        # the message info (source timestamps) only matters, and is only taken, in real time
+        self.with_message_info = not self._use_sim_time
         output = p['output'] or time.strftime('rosbag2_%Y_%m_%d-%H_%M_%S')
         self.writer = BagWriter(
             output, compression=p['compression'], chunk_size=p['chunk_size'],
@@ -134,6 +143,9 @@ class RecorderNode(Node):
         self.get_logger().warning(f'not recording {topic}: {why}')
 
     def _callback_for(self, topic):
+        if not self.with_message_info:
+            return lambda data: self.store(topic, data, 0)
+
         def on_message(data, info):
             self.store(topic, data, info.get('source_timestamp', 0))
             self._drain(topic)
@@ -210,7 +222,12 @@ def main(args=None):
     """Record until SIGINT/SIGTERM or external shutdown, drain the queues, close the bag.
     Exit 0; 2 on an invalid configuration (a parameter, or an existing output bag)."""
     return run_node(RecorderNode, args, config_errors=(BagError, ValueError),
-                    executor='single')
+                    executor=_executor_for)
+
+
+def _executor_for(nodes):
+    """'single' where the recorder takes message info (real time), else the default."""
+    return 'single' if any(node.with_message_info for node in nodes) else None
 
 
 if __name__ == '__main__':
