@@ -90,7 +90,9 @@ def foxglove_run(repo_root, tmp_path_factory):
     port = _free_port()
     log = open(run_dir.parent / 'launch.log', 'w')
     launcher = subprocess.Popen(
-        [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', '10',
+        # 20 s simulated: a lockstep run is fast, and the client, which connects while the
+        # run goes on, saw none of a 10 s one on a loaded machine (CI next to a study)
+        [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', '20',
          '--foxglove', str(port), '--run-dir', str(run_dir), '--no-plots', '--quiet'],
         cwd=repo_root, stdout=log, stderr=subprocess.STDOUT,
         env={**os.environ, 'REPO_ROOT': str(repo_root)})
@@ -130,7 +132,7 @@ def test_foxglove_client_decodes_what_the_bag_recorded(foxglove_run):
         msg = deserialize_message(m.data, Vector3Stamped)
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         bag[stamp] = (m.data, (msg.vector.x, msg.vector.y, msg.vector.z))
-    assert len(bag) == 401                              # 10 s at T = 0.025 s
+    assert len(bag) == 801                              # 20 s at T = 0.025 s
     received = {}
     for log_time, payload in seen['messages']:
         msg = deserialize_message(payload, Vector3Stamped)
