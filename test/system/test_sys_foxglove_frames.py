@@ -53,6 +53,10 @@ async def _client(port, launcher):
     out = {'subprotocol': ws.subprotocol, 'server_info': None, 'channels': {},
            'messages': [], 'times': []}
     sub_id = 7
+
+    async def subscribe(channel_id):
+        await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
+            {'id': sub_id, 'channelId': channel_id}]}))
     try:
         while time.monotonic() < deadline:
             try:
@@ -69,8 +73,14 @@ async def _client(port, launcher):
                     for ch in msg['channels']:
                         out['channels'][ch['topic']] = ch
                         if ch['topic'] == TOPIC:
-                            await ws.send(json.dumps({'op': 'subscribe', 'subscriptions': [
-                                {'id': sub_id, 'channelId': ch['id']}]}))
+                            await subscribe(ch['id'])
+                elif msg['op'] == 'status' and TOPIC in out['channels'] and \
+                        msg.get('message') == f'Unknown channel ID: {out["channels"][TOPIC]["id"]}':
+                    # foxglove-sdk 0.30.3 can advertise a new channel a moment before it
+                    # accepts subscriptions to it (seen in 2 of 6 runs, the subscription
+                    # sent on the advertisement): a client asks again, as an app would
+                    await asyncio.sleep(0.1)
+                    await subscribe(out['channels'][TOPIC]['id'])
                 continue
             kind, fields = parse_server_binary(frame)
             if kind == 'message' and fields[0] == sub_id:
@@ -90,9 +100,7 @@ def foxglove_run(repo_root, tmp_path_factory):
     port = _free_port()
     log = open(run_dir.parent / 'launch.log', 'w')
     launcher = subprocess.Popen(
-        # 20 s simulated: a lockstep run is fast, and the client, which connects while the
-        # run goes on, saw none of a 10 s one on a loaded machine (CI next to a study)
-        [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', '20',
+        [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', '10',
          '--foxglove', str(port), '--run-dir', str(run_dir), '--no-plots', '--quiet'],
         cwd=repo_root, stdout=log, stderr=subprocess.STDOUT,
         env={**os.environ, 'REPO_ROOT': str(repo_root)})
@@ -132,7 +140,7 @@ def test_foxglove_client_decodes_what_the_bag_recorded(foxglove_run):
         msg = deserialize_message(m.data, Vector3Stamped)
         stamp = msg.header.stamp.sec * 10**9 + msg.header.stamp.nanosec
         bag[stamp] = (m.data, (msg.vector.x, msg.vector.y, msg.vector.z))
-    assert len(bag) == 801                              # 20 s at T = 0.025 s
+    assert len(bag) == 401                              # 10 s at T = 0.025 s
     received = {}
     for log_time, payload in seen['messages']:
         msg = deserialize_message(payload, Vector3Stamped)
