@@ -13,13 +13,14 @@ Choices, each measured on plants.py (numbers in the test suite):
   ones (0.5..2, -1..0.5) made 20 mm/s of noise cost 5x more tracking error).
 * steering, torque mode, and both axes in compensation mode: eq. 12. The rack's ZOH model
   has g1 ~ 0.9 g0; eq. 13 lumps both into g0 and the inversion then overshoots by ~30 %.
-* torque mode, both axes: the regression runs on x and u low-passed at 0.5 Hz
-  (identification.py, "measurement noise"): in closed loop with 0.01 m/s (speed) and
-  0.001 rad (steering) of measurement noise the median g0 error fell from 250 % and 99 %
-  to 5 % and 7 % (test_cm_identification_in_loop.py), at the same tracking without
-  noise. The speed axis' increments are scaled by 10 with a trace bound of 1000: its
-  input increments are tiny in closed loop, and at scale 1 g0 lagged a drifting mass by
-  17 %; now 6 %.
+* speed, torque mode: increments scaled by 10 (``increment_scale``). Its input increments
+  are tiny in closed loop and the prediction errors fell inside the dead zone, so at
+  scale 1 g0 lagged a mass drifting -10 kg/s by 17 % (median); at 10, 7 %
+  (test_cm_identification_in_loop.py), the tracking tests unchanged.
+* ``prefilter_cutoff_hz`` is 0 (off) on every axis: at 0.5 Hz it brings g0 under 10 %
+  with measurement noise (speed 250 % -> 8 %, steering 99 % -> 7 %), but it costs the
+  sliding law the model's accuracy at high frequency (docs/method.md, "Prefilter"); a
+  noisy setup turns it on.
 * practical law (incremental model inversion), reference extrapolated linearly,
   boundary layer 2 x the minimum epsilon T / (1 - qT). The paper law (eq. 17) gets
   epsilon above the steady disturbance acceleration and the sgn switching, as in the
