@@ -25,7 +25,7 @@ from typing import Dict, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
@@ -53,7 +53,7 @@ STRUCTURES = {
 SPEED_MEASUREMENTS = ('odom', 'wheel')
 
 
-class InnerLoopNode(Node):
+class InnerLoopNode(FormationNode):
 
     def __init__(self, **node_kwargs):
         super().__init__('inner_loop', **node_kwargs)

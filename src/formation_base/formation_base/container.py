@@ -1,14 +1,16 @@
 """container: several nodes in one process, one executor, as a ROS 2 component container.
 
-    python -m formation_base.container --node NS MODULE:CLASS [--node NS MODULE:CLASS ...]
-                                       [--ros-args ...]
+    python -m formation_base.container [--in-process] --node NS MODULE:CLASS
+                                       [--node NS MODULE:CLASS ...] [--ros-args ...]
 
 Each ``--node`` builds ``CLASS(namespace=NS)`` from ``MODULE`` (e.g. ``--node /r2
 cm_dynamics.inner_loop_node:InnerLoopNode``); the ``--ros-args`` apply to every node as
 they would to a process of its own: params files (node-specific entries by full name,
 ``/**`` for all), ``-p`` (all nodes), logging. The nodes are the same classes as in one
 process each, with their parameter services and topics; only the hosting differs, so
-results in lockstep are the same (docs/design.md, Hosting). Exit codes as
+results in lockstep are the same (docs/design.md, Hosting). ``--in-process`` (for lockstep
+runs) delivers messages between the hosted nodes without DDS while no other process
+subscribes to them (formation_base.in_process). Exit codes as
 formation_base.node_main.run_nodes; 2 also for a bad ``--node``.
 """
 from __future__ import annotations
@@ -41,22 +43,26 @@ def node_factory(namespace: str, target: str) -> Callable[[], object]:
     return build
 
 
-def parse_args(argv: List[str]) -> List[Tuple[str, str]]:
+def parse_args(argv: List[str]) -> Tuple[List[Tuple[str, str]], bool]:
+    """The (namespace, MODULE:CLASS) of each node, and whether --in-process is on."""
     parser = argparse.ArgumentParser(prog='container', description=__doc__.split('\n')[0])
     parser.add_argument('--node', nargs=2, action='append', required=True,
                         metavar=('NAMESPACE', 'MODULE:CLASS'), help='a node to host')
-    return [tuple(n) for n in parser.parse_args(argv).node]
+    parser.add_argument('--in-process', action='store_true',
+                        help='deliver between the hosted nodes without DDS (lockstep runs)')
+    args = parser.parse_args(argv)
+    return [tuple(n) for n in args.node], args.in_process
 
 
 def main(argv: Optional[List[str]] = None) -> int:
     argv = list(sys.argv if argv is None else argv)
     try:
-        factories = [node_factory(ns, target) for ns, target in
-                     parse_args(remove_ros_args(argv)[1:])]
+        nodes, in_process = parse_args(remove_ros_args(argv)[1:])
+        factories = [node_factory(ns, target) for ns, target in nodes]
     except ValueError as exc:
         print(f'container: {exc}', file=sys.stderr)
         return 2
-    return run_nodes(factories, argv)
+    return run_nodes(factories, argv, in_process=in_process)
 
 
 if __name__ == '__main__':

@@ -45,12 +45,14 @@ import rclpy
 from rclpy.executors import ExternalShutdownException, SingleThreadedExecutor
 from rclpy.signals import SignalHandlerOptions
 
+from formation_base import in_process as in_process_bus
 from formation_base.parameters import ConfigError
 
 SPIN_PERIOD_S = 0.1   # how often the spin loop looks at the stop flag [s wall]
 TEARDOWN_LIMIT_S = 3.0   # [s wall] after the spin, for the nodes to close (see _tear_down)
 EXECUTOR_ENV = 'FORMATION_EXECUTOR'
 EXECUTORS = ('events', 'single')
+IN_PROCESS_ENV = 'FORMATION_IN_PROCESS'
 
 
 def executor_kind(kind: Optional[str] = None) -> str:
@@ -131,12 +133,16 @@ def run_node(node_factory: Callable[[], Any], args: Optional[List[str]] = None,
 
 def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[str]] = None,
               config_errors: Tuple[Type[BaseException], ...] = (),
-              executor: Optional[str] = None) -> int:
+              executor: Optional[str] = None, in_process: bool = False) -> int:
     """Run nodes in this process with one executor until stopped; the exit code.
 
     The spin ends on a signal, an external shutdown, or when a node that can finish
-    (the plant: its duration is reached) says it is done; then every node stops."""
+    (the plant: its duration is reached) says it is done; then every node stops.
+    ``in_process``: the nodes deliver to each other without DDS (formation_base.in_process;
+    ``FORMATION_IN_PROCESS=off`` turns it off, for comparison)."""
     rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
+    if in_process and os.environ.get(IN_PROCESS_ENV, 'on').strip().lower() != 'off':
+        in_process_bus.enable()
     stop = _StopFlag()
     stop.install()
     logger = rclpy.logging.get_logger('main')
@@ -161,6 +167,8 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
         else:
             _spin(executor, nodes, stop.event)
         reason = f'signal {stop.signal_name}' if stop.signal_name else 'done'
+        if in_process_bus.current() is not None:
+            logger.info(in_process_bus.current().summary())
         _guard_the_way_out(nodes)
         for node in nodes:
             if hasattr(node, 'on_stop'):
@@ -175,6 +183,7 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
     finally:
         _tear_down(executor, nodes, code)
         stop.restore()
+        in_process_bus.disable()
     return code
 
 

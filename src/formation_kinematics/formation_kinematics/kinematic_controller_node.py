@@ -10,7 +10,7 @@ import sys
 
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 
 from formation_kinematics.controller import KinematicGains, formation_error, kinematic_control
 from formation_base.input_checks import RefusalLog, odometry_problem, stamp_problem
@@ -23,7 +23,7 @@ from formation_base.ros_parameters import DeclaredParameters
 from formation_base.stamps import LastAnswer, StampPairer, stamp_to_ns
 
 
-class KinematicControllerNode(Node):
+class KinematicControllerNode(FormationNode):
 
     def __init__(self, **node_kwargs):
         super().__init__('kinematic_controller', **node_kwargs)

@@ -31,7 +31,7 @@ from typing import Dict, Optional
 
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 from std_msgs.msg import Header, String
 
 from formation_base.planar import wrap_angle
@@ -87,7 +87,7 @@ def find_leader_cycle(robot: str, new_leader: str, leaders: Dict[str, str]) -> O
     return None
 
 
-class VirtualRobotNode(Node):
+class VirtualRobotNode(FormationNode):
 
     def __init__(self, **node_kwargs):
         super().__init__('virtual_robot', **node_kwargs)

@@ -13,7 +13,7 @@ import sys
 from typing import Optional
 
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 
 from formation_base.input_checks import RefusalLog, odometry_problem, stamp_problem
 from formation_base.interfaces import (ODOM, VIRTUAL_ODOM, WORLD_FRAME, base_frame,
@@ -97,7 +97,7 @@ def parameter_specs():
             for name, (default, text, bounds) in PARAMETERS.items()]
 
 
-class LeaderPlannerNode(Node):
+class LeaderPlannerNode(FormationNode):
     """Publishes the leader's reference for each odometry stamp."""
 
     def __init__(self, **node_kwargs):

@@ -18,7 +18,7 @@ import time
 
 import rclpy
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 
 from formation_base.node_main import run_node
 from formation_base.parameters import ParameterSpec
@@ -78,13 +78,13 @@ SPECS = (
 )
 
 
-class RecorderNode(Node):
+class RecorderNode(FormationNode):
     """Subscribes to selected topics as bytes and writes them to a BagWriter."""
 
     DRAIN_BURST = 500   # messages taken per callback at most, so timers and others run
 
-    def __init__(self):
-        super().__init__('recorder')
+    def __init__(self, **node_kwargs):
+        super().__init__('recorder', **node_kwargs)
         self.writer = None
         self._finalized = False
         self.params = DeclaredParameters(self, SPECS)

@@ -16,7 +16,7 @@ import sys
 import time
 
 from rclpy.clock import Clock, ClockType
-from rclpy.node import Node
+from formation_base.in_process import FormationNode, start_direct_delivery
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 
@@ -54,7 +54,7 @@ REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to h
 EXIT_LIMIT_S = REPORT_ACK_TIMEOUT_S + 3.0
 GUI_EVERY = 2               # --gui: redraw the camera and markers every this many steps
 
-class PlantNode(Node):
+class PlantNode(FormationNode):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
 
     def __init__(self, plant_factory=None, **node_kwargs):
@@ -331,6 +331,8 @@ class PlantNode(Node):
         if self._step_index == 0 and self._unmatched_readers():
             self._wait_for_matching()
             return
+        if self._step_index == 0:
+            start_direct_delivery()     # hosted with the chains: the run begins
         self._publish_state()
         if not self._phase.finished:
             self._open_gate()

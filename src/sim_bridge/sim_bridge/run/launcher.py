@@ -13,7 +13,10 @@ Starts the plant and, per robot, its reference node (leader_planner or virtual_r
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
 default), one process per robot hosting its three nodes (``robot``), or the plant and
 every robot's nodes in one process (``all``), each process with its own log file under the
-run directory (the recorder always has a process of its own); waits until the simulation runs; carries out the scenario's events through the
+run directory (the recorder has a process of its own, except in a lockstep ``all`` run,
+where it joins the others and, as they do, gets their messages without DDS:
+formation_base.in_process); waits until the simulation runs; carries out the scenario's
+events through the
 parameter services at their simulation time; shows progress (sim time, real-time factor);
 stops everything cleanly at the end or on Ctrl-C. A node that dies is reported by name
 (with the tail of its log) and, under supervision policy ``fail`` (the default in
@@ -67,6 +70,8 @@ STOP_GRACE = 8.0         # [s wall] after SIGINT before SIGTERM, and again befor
 
 PLANT_NODE = 'plant'
 PLANT_COMPONENT = 'sim_bridge.plant.node:PlantNode'
+RECORDER_NODE = 'recorder'
+RECORDER_COMPONENT = 'sim_bridge.bag_nodes.recorder:RecorderNode'
 COMPOSE_MODES = ('none', 'robot', 'all')
 PARTS = ('all', 'plant', 'robots')   # --part: what this computer runs of a run
 FOXGLOVE_NODE = 'foxglove_bridge'
@@ -177,11 +182,13 @@ def robot_node_specs(robot: str, role: str, params: List[str]) -> List[ProcessSp
 
 
 def container_spec(name: str, hosted: List[Tuple[str, str, str]],
-                   params: List[str], robot: Optional[str] = None) -> ProcessSpec:
+                   params: List[str], robot: Optional[str] = None,
+                   in_process: bool = False) -> ProcessSpec:
     """One process hosting nodes (formation_base.container); hosted: (node name,
     namespace, module:Class). The chain nodes run on simulation time; the plant, which
-    owns /clock, refuses it in its own entry of the launch overrides."""
-    argv = _module('formation_base.container')
+    owns /clock, refuses it in its own entry of the launch overrides. ``in_process``
+    (lockstep): the hosted nodes deliver to each other without DDS."""
+    argv = _module('formation_base.container') + (['--in-process'] if in_process else [])
     for _node, namespace, component in hosted:
         argv += ['--node', namespace, component]
     argv += ['--ros-args'] + params + ['-p', 'use_sim_time:=true']
@@ -220,6 +227,8 @@ def launch_overrides(opts: RunOptions) -> dict:
         plant.update({'gui.enabled': True, 'gui.follow': opts.gui_follow,
                       'gui.leader': sc.leader})
     overrides = {'/plant': {'ros__parameters': plant}}
+    if opts.record_dir is not None and opts.compose == 'all' and not opts.realtime:
+        overrides['/recorder'] = {'ros__parameters': {'output': str(opts.record_dir)}}
     # One source for the control period: the plant's. The inner loop's identifier and
     # sliding law run at it, so it gets the plant's value, never a default of its own.
     period = sc.plant_parameter('control_period')
@@ -249,19 +258,25 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
         specs.append(ProcessSpec(FOXGLOVE_NODE, _module('sim_bridge.foxglove.node') + [
             '--ros-args', '-p', f'port:={opts.foxglove_port}',
             '-p', f'address:={opts.foxglove_address}', '-p', 'use_sim_time:=true']))
-    if opts.record_dir is not None:
-        specs.append(ProcessSpec('recorder', _module('sim_bridge.bag_nodes.recorder') + [
+    # In a lockstep run with every node in one process, the recorder joins them: it then
+    # gets their messages without DDS too (formation_base.in_process), and is the last
+    # node of the process to stop. Otherwise it has a process of its own, stopped last.
+    recorder_hosted = opts.compose == 'all' and not opts.realtime
+    if opts.record_dir is not None and not recorder_hosted:
+        specs.append(ProcessSpec(RECORDER_NODE, _module('sim_bridge.bag_nodes.recorder') + [
             '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
             stop_last=True))
     if opts.compose == 'all':
         hosted = [c for robot, role in sc.robots.items() for c in robot_components(robot, role)]
-        specs.append(container_spec('all', hosted + [(PLANT_NODE, '/', PLANT_COMPONENT)],
-                                    params))
+        hosted.append((PLANT_NODE, '/', PLANT_COMPONENT))
+        if opts.record_dir is not None and recorder_hosted:
+            hosted.append((RECORDER_NODE, '/', RECORDER_COMPONENT))
+        specs.append(container_spec('all', hosted, params, in_process=not opts.realtime))
         return specs
     for robot, role in sc.robots.items():
         if opts.compose == 'robot':
             specs.append(container_spec(robot, robot_components(robot, role), params,
-                                        robot=robot))
+                                        robot=robot, in_process=not opts.realtime))
         else:
             specs += robot_node_specs(robot, role, params)
     specs.append(ProcessSpec(PLANT_NODE, _module('sim_bridge.plant.node') + ['--ros-args']

@@ -24,7 +24,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
-from rclpy.node import Node
+from formation_base.in_process import FormationNode
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -38,7 +38,7 @@ from formation_base.stamps import LastAnswer, StampPairer, ns_to_stamp, stamp_to
 PERIOD_NS = 25_000_000          # T = 0.025 s, as in the paper scenarios
 
 
-class StandInPlant(Node):
+class StandInPlant(FormationNode):
     """Publishes every robot's state per stamp; steps when all commands are in."""
 
     def __init__(self, robots: List[str]):
@@ -83,7 +83,7 @@ class StandInPlant(Node):
             self.publish_state()
 
 
-class _Relay(Node):
+class _Relay(FormationNode):
     """Pairs its inputs by stamp, answers each stamp once with ``answer(stamp)``."""
 
     def __init__(self, name: str, robot: str, inputs: Dict[str, tuple]):

@@ -1,0 +1,288 @@
+"""In-process delivery for nodes hosted together in lockstep (formation_base.container).
+
+rclpy has no intra-process transport: between two nodes of one process a message is
+serialized, written to FastDDS, taken and deserialized into a new Python object, and in
+a composed run that is over half of the time a step costs (docs/design.md, Hosting).
+With the bus on, a message published by a node of this process to a topic that only
+nodes of this process subscribe to is handed to their callbacks directly: queued, and
+delivered by the executor as a task of its own, in the order published, never inside the
+publisher's own call (the EventsExecutor of these wheels has no guard conditions). A subscription declared ``raw`` gets the message's CDR
+bytes (serialized once, whoever else listens).
+
+Every subscription still has its DDS reader, so it shows in the graph and hears
+publishers of other processes. A publisher uses DDS as before, for every message, while
+a subscriber outside this process is matched to it (a recorder or monitor of its own,
+``ros2 topic echo``; counted from the graph by node name, re-counted whenever the
+publisher's matched count changes, and DDS too while the two counts disagree). So each
+subscriber receives each message exactly once, by one way or the other. Messages are
+shared, not copied: a callback must not change a message it receives (none here does).
+
+Direct delivery starts only when the run does (``start_direct_delivery``, called by the
+plant as it publishes the state of t = 0): until then every message goes by DDS, so the
+writers' transient-local histories hold what a listener joining during start-up expects
+(the launcher's monitor waits for /plant/paused_at). What differs from DDS after that,
+and why the bus is for lockstep runs, where the launcher connects every listener before
+t = 0: a transient-local publisher's history is kept here for subscriptions of this
+process that join later, but a subscriber from another process that joins mid-run gets
+only what is published after it matched, not the messages that went by the bus before.
+"""
+from __future__ import annotations
+
+import inspect
+import time
+from collections import deque
+from typing import Any, Callable, Deque, Dict, List, Optional, Set, Tuple
+
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
+from rclpy.serialization import serialize_message
+
+RECOUNT_PERIOD_S = 0.2   # [s wall] how often a route whose counts disagree is counted again
+
+_bus: Optional['InProcessBus'] = None
+
+
+def enable() -> 'InProcessBus':
+    """Turn the bus on for the nodes built from now on in this process."""
+    global _bus
+    if _bus is None:
+        _bus = InProcessBus()
+    return _bus
+
+
+def disable() -> None:
+    global _bus
+    _bus = None
+
+
+def current() -> Optional['InProcessBus']:
+    return _bus
+
+
+def start_direct_delivery() -> None:
+    """From now on deliver directly where nobody outside listens (no-op without a bus)."""
+    if _bus is not None:
+        _bus.direct = True
+
+
+def _keeps_history(qos) -> bool:
+    return qos.durability == DurabilityPolicy.TRANSIENT_LOCAL
+
+
+def _depth(qos) -> Optional[int]:
+    """How many undelivered messages a subscription keeps (None: all)."""
+    return None if qos.history == HistoryPolicy.KEEP_ALL else max(1, qos.depth)
+
+
+def _takes_message_info(callback) -> bool:
+    """True for a callback(msg, info): the rule rclpy's Subscription applies."""
+    try:
+        inspect.signature(callback).bind(object())
+        return False
+    except TypeError:
+        pass
+    try:
+        inspect.signature(callback).bind(object(), object())
+        return True
+    except TypeError:
+        return False
+
+
+class _LocalSubscription:
+    __slots__ = ('subscription', 'callback', 'raw', 'qos', 'msg_type', 'queue', 'alive')
+
+    def __init__(self, subscription, callback, raw: bool):
+        self.subscription = subscription
+        if _takes_message_info(callback):   # the info DDS would give: publication time
+            self.callback = lambda item: callback(item, {
+                'source_timestamp': time.time_ns(), 'received_timestamp': time.time_ns()})
+        else:
+            self.callback = callback
+        self.raw = raw
+        self.qos = subscription.qos_profile
+        self.msg_type = subscription.msg_type
+        self.queue: Deque[Any] = deque(maxlen=_depth(self.qos))
+        self.alive = True
+
+
+class _Route:
+    """One publisher of this process: its local subscribers and whether others listen."""
+    __slots__ = ('publisher', 'node', 'publish_dds', 'topic', 'msg_type', 'matched',
+                 'external', 'settled', 'counted_at', 'history', 'compatible')
+
+    def __init__(self, node, publisher):
+        self.publisher = publisher
+        self.node = node
+        self.publish_dds = publisher.publish        # rclpy's own, bound
+        self.topic = publisher.topic_name
+        self.msg_type = publisher.msg_type
+        self.matched = -1                            # the matched count last counted at
+        self.external = 0
+        self.settled = False
+        self.counted_at = 0.0
+        qos = publisher.qos_profile
+        self.history: Optional[Deque[Any]] = (deque(maxlen=_depth(qos))
+                                              if _keeps_history(qos) else None)
+        self.compatible: Dict[int, bool] = {}        # id(_LocalSubscription) -> matches
+
+
+class InProcessBus:
+    """The topics, publishers and subscriptions of the nodes of this process."""
+
+    def __init__(self):
+        self._subscriptions: Dict[str, List[_LocalSubscription]] = {}
+        self._routes: Dict[str, List[_Route]] = {}
+        self._nodes: Set[Tuple[str, str]] = set()
+        self._ready: Deque[_LocalSubscription] = deque()
+        self._executor_node: Optional[Node] = None   # whose executor runs the deliveries
+        self.direct = False         # False: everything by DDS (start-up)
+        self.delivered = 0          # messages handed to a local callback
+        self.published_dds = 0      # messages that went to DDS instead
+        self.unheard = 0            # volatile messages nobody anywhere subscribed to
+        self.dds_topics: Dict[str, int] = {}   # topic -> messages that went by DDS
+
+    def summary(self) -> str:
+        """One line for the log: what went which way."""
+        top = sorted(self.dds_topics.items(), key=lambda kv: -kv[1])[:6]
+        return (f'in-process delivery: {self.delivered} deliveries, {self.published_dds} '
+                f'messages by DDS (most: '
+                f'{", ".join(f"{t} {n}" for t, n in top) or "none"}), '
+                f'{self.unheard} unheard')
+
+    # -- registration (FormationNode calls these) ------------------------------------
+    def add_node(self, node: Node) -> None:
+        self._nodes.add((node.get_namespace(), node.get_name()))
+
+    def add_publisher(self, node: Node, publisher) -> None:
+        route = _Route(node, publisher)
+        self._routes.setdefault(route.topic, []).append(route)
+        publisher.publish = lambda msg, route=route: self._publish(route, msg)
+        if self._executor_node is None:
+            self._executor_node = node
+
+    def remove_publisher(self, publisher) -> None:
+        for routes in self._routes.values():
+            routes[:] = [r for r in routes if r.publisher is not publisher]
+
+    def add_subscription(self, subscription, callback: Callable, raw: bool) -> None:
+        local = _LocalSubscription(subscription, callback, raw)
+        self._subscriptions.setdefault(subscription.topic_name, []).append(local)
+        if _keeps_history(local.qos):      # a late joiner gets what DDS would have kept
+            for route in self._routes.get(subscription.topic_name, ()):
+                if route.history and self._matches(route, local):
+                    for msg in route.history:
+                        self._enqueue(local, serialize_message(msg) if raw else msg)
+
+    def remove_subscription(self, subscription) -> None:
+        subs = self._subscriptions.get(subscription.topic_name, [])
+        for local in subs:
+            if local.subscription is subscription:
+                local.alive = False
+        subs[:] = [s for s in subs if s.alive]
+
+    # -- delivery ----------------------------------------------------------------------
+    def _matches(self, route: _Route, local: _LocalSubscription) -> bool:
+        known = route.compatible.get(id(local))
+        if known is None:
+            known = (local.msg_type is route.msg_type and qos_check_compatible(
+                route.publisher.qos_profile, local.qos)[0] != QoSCompatibility.ERROR)
+            route.compatible[id(local)] = known
+        return known
+
+    def _outsiders_listen(self, route: _Route) -> bool:
+        """True while a subscriber outside this process may be matched to ``route``."""
+        matched = route.publisher.get_subscription_count()
+        now = time.monotonic()
+        if matched != route.matched or (not route.settled
+                                        and now - route.counted_at > RECOUNT_PERIOD_S):
+            infos = route.node.get_subscriptions_info_by_topic(route.topic)
+            route.external = sum((i.node_namespace, i.node_name) not in self._nodes
+                                 for i in infos)
+            route.settled = len(infos) == matched
+            route.matched = matched
+            route.counted_at = now
+        return route.external > 0 or not route.settled
+
+    def _publish(self, route: _Route, msg) -> None:
+        if not self.direct or not isinstance(msg, route.msg_type):
+            route.publish_dds(msg)          # bytes go to DDS; anything else: rclpy's error
+            self._count_dds(route)
+            return
+        local = [s for s in self._subscriptions.get(route.topic, ())
+                 if self._matches(route, s)]
+        if not local or self._outsiders_listen(route):
+            if route.history is None and not local \
+                    and route.publisher.get_subscription_count() == 0:
+                self.unheard += 1          # volatile and unheard: DDS would drop it too
+                return
+            self._count_dds(route)
+            if route.history:
+                route.history.clear()      # DDS keeps the history from now on
+            route.publish_dds(msg)
+            return
+        if route.history is not None:
+            route.history.append(msg)
+        data = None
+        for sub in local:
+            if sub.raw:
+                data = data if data is not None else serialize_message(msg)
+                self._enqueue(sub, data)
+            else:
+                self._enqueue(sub, msg)
+
+    def _count_dds(self, route: _Route) -> None:
+        self.published_dds += 1
+        self.dds_topics[route.topic] = self.dds_topics.get(route.topic, 0) + 1
+
+    def _enqueue(self, sub: _LocalSubscription, item) -> None:
+        if not self._ready:
+            self._executor_node.executor.create_task(self._drain)
+        sub.queue.append(item)
+        self._ready.append(sub)
+
+    def _drain(self) -> None:
+        """Deliver what was queued before this call (what the callbacks publish waits
+        for the next round, so timers, services and DDS messages get their turn)."""
+        for _ in range(len(self._ready)):
+            sub = self._ready.popleft()
+            if sub.alive and sub.queue:    # empty: dropped by its depth, as DDS would
+                self.delivered += 1
+                sub.callback(sub.queue.popleft())
+        if self._ready:
+            self._executor_node.executor.create_task(self._drain)
+
+
+class FormationNode(Node):
+    """An rclpy Node whose publishers and subscriptions join the bus when it is on
+    (several nodes hosted in one lockstep process); otherwise exactly a Node."""
+
+    def __init__(self, *args, **kwargs):
+        bus = current()
+        self._bus = bus
+        super().__init__(*args, **kwargs)
+        if bus is not None:
+            bus.add_node(self)
+
+    def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
+        publisher = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if getattr(self, '_bus', None) is not None:
+            self._bus.add_publisher(self, publisher)
+        return publisher
+
+    def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        subscription = super().create_subscription(msg_type, topic, callback, qos_profile,
+                                                   **kwargs)
+        bus = getattr(self, '_bus', None) or current()   # during Node.__init__: /clock
+        if bus is not None:
+            bus.add_subscription(subscription, callback, bool(kwargs.get('raw', False)))
+        return subscription
+
+    def destroy_publisher(self, publisher) -> bool:
+        if getattr(self, '_bus', None) is not None:
+            self._bus.remove_publisher(publisher)
+        return super().destroy_publisher(publisher)
+
+    def destroy_subscription(self, subscription) -> bool:
+        if getattr(self, '_bus', None) is not None:
+            self._bus.remove_subscription(subscription)
+        return super().destroy_subscription(subscription)

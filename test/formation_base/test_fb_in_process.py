@@ -1,0 +1,161 @@
+"""formation_base.in_process: direct delivery between nodes of one process, DDS for the rest.
+
+Real rclpy nodes in this test process, on the executor the nodes use (node_main)."""
+import time
+
+import pytest
+import rclpy
+from rclpy.qos import DurabilityPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.serialization import deserialize_message
+from std_msgs.msg import Float64, String
+
+from formation_base import in_process
+from formation_base.in_process import FormationNode
+from formation_base.node_main import make_executor
+from formation_base.qos import LATCHED_QOS, OUTPUT_QOS, STATE_QOS
+
+pytestmark = pytest.mark.integration
+DEEP = QoSProfile(depth=100, reliability=ReliabilityPolicy.RELIABLE)   # holds every message
+
+
+@pytest.fixture
+def bus():
+    rclpy.init()
+    bus = in_process.enable()
+    nodes, executor = [], []
+
+    def make(name, plain=False):
+        node = (rclpy.create_node(name) if plain else FormationNode(name))
+        nodes.append(node)
+        return node
+
+    def spin_until(predicate, timeout=10.0):
+        if not executor:
+            executor.append(make_executor())
+            for node in nodes:
+                executor[0].add_node(node)
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not predicate():
+            executor[0].spin_once(timeout_sec=0.02)
+        return predicate()
+
+    bus.make, bus.spin_until = make, spin_until
+    yield bus
+    if executor:
+        for node in nodes:
+            executor[0].remove_node(node)
+        executor[0].shutdown()
+    for node in nodes:
+        node.destroy_node()
+    in_process.disable()
+    rclpy.try_shutdown()
+
+
+def _wait_matched(bus, publisher, count):
+    assert bus.spin_until(lambda: publisher.get_subscription_count() >= count), \
+        publisher.get_subscription_count()
+
+
+def test_without_outside_listeners_messages_go_directly_in_order_and_never_inside_publish(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    got = []
+    pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
+    listener.create_subscription(Float64, '/x', got.append, DEEP)
+    _wait_matched(bus, pub, 1)
+    in_process.start_direct_delivery()
+    sent = [Float64(data=float(i)) for i in range(50)]
+    for msg in sent:
+        pub.publish(msg)
+        assert got == [] or got[-1] is not msg     # queued, not delivered inside publish
+    assert bus.spin_until(lambda: len(got) == 50)
+    assert all(a is b for a, b in zip(got, sent))    # the objects themselves, in order
+    assert '/x' not in bus.dds_topics and bus.delivered == 50
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert len(got) == 50                            # and each exactly once
+
+
+def test_before_the_run_starts_everything_goes_by_dds(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    got = []
+    pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
+    listener.create_subscription(Float64, '/x', got.append, STATE_QOS)
+    _wait_matched(bus, pub, 1)
+    msg = Float64(data=3.0)
+    pub.publish(msg)
+    assert bus.spin_until(lambda: len(got) == 1)
+    assert got[0] == msg and got[0] is not msg       # deserialized from DDS
+    assert bus.dds_topics['/x'] == 1 and bus.delivered == 0
+
+
+def test_a_listener_outside_the_bus_gets_every_message_once_and_so_do_the_local_ones(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    outsider = bus.make('outsider', plain=True)       # a plain rclpy node: not on the bus
+    local, outside = [], []
+    pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
+    listener.create_subscription(Float64, '/x', local.append, DEEP)
+    outsider.create_subscription(Float64, '/x', outside.append, DEEP)
+    _wait_matched(bus, pub, 2)
+    in_process.start_direct_delivery()
+    for i in range(20):
+        pub.publish(Float64(data=float(i)))
+    assert bus.spin_until(lambda: len(local) == 20 and len(outside) == 20)
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert [m.data for m in local] == [m.data for m in outside] == [float(i) for i in range(20)]
+    assert bus.dds_topics['/x'] == 20 and bus.delivered == 0
+
+
+def test_a_subscription_keeps_only_its_depth_of_undelivered_messages_as_dds_does(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    got = []
+    pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
+    listener.create_subscription(Float64, '/x', got.append, STATE_QOS)     # keep-last 10
+    _wait_matched(bus, pub, 1)
+    in_process.start_direct_delivery()
+    for i in range(25):
+        pub.publish(Float64(data=float(i)))
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert [m.data for m in got] == [float(i) for i in range(15, 25)]
+
+
+def test_a_raw_subscription_gets_the_cdr_bytes(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    got = []
+    pub = talker.create_publisher(String, '/s', OUTPUT_QOS)
+    listener.create_subscription(String, '/s', got.append, STATE_QOS, raw=True)
+    _wait_matched(bus, pub, 1)
+    in_process.start_direct_delivery()
+    pub.publish(String(data='hello'))
+    assert bus.spin_until(lambda: len(got) == 1)
+    assert isinstance(got[0], bytes)
+    assert deserialize_message(got[0], String).data == 'hello'
+
+
+def test_a_late_local_subscriber_gets_the_transient_local_history(bus):
+    talker, early = bus.make('talker'), bus.make('early')
+    pub = talker.create_publisher(String, '/latched', LATCHED_QOS)
+    early.create_subscription(String, '/latched', lambda m: None, LATCHED_QOS)
+    _wait_matched(bus, pub, 1)
+    in_process.start_direct_delivery()
+    pub.publish(String(data='first'))
+    pub.publish(String(data='last'))
+    bus.spin_until(lambda: bus.delivered == 2)
+    late = []
+    early.create_subscription(String, '/latched', late.append, LATCHED_QOS)
+    assert bus.spin_until(lambda: late)
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert [m.data for m in late] == ['last']        # depth 1: what DDS would keep
+
+
+def test_incompatible_qos_or_type_is_not_delivered_as_dds_would_not(bus):
+    talker, listener = bus.make('talker'), bus.make('listener')
+    got = []
+    best_effort = QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT,
+                             durability=DurabilityPolicy.VOLATILE)
+    pub = talker.create_publisher(Float64, '/y', best_effort)
+    listener.create_subscription(Float64, '/y', got.append, STATE_QOS)   # wants reliable
+    in_process.start_direct_delivery()
+    pub.publish(Float64(data=1.0))
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert got == []
+    with pytest.raises(TypeError):
+        pub.publish(String(data='wrong type'))
