@@ -136,11 +136,16 @@ def spin_pending(node, timeout: float) -> None:
 
 
 class LaunchMonitor(Node):
-    """Collects /clock and every robot's formation_error (for the summary)."""
+    """Collects every robot's formation_error (for the summary) and the simulation time.
 
-    def __init__(self, robots: List[str]):
+    In real time the time comes from /clock. In lockstep each step's formation errors
+    carry its stamp, so the monitor reads the time from them and does not subscribe to
+    /clock: a subscriber from outside would make every node of a composed process take
+    /clock through DDS at every step (formation_base.in_process)."""
+
+    def __init__(self, robots: List[str], clock: bool = True):
         super().__init__('launch_monitor')
-        self.sim_time = None            # [s] latest /clock
+        self.sim_time = None            # [s] latest /clock, or latest formation error
         # What the nodes changed at run time (a restarted node gets it back) and what the
         # run reports on /diagnostics (deaths, restarts; the plant: its watchdog).
         self.parameters = ParameterMemory()
@@ -162,8 +167,10 @@ class LaunchMonitor(Node):
         self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.stale_errors: Dict[str, int] = {}      # robot -> out-of-order errors dropped
-        self.create_subscription(Clock, '/clock', self._on_clock,
-                                 QoSProfile(depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
+        self._time_from_errors = not clock
+        if clock:
+            self.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
+                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         for robot in robots:
             self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
                                      lambda m, r=robot: self._on_error(r, m), ERROR_QOS)
@@ -248,6 +255,8 @@ class LaunchMonitor(Node):
             self.stale_errors[robot] = self.stale_errors.get(robot, 0) + (t < series[-1][0])
             return
         series.append((t, msg.vector.x, msg.vector.y, msg.vector.z))
+        if self._time_from_errors and t > (self.sim_time or 0.0):
+            self.sim_time = t
 
 
 def _say(text: str) -> None:
@@ -358,7 +367,7 @@ class SupervisedRun:
             s: signal.signal(s, lambda signum, _f: self.stop_requested.append(signum))
             for s in (signal.SIGINT, signal.SIGTERM)}
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = LaunchMonitor(list(self.sc.robots))
+        self.monitor = LaunchMonitor(list(self.sc.robots), clock=self.opts.realtime)
         self.executor = make_executor()          # monitor.executor (a weak reference)
         self.executor.add_node(self.monitor)
         # Lockstep: the plant holds the step until the event is applied, so waiting longer
