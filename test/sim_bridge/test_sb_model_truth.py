@@ -89,3 +89,16 @@ def test_a_heavier_robot_has_a_smaller_speed_g0_in_both_modes():
 def test_the_drive_models_need_the_gains():
     with pytest.raises(ValueError, match='gains'):
         axis_models(PARAMS, 0.0, 'drive', T, SUBSTEPS)
+
+
+@pytest.mark.parametrize('seed', range(6))
+@pytest.mark.parametrize('scale', [0.01, 0.3, 3.0, 40.0])
+def test_matrix_exponential_agrees_with_scipy(seed, scale):
+    """The numpy exponential replaces scipy.linalg.expm (0.6 s of the plant's import)."""
+    from scipy.linalg import expm
+    from sim_bridge.physics.model_truth import matrix_exponential
+    m = scale * np.random.default_rng(seed).normal(size=(3, 3))
+    expected = expm(m)
+    assert np.allclose(matrix_exponential(m), expected, rtol=1e-11,
+                       atol=1e-14 * np.abs(expected).max())
+    assert np.array_equal(matrix_exponential(np.zeros((3, 3))), np.eye(3))

@@ -19,7 +19,8 @@ The drive modules run every physics sub-step (T / substeps) with their output he
 it, as in drive_modules.py; their models here are those sampled loops, held over the
 period. What the models leave out (rolling resistance, slopes, tyre forces, saturation)
 is what the identifier's bias and adaptation are for; the truth here is the part eq. 12
-can represent. Pure numpy and scipy.
+can represent. Pure numpy (no scipy: importing scipy.linalg took 0.6 s of the plant's
+start-up, for one 3 x 3 matrix exponential).
 """
 from __future__ import annotations
 
@@ -28,7 +29,6 @@ from functools import lru_cache
 from typing import Dict
 
 import numpy as np
-from scipy.linalg import expm
 
 from formation_base.robot import RobotParams
 
@@ -46,6 +46,30 @@ class AxisModel:
         return {'f1': self.f1, 'f2': self.f2, 'g0': self.g0, 'g1': self.g1}
 
 
+def matrix_exponential(m: np.ndarray) -> np.ndarray:
+    """exp(M) of a small square matrix: scaling and squaring of its Taylor series.
+
+    M is halved s times until its norm is at most 1/2, the series is summed until a
+    term no longer changes the sum, and the result squared s times. For the sampled
+    axis models (T |A| well below 1, so s = 0) it agrees with scipy.linalg.expm to
+    about 1e-15 (test_sb_model_truth)."""
+    m = np.asarray(m, dtype=float)
+    norm = float(np.abs(m).sum(axis=1).max()) if m.size else 0.0
+    squarings = max(0, int(np.ceil(np.log2(norm / 0.5)))) if norm > 0.5 else 0
+    scaled = m / 2.0 ** squarings
+    result = np.eye(m.shape[0])
+    term = np.eye(m.shape[0])
+    for k in range(1, 40):
+        term = term @ scaled / k
+        updated = result + term
+        if np.array_equal(updated, result):
+            break
+        result = updated
+    for _ in range(squarings):
+        result = result @ result
+    return result
+
+
 def zero_order_hold(a: np.ndarray, b: np.ndarray, period_s: float):
     """(A_d, B_d) of x' = A x + B u sampled with the input held over ``period_s``:
     the exponential of the block matrix [[A, B], [0, 0]] T."""
@@ -53,7 +77,7 @@ def zero_order_hold(a: np.ndarray, b: np.ndarray, period_s: float):
     block = np.zeros((n + 1, n + 1))
     block[:n, :n] = a
     block[:n, n] = b
-    sampled = expm(block * period_s)
+    sampled = matrix_exponential(block * period_s)
     return sampled[:n, :n], sampled[:n, n]
 
 
