@@ -14,7 +14,8 @@ from pathlib import Path
 import pytest
 
 SRC = Path(__file__).resolve().parents[1] / 'src'
-ROS_MODULES = {'node_main', 'container', 'ros_parameters', 'qos', 'messages', 'stamps'}
+ROS_MODULES = {'node_main', 'container', 'in_process', 'ros_parameters', 'qos', 'messages',
+               'stamps'}
 NODE_SUFFIXES = ('_node.py', '_cli.py')
 
 

@@ -6,6 +6,8 @@ package exchanges), ``stamps`` (exact integer-nanosecond stamps, pairing by stam
 ``interfaces`` (topic and joint names, cm_state keys, modes, the node graph).
 
 rclpy modules: ``ros_parameters`` (declaring and guarding parameters), ``qos`` (the QoS
-profiles), ``messages`` (conversions to and from ROS messages) and ``node_main`` (the
-``main()`` of every node).
+profiles), ``messages`` (conversions to and from ROS messages), ``node_main`` (the
+``main()`` of every node), ``container`` (several nodes in one process) and
+``in_process`` (their direct delivery to each other in lockstep; ``FormationNode``, the
+Node every node of the stack derives from).
 """

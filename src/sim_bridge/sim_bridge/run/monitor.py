@@ -295,12 +295,22 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
             before = (f' (its input {outputs[index - 1][1]} for that stamp was seen)'
                       if index > 0 else '')
             where = f'{node} has not published {topic} for t = {t} s{before}'
+            if topic not in monitor.chain_stamp_ns and _in_process_delivery(opts):
+                where += (' (or it did: the nodes of a composed lockstep process deliver '
+                          'to each other directly, and what went that way cannot be read '
+                          'from outside; see the log)')
         names.append(node)
         lines.append(f'ERROR: lockstep stalled at t = {t} s: no command from {robot} for '
                      f'{stall.waited_s:.1f} s of wall time (stall limit '
                      f'{configured_stall_timeout(opts):g} s); {where}; '
                      f'{node_log_text(supervisor, node)}')
     return lines, names
+
+
+def _in_process_delivery(opts) -> bool:
+    """Whether the run's containers deliver between their nodes without DDS."""
+    return (opts.compose != 'none' and not opts.realtime
+            and os.environ.get('FORMATION_IN_PROCESS', 'on').strip().lower() != 'off')
 
 
 def node_environment(run_dir: Path) -> Dict[str, str]:
