@@ -10,19 +10,25 @@ they would to a process of its own: params files (node-specific entries by full 
 process each, with their parameter services and topics; only the hosting differs, so
 results in lockstep are the same (docs/design.md, Hosting). ``--in-process`` (for lockstep
 runs) delivers messages between the hosted nodes without DDS while no other process
-subscribes to them (formation_base.in_process). Exit codes as
-formation_base.node_main.run_nodes; 2 also for a bad ``--node``.
+subscribes to them (formation_base.in_process). Such a process runs with the glibc
+tunables ``glibc.malloc.perturb=255:glibc.malloc.tcache_count=0`` (it starts itself
+again with them added to ``GLIBC_TUNABLES``): every allocation is then zeroed (the
+thread cache would bypass that, so it is off), and so is the CDR alignment padding that
+rclpy's ``serialize_message`` leaves uninitialised: the bytes a hosted recorder writes
+are the same in every run. No cost was measurable on the quick scenario; other C
+libraries ignore the variable (the fields are still identical, the padding is not).
+Exit codes as formation_base.node_main.run_nodes; 2 also for a bad ``--node``.
 """
 from __future__ import annotations
 
 import argparse
 import importlib
+import os
 import sys
 from typing import Callable, List, Optional, Tuple
 
-from rclpy.utilities import remove_ros_args
-
-from formation_base.node_main import run_nodes
+ZEROED_ALLOCATIONS_ENV = 'GLIBC_TUNABLES'
+ZEROED_ALLOCATIONS = 'glibc.malloc.perturb=255:glibc.malloc.tcache_count=0'
 
 
 def node_factory(namespace: str, target: str) -> Callable[[], object]:
@@ -55,6 +61,9 @@ def parse_args(argv: List[str]) -> Tuple[List[Tuple[str, str]], bool]:
 
 
 def main(argv: Optional[List[str]] = None) -> int:
+    from rclpy.utilities import remove_ros_args        # here: after a restart, not before
+
+    from formation_base.node_main import run_nodes
     argv = list(sys.argv if argv is None else argv)
     try:
         nodes, in_process = parse_args(remove_ros_args(argv)[1:])
@@ -65,5 +74,17 @@ def main(argv: Optional[List[str]] = None) -> int:
     return run_nodes(factories, argv, in_process=in_process)
 
 
+def restart_with_zeroed_allocations(argv: List[str]) -> None:
+    """With --in-process and without the tunables: execute this container again with
+    them (same PID, same arguments); otherwise return."""
+    own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
+    tunables = os.environ.get(ZEROED_ALLOCATIONS_ENV, '')
+    if '--in-process' in own and ZEROED_ALLOCATIONS not in tunables:
+        os.execve(sys.executable, [sys.executable, '-m', 'formation_base.container'] + argv[1:],
+                  {**os.environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
+                      t for t in (tunables, ZEROED_ALLOCATIONS) if t)})
+
+
 if __name__ == '__main__':
+    restart_with_zeroed_allocations(sys.argv)
     sys.exit(main())
