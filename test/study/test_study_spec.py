@@ -43,6 +43,18 @@ def test_a_run_gets_the_variant_the_noise_and_its_seed_as_a_params_file(tmp_path
     assert spec.fingerprint(plan) != spec.with_duration(3.0).fingerprint(plan)
 
 
+def test_a_list_mixing_integers_and_floats_becomes_floats_as_ros_2_needs(tmp_path):
+    """rcl refuses a params file with [0.0, 20.0, 48] ("Sequence should be of same type")."""
+    spec = load_study(_write(tmp_path, {**BASE, 'variants': [
+        {'name': 'ramp', 'params': {'plant': {'r2.load.times': [0.0, 20.0, 48],
+                                              'r2.load.masses': [2000.0, 2000.0, 600],
+                                              'r2.tags': [1, 2]}}}]}))
+    load = spec.run_params(spec.runs()[0])['/plant']['ros__parameters']['r2']
+    assert load['load']['times'] == [0.0, 20.0, 48.0]
+    assert all(isinstance(v, float) for v in load['load']['times'] + load['load']['masses'])
+    assert load['tags'] == [1, 2] and all(isinstance(v, int) for v in load['tags'])
+
+
 def test_a_variant_may_turn_the_noise_off_but_not_the_seed(tmp_path):
     spec = load_study(_write(tmp_path, {**BASE, 'variants': [
         {'name': 'quiet', 'params': {'plant': {'noise.odom_position_sigma': 0.0,

@@ -151,8 +151,17 @@ def _nested(values: Dict[str, object]) -> Dict[str, object]:
             here = here.setdefault(part, {})
             if not isinstance(here, dict):
                 raise StudyError(f'parameter {key!r} clashes with another one')
-        here[parts[-1]] = value
+        here[parts[-1]] = _homogeneous(value)
     return out
+
+
+def _homogeneous(value):
+    """A list mixing integers and floats as floats: a ROS 2 parameter array has one type
+    (rcl refuses `[0.0, 20.0, 48]` in a params file: "Sequence should be of same type")."""
+    if isinstance(value, list) and any(isinstance(v, float) for v in value) and all(
+            isinstance(v, numbers.Real) and not isinstance(v, bool) for v in value):
+        return [float(v) for v in value]
+    return value
 
 
 def _positive_int(what, value) -> int:
