@@ -43,8 +43,8 @@ study:
       params:
         plant:
           r2.load.schedule: piecewise
-          r2.load.times: [0.0, 20.0, 20]
-          r2.load.masses: [2000.0, 2000.0, 2000]
+          r2.load.times: [0.0, 20.0, 60.0]       # no change: the nominal load throughout
+          r2.load.masses: [2000.0, 2000.0, 2000.0]
           r2.load.interpolation: linear
     - name: x1.5
       x: 1.5

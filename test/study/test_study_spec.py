@@ -27,6 +27,18 @@ def test_every_shipped_study_loads_and_has_ten_seeds_per_cell():
         assert len(spec.runs()) == spec.seeds * len(spec.modes) * len(spec.variants)
 
 
+def test_every_shipped_variant_has_load_schedules_the_plant_accepts():
+    """A variant's schedule is checked here, not only by the plant of each of its runs
+    (the load sweep's 1x variant once had times [0, 20, 20]: all its runs failed)."""
+    from sim_bridge.plant.config import _load_schedule
+    for path in sorted((REPO / 'config' / 'studies').glob('*.yaml')):
+        spec = load_study(path)
+        for variant in spec.variants:
+            values = variant.params.get('plant', {})
+            for robot in {k.split('.')[0] for k in values if '.load.' in k}:
+                _load_schedule(robot, values)      # ConfigError names the parameter
+
+
 def test_a_run_gets_the_variant_the_noise_and_its_seed_as_a_params_file(tmp_path):
     spec = load_study(_write(tmp_path, {**BASE, 'terrain_seed': True, 'variants': [
         {'name': 'heavy', 'x': 2.0, 'params': {'plant': {'r2.load.initial': 4000.0}}}]}))
