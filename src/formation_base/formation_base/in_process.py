@@ -6,8 +6,9 @@ a composed run that is over half of the time a step costs (docs/design.md, Hosti
 With the bus on, a message published by a node of this process to a topic that only
 nodes of this process subscribe to is handed to their callbacks directly: queued, and
 delivered by the executor as a task of its own, in the order published, never inside the
-publisher's own call (the EventsExecutor of these wheels has no guard conditions). A subscription declared ``raw`` gets the message's CDR
-bytes (serialized once, whoever else listens).
+publisher's own call (the EventsExecutor of these wheels has no guard conditions). A
+subscription declared ``raw`` gets the message's CDR bytes (serialized once, whoever
+else listens; formation_base.container zeroes the padding).
 
 Every subscription still has its DDS reader, so it shows in the graph and hears
 publishers of other processes. A publisher uses DDS as before, for every message, while
@@ -137,7 +138,7 @@ class InProcessBus:
         self._executor_node: Optional[Node] = None   # whose executor runs the deliveries
         self.direct = False         # False: everything by DDS (start-up)
         self.delivered = 0          # messages handed to a local callback
-        self.published_dds = 0      # messages that went to DDS instead
+        self.published_dds = 0      # messages that went by DDS instead
         self.unheard = 0            # volatile messages nobody anywhere subscribed to
         self.dds_topics: Dict[str, int] = {}   # topic -> messages that went by DDS
 
@@ -272,9 +273,8 @@ class FormationNode(Node):
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         subscription = super().create_subscription(msg_type, topic, callback, qos_profile,
                                                    **kwargs)
-        bus = getattr(self, '_bus', None) or current()   # during Node.__init__: /clock
-        if bus is not None:
-            bus.add_subscription(subscription, callback, bool(kwargs.get('raw', False)))
+        if getattr(self, '_bus', None) is not None:   # set before Node.__init__ (its /clock)
+            self._bus.add_subscription(subscription, callback, bool(kwargs.get('raw', False)))
         return subscription
 
     def destroy_publisher(self, publisher) -> bool:
