@@ -56,12 +56,18 @@ def _wait_matched(bus, publisher, count):
         publisher.get_subscription_count()
 
 
-def test_without_outside_listeners_messages_go_directly_in_order_and_never_inside_publish(bus):
+def _talker_and_listener(bus, sub_qos):
+    """A publisher on /x (outputs' QoS) and a subscription of another node; (pub, received)."""
     talker, listener = bus.make('talker'), bus.make('listener')
     got = []
     pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
-    listener.create_subscription(Float64, '/x', got.append, DEEP)
+    listener.create_subscription(Float64, '/x', got.append, sub_qos)
     _wait_matched(bus, pub, 1)
+    return pub, got
+
+
+def test_without_outside_listeners_messages_go_directly_in_order_and_never_inside_publish(bus):
+    pub, got = _talker_and_listener(bus, DEEP)
     in_process.start_direct_delivery()
     sent = [Float64(data=float(i)) for i in range(50)]
     for msg in sent:
@@ -75,11 +81,7 @@ def test_without_outside_listeners_messages_go_directly_in_order_and_never_insid
 
 
 def test_before_the_run_starts_everything_goes_by_dds(bus):
-    talker, listener = bus.make('talker'), bus.make('listener')
-    got = []
-    pub = talker.create_publisher(Float64, '/x', OUTPUT_QOS)
-    listener.create_subscription(Float64, '/x', got.append, STATE_QOS)
-    _wait_matched(bus, pub, 1)
+    pub, got = _talker_and_listener(bus, STATE_QOS)
     msg = Float64(data=3.0)
     pub.publish(msg)
     assert bus.spin_until(lambda: len(got) == 1)
