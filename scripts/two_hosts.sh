@@ -63,15 +63,47 @@ teardown() {
 trap teardown EXIT
 trap 'exit 130' INT TERM
 
+link_carries() {   # link_carries IP: a UDP datagram from the plant's side reaches IP (5 s)
+    ip netns exec "$robots_ns" python -c '
+import socket, sys
+s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM); s.bind((sys.argv[1], 7399))
+s.settimeout(5); s.recv(16)' "$1" &
+    local listener=$!
+    for _ in $(seq 50); do
+        kill -0 "$listener" 2>/dev/null || break
+        ip netns exec "$plant_ns" python -c '
+import socket, sys
+socket.socket(socket.AF_INET, socket.SOCK_DGRAM).sendto(b"x", (sys.argv[1], 7399))' "$1" \
+            2>/dev/null || true
+        sleep 0.1
+    done
+    wait "$listener"
+}
+
 ip netns add "$plant_ns"
 ip netns add "$robots_ns"
 ip link add "$plant_if" netns "$plant_ns" type veth peer name "$robots_if" netns "$robots_ns"
 ip -n "$plant_ns" addr add "$plant_ip/24" dev "$plant_if"
 ip -n "$robots_ns" addr add "$robots_ip/24" dev "$robots_if"
 for ns in "$plant_ns" "$robots_ns"; do ip -n "$ns" link set lo up; done
+# A process whose first DDS participant is made while a new link is still settling may
+# never discover the other side (measured 2026-12-22: the robots' monitor, made first,
+# missed the plant in 10 of 41 runs, also when it made itself a new participant; the
+# chain nodes, started a second later, never did). A computer's network is up before ROS
+# starts; here the veth gets no IPv6 (its address stays tentative for about 1 s: without
+# it 17 of 18 runs ended as they should), a datagram must cross, and then 1 s more
+# (a 2 s wait alone: 8 of 8; both: 10 of 10).
+for pair in "$plant_ns:$plant_if" "$robots_ns:$robots_if"; do
+    ip netns exec "${pair%%:*}" sysctl -qw "net.ipv6.conf.${pair#*:}.disable_ipv6=1" || true
+done
 if [ "$link_down" = 0 ]; then
     ip -n "$plant_ns" link set "$plant_if" up
     ip -n "$robots_ns" link set "$robots_if" up
+    if ! link_carries "$robots_ip"; then
+        echo "two_hosts.sh: no datagram crossed the veth $plant_if-$robots_if within 5 s" >&2
+        exit 1
+    fi
+    sleep 1
 fi
 
 export FASTDDS_BUILTIN_TRANSPORTS=UDPv4        # no shared memory between the "hosts"
@@ -110,8 +142,8 @@ plant_pid=$!
 plant_rc=0; wait "$plant_pid" || plant_rc=$?
 plant_pid=""
 # The robots' part ends by itself once the plant's run is over (and the plant's launcher
-# has read the last messages), else (README: known problem) it is stopped 20 s after the
-# plant's part ended; if the plant's part failed, at once.
+# has read the last messages); if it has not 20 s after the plant's part ended, or the
+# plant's part failed, it is stopped.
 wait_s=20; [ "$plant_rc" = 0 ] || wait_s=2
 for _ in $(seq $((wait_s * 10))); do kill -0 "$robots_pid" 2>/dev/null || break; sleep 0.1; done
 stop_part "$robots_pid"

@@ -70,12 +70,10 @@ def test_split_over_two_hosts_gives_the_one_host_run_byte_for_byte(netns, repo_r
     out = result.stdout + result.stderr
     assert result.returncode == 0, out[-5000:]
     assert 'plant part exited 0, robots part exited 0' in out, out[-3000:]
-    # The robots' part should end by itself on the plant's run report; on this machine its
-    # own monitor is (since 2026-12-15) not discovered across the namespaces although its
-    # nodes are, and two_hosts.sh stops it after the plant's part ended (README, Running
-    # on several computers: known problem). Either way it must stop cleanly.
-    assert ("[robots] the plant's run ended (completed): fully lockstep" in out
-            or '[robots] stop requested: all processes stopped' in out), out[-3000:]
+    # The robots' part ends by itself on the plant's run report (two_hosts.sh stops it
+    # only when it has not, 20 s after the plant's part ended).
+    assert "[robots] the plant's run ended (completed): fully lockstep" in out, out[-3000:]
+    assert '[robots] stop requested' not in out, out[-3000:]
     # Only the plant's part records and summarizes; the robots' part has the chain's logs.
     assert sorted(p.name for p in (split / 'plant' / 'logs').glob('*.log')) == \
         ['plant.log', 'recorder.log']
