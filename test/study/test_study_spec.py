@@ -39,6 +39,26 @@ def test_every_shipped_variant_has_load_schedules_the_plant_accepts():
                 _load_schedule(robot, values)      # ConfigError names the parameter
 
 
+def test_every_plant_parameter_a_shipped_study_sets_is_one_the_plant_declares():
+    """A misspelt name would make every run of its variant fail at the plant's start."""
+    from sim_bridge.plant.config import all_param_specs
+    declared = all_param_specs([f'r{i}' for i in range(1, 11)])
+    for path in sorted((REPO / 'config' / 'studies').glob('*.yaml')):
+        spec = load_study(path)
+        for plan in spec.runs():
+            params = spec.run_params(plan)['/plant']['ros__parameters']
+            assert set(_dotted(params)) <= set(declared), \
+                (spec.name, plan.run_id, sorted(set(_dotted(params)) - set(declared)))
+
+
+def _dotted(nested, prefix=''):
+    for key, value in nested.items():
+        if isinstance(value, dict):
+            yield from _dotted(value, f'{prefix}{key}.')
+        else:
+            yield prefix + key
+
+
 def test_a_run_gets_the_variant_the_noise_and_its_seed_as_a_params_file(tmp_path):
     spec = load_study(_write(tmp_path, {**BASE, 'terrain_seed': True, 'variants': [
         {'name': 'heavy', 'x': 2.0, 'params': {'plant': {'r2.load.initial': 4000.0}}}]}))
