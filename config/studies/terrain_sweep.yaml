@@ -1,5 +1,6 @@
 # Study (d): simulation 2 over rougher and rougher ground (the bumps' peak height), the
-# compensation loop against none. amplitude 0.15 m is the paper scenario's.
+# compensation loop against none. amplitude 0.15 m is the paper scenario's; amplitude 0 is
+# flat ground (the plant builds no heightfield for it).
 study:
   description: Terrain roughness sweep of simulation 2, cm_compensation against passthrough
   scenario: sim2_canyon

@@ -29,6 +29,21 @@ def predicted_acceleration(params, load_kg, drive_torque_nm):
     return force / params.effective_translational_mass_kg(load_kg)
 
 
+def test_rough_ground_of_amplitude_zero_is_the_flat_ground():
+    """A robot driving on it moves exactly as on flat ground (no heightfield in the plane,
+    whose wheels would touch both surfaces)."""
+    spec = [RobotSpec('r1', (0.0, 0.0, 0.0), 'drive')]
+    states = {}
+    for name, world in (('flat', WorldConfig(terrain='flat')),
+                        ('rough 0', WorldConfig(terrain='rough', rough=RoughTerrainConfig(
+                            amplitude_m=0.0, wavelength_m=4.0, extent_m=40.0, seed=3)))):
+        with PlantSim(world, spec) as sim:
+            sim.set_drive('r1', 1.5, 0.2)
+            run_steps(sim, 80)
+            states[name] = sim.state('r1')
+    assert states['rough 0'] == states['flat']
+
+
 # ------------------------------------------------------------------ kinematics
 @pytest.mark.parametrize('terrain, tolerance', [('flat', 0.03), ('rough', 0.10)])
 def test_yaw_rate_matches_the_bicycle_model_under_the_drive_modules(terrain, tolerance):

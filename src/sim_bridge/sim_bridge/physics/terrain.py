@@ -209,7 +209,10 @@ def build_world(client: int, world: WorldConfig) -> WorldBodies:
     p.setGravity(0.0, 0.0, -float(world.gravity), physicsClientId=client)
     ground, walls, grid = [], [], None
     plane_z = 0.0
-    if world.terrain == 'rough':
+    # Rough ground of amplitude 0 is flat: a heightfield of zeros would lie in the plane
+    # below it, and every wheel would touch both (twice the contacts: the physics about
+    # 2x slower, and not the flat ground's).
+    if world.terrain == 'rough' and world.rough.amplitude_m > 0.0:
         cfg = world.rough
         grid = rough_height_grid(cfg)
         n = grid.shape[0]
