@@ -15,6 +15,7 @@ and its rate, against GROWTH_BOUND_MIB.
 from __future__ import annotations
 
 import argparse
+import math
 import os
 import signal
 import subprocess
@@ -51,6 +52,17 @@ def growth_rows(samples: Dict[str, List[tuple]], warm_up_s: float) -> List[tuple
         rate = (m1 - m0) / (t1 - t0) * 3600.0 if t1 > t0 else float('nan')
         rows.append((name, m0, m1, m1 - m0, rate))
     return rows
+
+
+def memory_verdict(worst_growth_mib: float, warm_up_s: float) -> str:
+    """The summary's memory line: the largest growth against the bound, or why there is
+    none (a run that ended within the warm-up has no two samples after it). Pure."""
+    if math.isnan(worst_growth_mib):
+        return (f'not measured: no process had two samples after the {warm_up_s:g} s '
+                'warm-up (a longer --duration, or a shorter --warm-up)')
+    verdict = 'within' if worst_growth_mib <= GROWTH_BOUND_MIB else 'EXCEEDED'
+    return (f'largest growth {worst_growth_mib:.1f} MiB after the {warm_up_s:g} s warm-up '
+            f'(bound {GROWTH_BOUND_MIB:g} MiB per process): {verdict}')
 
 
 def _pids(run_dir: Path) -> Dict[str, int]:
@@ -120,15 +132,14 @@ def main(argv=None) -> int:
                      if line.startswith('- shutdown')), 'no shutdown line in the summary')
     rows = growth_rows(samples, args.warm_up)
     worst = max((r[3] for r in rows), default=float('nan'))
+    memory = memory_verdict(worst, args.warm_up)
     lines = [f'# Soak: {" ".join(cmd[3:])}', '',
              f'Machine: {os.cpu_count()} cores. {time.monotonic() - start:.0f} s wall; '
              f'launcher exit code {launch.returncode}'
              + (f'; Ctrl-C to launcher exit {time.monotonic() - stop_began:.1f} s'
                 if stop_began else '') + '.', '',
              f'- shutdown: {shutdown} (bound {STOP_BOUND_S:g} s, no SIGKILL)',
-             f'- memory: largest growth {worst:.1f} MiB after the {args.warm_up:g} s warm-up '
-             f'(bound {GROWTH_BOUND_MIB:g} MiB per process): '
-             + ('within' if worst <= GROWTH_BOUND_MIB else 'EXCEEDED'), '',
+             f'- memory: {memory}', '',
              '| process | MiB after warm-up | MiB at the end | growth [MiB] | rate [MiB/h] |',
              '|---|---|---|---|---|']
     lines += [f'| {n} | {m0:.1f} | {m1:.1f} | {g:+.1f} | {r:+.2f} |' for n, m0, m1, g, r in rows]
