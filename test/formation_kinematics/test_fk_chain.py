@@ -6,7 +6,8 @@ import numpy as np
 import pytest
 
 from formation_base.planar import PlanarState
-from formation_kinematics.chain import LeaderPath, PathFollowingVirtualRobot
+from formation_kinematics.chain import (LeaderPath, PathFollowingVirtualRobot,
+                                        path_following_virtual_robot, smoothed_path_point)
 from formation_kinematics.feasibility import (REVERSING, SPEED, STEERING, CarLimits,
                                               offset_turn_radius, steady_turn_feasibility,
                                               virtual_robot_feasibility)
@@ -124,6 +125,84 @@ def test_leader_path_interpolates_and_keeps_the_heading_at_rest():
     x, y, th, k = path.at(1.5)
     assert (x, y, th, k) == pytest.approx((1.5, 0.0, 0.0, 0.25))
     assert path.at(-1.0)[:2] == pytest.approx((-1.0, 0.0))
+
+
+def _circle_path(radius=15.0, length=60.0, step=0.05):
+    path = LeaderPath()
+    for k in range(int(length / step) + 1):
+        a = k * step / radius
+        path.add(PlanarState(radius * math.sin(a), radius * (1.0 - math.cos(a)), a, 2.0,
+                             2.0 / radius))
+    return path
+
+
+def test_smoothed_path_point_without_a_window_is_the_path():
+    path = _circle_path()
+    assert smoothed_path_point(path, 20.0, 0.0) == path.at(20.0) + (1.0,)
+    with pytest.raises(ValueError):
+        smoothed_path_point(path, 20.0, -1.0)
+
+
+def test_smoothed_circle_lies_inside_by_w2_over_24r_with_the_circles_curvature():
+    path = _circle_path()
+    x, y, th, kappa, g = smoothed_path_point(path, 30.0, 4.0)
+    assert math.hypot(x, y - 15.0) == pytest.approx(15.0 - 16.0 / (24 * 15.0), abs=1e-3)
+    assert th == pytest.approx(30.0 / 15.0, abs=1e-5)
+    g_circle = math.sin(2.0 / 15.0) / (2.0 / 15.0)
+    assert g == pytest.approx(g_circle, rel=1e-5)
+    assert kappa == pytest.approx(1.0 / (15.0 * g_circle), rel=1e-5)   # the inner circle's
+    # a straight is its own mean, also beyond the path's ends
+    line = LeaderPath()
+    for k in range(101):
+        line.add(PlanarState(0.1 * k, 0.0, 0.0, 1.0, 0.0))
+    for s in (-3.0, 5.0, 12.0):
+        assert smoothed_path_point(line, s, 4.0) == pytest.approx((s, 0.0, 0.0, 0.0, 1.0))
+
+
+def _column_yaw_accelerations(window_m, robots=4, dt=0.025, speed=2.0, ramp_m=3.0,
+                              radius=15.0):
+    """A head reference at 2 m/s entering a 15 m left turn through a 3 m clothoid, and a
+    column of path followers 6 m apart, each fed the reference of the one ahead (as
+    chain_reference does): the peak |d omega / dt| of each reference along the column."""
+    column = [PathFollowingVirtualRobot(6.0, 0.0, smoothing_m=window_m)
+              for _ in range(robots)]
+    x = y = th = s = 0.0
+    omegas = [[] for _ in range(robots + 1)]
+    for k in range(int(60.0 / dt)):
+        kappa = min(max(s - 30.0, 0.0) / ramp_m, 1.0) / radius
+        state = PlanarState(x, y, th, speed, speed * kappa)
+        t = k * dt
+        omegas[0].append(state.omega)
+        for i, robot in enumerate(column):
+            state = robot.update(state, t)
+            omegas[i + 1].append(state.omega)
+        x += speed * math.cos(th) * dt
+        y += speed * math.sin(th) * dt
+        th += speed * kappa * dt
+        s += speed * dt
+    return [float(np.max(np.abs(np.diff(w)))) / dt for w in omegas]
+
+
+def test_a_column_on_the_raw_path_repeats_the_yaw_acceleration_a_smoothed_one_lowers_it():
+    raw = _column_yaw_accelerations(0.0)
+    # path: every robot of the column gets the head's yaw acceleration again
+    assert raw[1:] == pytest.approx([raw[0]] * 4, rel=0.02)
+    smooth = _column_yaw_accelerations(4.0)
+    assert smooth[0] == pytest.approx(raw[0])
+    # smooth_path: strictly lower robot by robot (the 3 m ramp spread over 3 + 4 m, ...)
+    assert all(b < 0.95 * a for a, b in zip(smooth, smooth[1:])), smooth
+    assert smooth[1] == pytest.approx(raw[0] * 3.0 / 4.0, rel=0.05)
+
+
+def test_smoothed_path_following_keeps_speed_and_heading_consistent():
+    path = _circle_path()
+    state, delta = path_following_virtual_robot(path, 2.0, 6.0, 0.0, window_m=4.0)
+    g = math.sin(2.0 / 15.0) / (2.0 / 15.0)
+    assert delta == 0.0
+    assert state.v == pytest.approx(2.0 * g, rel=1e-5)
+    assert state.omega / state.v == pytest.approx(1.0 / (15.0 * g), rel=1e-5)
+    raw, _ = path_following_virtual_robot(path, 2.0, 6.0, 0.0)
+    assert (raw.v, raw.omega) == pytest.approx((2.0, 2.0 / 15.0), rel=1e-3)
 
 
 def test_exact_virtual_robot_at_rest_keeps_the_leaders_heading():

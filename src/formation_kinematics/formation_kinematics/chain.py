@@ -12,6 +12,9 @@ option of the virtual_robot node (docs/method.md, "Chains"):
   rho cos(phi) (and rho sin(phi) to the side): every robot of a column drives the same
   path, so a turn is not cut shorter robot by robot.
 * ``odom_path``: the leader's measured path at an arc-length delay.
+* ``smooth_path``: as ``path``, on the leader's reference path averaged over a window of
+  arc length (``smoothed_path_point``): each robot of a column drives a slightly
+  smoother path than the one ahead, so its tracking error is smaller, not the same.
 
 ``PathFollowingVirtualRobot`` is the path-following virtual robot
 (``path_following_virtual_robot`` the equation), with the update interface of
@@ -27,10 +30,14 @@ from formation_base.checks import finite_float, positive_float
 from formation_base.planar import PlanarState, wrap_angle
 from formation_kinematics.transition import SmoothTransition
 
-CHAIN_REFERENCES = ('odom', 'reference', 'path', 'odom_path')
+CHAIN_REFERENCES = ('odom', 'reference', 'path', 'odom_path', 'smooth_path')
 # What each option reads from the leader: its odometry or its reference (virtual_odom).
-READS_LEADER_REFERENCE = {'odom': False, 'reference': True, 'path': True, 'odom_path': False}
-FOLLOWS_PATH = {'odom': False, 'reference': False, 'path': True, 'odom_path': True}
+READS_LEADER_REFERENCE = {'odom': False, 'reference': True, 'path': True, 'odom_path': False,
+                          'smooth_path': True}
+FOLLOWS_PATH = {'odom': False, 'reference': False, 'path': True, 'odom_path': True,
+                'smooth_path': True}
+# The arc-length window [m] of smooth_path (0 for the other options: the raw path).
+DEFAULT_SMOOTHING_M = 4.0
 
 
 class LeaderPath:
@@ -117,9 +124,44 @@ class LeaderPath:
                 self._kappa[i] + w * (self._kappa[j] - self._kappa[i]))
 
 
+def smoothed_path_point(path: LeaderPath, s: float, window_m: float = 0.0,
+                        step_m: float = 0.05):
+    """The leader's path averaged over arc length: (x, y, theta, kappa, g) at s [m].
+
+    With a window W = ``window_m`` [m] > 0, the point is the mean of the path over
+    [s - W/2, s + W/2] (x, y and the continuous theta, by the trapezoidal rule at about
+    ``step_m`` [m]), and the derivatives along s are those of the mean path:
+        g = |p(s + W/2) - p(s - W/2)| / W          (its speed per unit of s, <= 1)
+        kappa = (theta(s + W/2) - theta(s - W/2)) / (W g)
+    On a circle of radius R the mean lies W^2 / (24 R) inside it (to second order) with
+    the circle's curvature; a clothoid's curvature ramp of length L becomes a smooth one
+    of length L + W. Beyond the path's ends ``LeaderPath.at``'s straight lines are
+    averaged. W = 0: ``path.at(s)`` and g = 1 (the raw path).
+    """
+    window_m = finite_float('window_m', window_m)
+    if window_m < 0.0:
+        raise ValueError(f'window_m must be >= 0, got {window_m!r}')
+    if window_m == 0.0:
+        return path.at(s) + (1.0,)
+    s = finite_float('s', s)
+    n = max(2, int(math.ceil(window_m / positive_float('step_m', step_m))))
+    lo, hi = s - 0.5 * window_m, s + 0.5 * window_m
+    sx = sy = sth = 0.0
+    for k in range(n + 1):
+        x, y, th, _ = path.at(lo + window_m * k / n)
+        w = 0.5 if k in (0, n) else 1.0
+        sx, sy, sth = sx + w * x, sy + w * y, sth + w * th
+    x0, y0, th0, _ = path.at(lo)
+    x1, y1, th1, _ = path.at(hi)
+    g = math.hypot(x1 - x0, y1 - y0) / window_m
+    kappa = (th1 - th0) / (window_m * g) if g > 0.0 else 0.0
+    return sx / n, sy / n, sth / n, kappa, g
+
+
 def path_following_virtual_robot(path: LeaderPath, leader_speed: float, rho: float,
                                  phi: float, rho_rate: float = 0.0, phi_rate: float = 0.0,
-                                 previous_delta: Optional[float] = None, dt: float = 0.0):
+                                 previous_delta: Optional[float] = None, dt: float = 0.0,
+                                 window_m: float = 0.0):
     """The virtual robot on the leader's path, (state, delta).
 
     The point lies on the path at arc length s* = s_L - rho cos(phi) (s_L the leader's
@@ -132,14 +174,17 @@ def path_following_virtual_robot(path: LeaderPath, leader_speed: float, rho: flo
     with delta' the difference of delta against ``previous_delta`` over ``dt`` [s] (0 when
     not given; delta is 0 when rho and phi are constant). a <= 0 (1 - kappa d <= 0: an
     inner robot whose offset reaches the turn's radius) means reversing.
+    With ``window_m`` > 0 the path is the leader's averaged over that arc length
+    (``smoothed_path_point``: x, y, theta, kappa of the mean path and its speed g per
+    unit of s, so s*' becomes s*' g); 0 is the raw path.
     """
     rho, phi = positive_float('rho', rho), wrap_angle(finite_float('phi', phi))
     leader_speed = finite_float('leader_speed', leader_speed)
     c, s_ = math.cos(phi), math.sin(phi)
     s_star = path.length - rho * c
-    x, y, theta, kappa = path.at(s_star)
+    x, y, theta, kappa, g = smoothed_path_point(path, s_star, window_m)
     d = -rho * s_
-    s_rate = leader_speed - (rho_rate * c - rho * s_ * phi_rate)
+    s_rate = (leader_speed - (rho_rate * c - rho * s_ * phi_rate)) * g
     d_rate = -(rho_rate * s_ + rho * c * phi_rate)
     a = s_rate * (1.0 - kappa * d)
     b = d_rate
@@ -161,12 +206,17 @@ class PathFollowingVirtualRobot:
     state (its reference for ``chain_reference: path``, its odometry for ``odom_path``);
     formation switches are quintic transitions with |rho'| <= max_rho_rate [m/s],
     |phi'| <= max_phi_rate [rad/s]. Until the leader has driven rho cos(phi), the point
-    lies on the straight line behind the leader's first pose.
+    lies on the straight line behind the leader's first pose. ``smoothing_m`` [m]: the
+    arc-length window of ``smoothed_path_point`` (0: the raw path, option ``path``).
     """
 
     def __init__(self, rho: float, phi: float, max_rho_rate: float = 1.0,
-                 max_phi_rate: float = 0.2, history_m: float = 250.0):
+                 max_phi_rate: float = 0.2, history_m: float = 250.0,
+                 smoothing_m: float = 0.0):
         rho = positive_float('rho', rho)
+        self._smoothing = finite_float('smoothing_m', smoothing_m)
+        if self._smoothing < 0.0:
+            raise ValueError(f'smoothing_m must be >= 0, got {smoothing_m!r}')
         phi = wrap_angle(finite_float('phi', phi))
         self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
         self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
@@ -237,6 +287,7 @@ class PathFollowingVirtualRobot:
         phi, phi_rate, _ = self._phi_path.state(t)
         dt = t - self._last_t if self._last_t is not None else 0.0
         out, self._delta = path_following_virtual_robot(
-            self._path, leader.v, rho, phi, rho_rate, phi_rate, self._delta, dt)
+            self._path, leader.v, rho, phi, rho_rate, phi_rate, self._delta, dt,
+            self._smoothing)
         self._last_t, self._last_output = t, out
         return out

@@ -13,8 +13,9 @@ publishes its current leader, latched, on ``/<robot>/formation_leader``.
 In a chain (the leader is itself a follower, one of ``followers``) ``chain_reference``
 says what the reference is built from (formation_kinematics.chain): the leader's
 odometry (``odom``, as for a head leader), its reference ``/<leader>/virtual_odom``
-placed by eq. 1 (``reference``) or followed along its path (``path``), or the leader's
-measured path (``odom_path``). A follower of a head leader is not affected.
+placed by eq. 1 (``reference``) or followed along its path (``path``; ``smooth_path``
+averages that path over ``path_smoothing_m`` of arc length), or the leader's measured
+path (``odom_path``). A follower of a head leader is not affected.
 
 Every step the reference is checked against what a car can do
 (formation_kinematics.feasibility): when it is not drivable (it would need reversing,
@@ -44,7 +45,7 @@ from formation_base.parameters import ParameterSpec
 from formation_base.qos import LATCHED_QOS, OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
 from formation_base.stamps import LastAnswer, stamp_to_ns
-from formation_kinematics.chain import (CHAIN_REFERENCES, FOLLOWS_PATH,
+from formation_kinematics.chain import (CHAIN_REFERENCES, DEFAULT_SMOOTHING_M, FOLLOWS_PATH,
                                         READS_LEADER_REFERENCE, PathFollowingVirtualRobot)
 from formation_kinematics.feasibility import CarLimits, virtual_robot_feasibility
 from formation_kinematics.virtual_robot import make_virtual_robot
@@ -115,8 +116,12 @@ class VirtualRobotNode(FormationNode):
                           'in a chain (the leader is itself a follower): the reference is '
                           'built from the leader\'s odometry ("odom"), its reference placed '
                           'by eq. 1 ("reference"), its reference\'s path at an arc-length '
-                          'delay ("path"), or its measured path ("odom_path")',
+                          'delay ("path"; "smooth_path" averaged over path_smoothing_m), '
+                          'or its measured path ("odom_path")',
                           choices=CHAIN_REFERENCES, read_only=True),
+            ParameterSpec('path_smoothing_m', DEFAULT_SMOOTHING_M, 'smooth_path: the '
+                          'arc-length window the leader\'s path is averaged over [m]',
+                          range=(0.01, 20.0), read_only=True),
             ParameterSpec('head_reference', 'odom',
                           'for a follower of a head leader (a robot with a leader planner): '
                           'the same choices as chain_reference; "odom" is eq. 1 on its '
@@ -181,7 +186,9 @@ class VirtualRobotNode(FormationNode):
         p = self.params
         rho, phi = p['rho'], wrap_angle(p['phi'])
         if FOLLOWS_PATH[kind]:
-            return PathFollowingVirtualRobot(rho, phi, p['max_rho_rate'], p['max_phi_rate'])
+            return PathFollowingVirtualRobot(
+                rho, phi, p['max_rho_rate'], p['max_phi_rate'],
+                smoothing_m=p['path_smoothing_m'] if kind == 'smooth_path' else 0.0)
         if kind == 'reference':   # a reference is smooth: the exact variant
             return make_virtual_robot('exact', rho, phi, max_rho_rate=p['max_rho_rate'],
                                       max_phi_rate=p['max_phi_rate'])

@@ -32,6 +32,8 @@ WHAT = {
     'reference': "the leader's reference (virtual_odom), eq. 1, exact variant",
     'path': "the leader's reference, followed along its path at an arc-length delay",
     'odom_path': "the leader's measured path at an arc-length delay",
+    'smooth_path': "as `path`, on the leader's reference path averaged over 4 m of arc "
+                   "length (`path_smoothing_m`)",
 }
 
 
