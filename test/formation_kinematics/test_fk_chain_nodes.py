@@ -60,7 +60,7 @@ def test_an_infeasible_formation_is_flagged_and_warned(start_node, ros_node, spi
     assert 'feasible again' in log
 
 
-@pytest.mark.parametrize('option', ['path', 'odom'])
+@pytest.mark.parametrize('option', ['path', 'smooth_path', 'odom'])
 def test_a_follower_of_a_follower_builds_on_the_option(start_node, ros_node, spin_until,
                                                       option):
     start_node('formation_kinematics.virtual_robot_node', '-r', '__ns:=/r3',
@@ -70,7 +70,7 @@ def test_a_follower_of_a_follower_builds_on_the_option(start_node, ros_node, spi
     ros_node.create_subscription(Odometry, '/r3/virtual_odom', refs.append, STATE_QOS)
     odom_pub = ros_node.create_publisher(Odometry, '/r2/odom', STATE_QOS)
     ref_pub = ros_node.create_publisher(Odometry, '/r2/virtual_odom', STATE_QOS)
-    pubs = [odom_pub] + ([ref_pub] if option == 'path' else [])
+    pubs = [odom_pub] + ([ref_pub] if option != 'odom' else [])
     _wait_matched(ros_node, spin_until, pubs, '/r3/virtual_odom')
     # r2 itself 1 m to the left of its reference: only "odom" passes that on
     odom = PlanarState(0.0, 1.0, 0.0, 0.0, 0.0)

@@ -14,8 +14,8 @@ In a chain (the leader is itself a follower, one of ``followers``) ``chain_refer
 says what the reference is built from (formation_kinematics.chain): the leader's
 odometry (``odom``, as for a head leader), its reference ``/<leader>/virtual_odom``
 placed by eq. 1 (``reference``) or followed along its path (``path``; ``smooth_path``
-averages that path over ``path_smoothing_m`` of arc length), or the leader's measured
-path (``odom_path``). A follower of a head leader is not affected.
+averages that path over ``path_smoothing_m`` of arc length, the default), or the
+leader's measured path (``odom_path``). A follower of a head leader is not affected.
 
 Every step the reference is checked against what a car can do
 (formation_kinematics.feasibility): when it is not drivable (it would need reversing,
@@ -51,7 +51,7 @@ from formation_kinematics.feasibility import CarLimits, virtual_robot_feasibilit
 from formation_kinematics.virtual_robot import make_virtual_robot
 
 VARIANTS = ('paper', 'exact')
-DEFAULT_CHAIN_REFERENCE = 'path'
+DEFAULT_CHAIN_REFERENCE = 'smooth_path'
 FEASIBILITY_WARN_PERIOD_S = 5.0   # [s of simulated time] per reason
 
 
