@@ -43,23 +43,58 @@ NOTES = (
     '`head_reference: path` (r1\'s planned path), because with eq. 1 on r1\'s bumpy '
     'odometry r2 lost its place within 3 s of the start (peak error 73 m, and the '
     'whole column with it, with `path` too).',
-    'The option does not change r2\'s reference, yet with `reference` r2 too left its '
-    'place, from 20 s on (r3 had left its place at 2 s): most likely robots behind it '
-    'ran into it (the plant simulates contacts); this was not examined further.',
     '`reference` places eq. 1 (exact variant) on the leader\'s reference, whose yaw rate '
     'already holds the leader\'s estimated accelerations: every robot down the chain '
-    'adds a derivative, and from rest the column was flagged infeasible (turn radius '
-    'and reversing) at t = 0.05 s and never settled.',
+    'adds a derivative; on convoy6, from rest r3 was flagged infeasible (steering) at '
+    't = 0.40 s, '
+    'r4 to r6 by 1.2 s (reversing, speed), and the column behind r2 never settled. (In '
+    'the bench before this one r2 too had left its place, from 20 s on; here it kept '
+    'it: see the last note.)',
     '`path`: every follower of the column drives the same path at the same speed, so its '
-    'error repeats the one ahead (ratios within 1 % of 1) instead of growing; the '
-    'remaining 0.1 m on flat ground is the tracking lag in the turns\' clothoid '
-    'transitions, the same for every robot.',
+    'error repeats the one ahead (ratios within 1 % of 1, up to 1.009) instead of '
+    'growing; on flat ground the peaks (0.1 m) are in the second turn.',
     '`odom_path`: each follower drives the path its leader really drove, smoothed by '
     'that robot\'s own dynamics, so its error against its own reference is smaller '
-    '(0.03 m), but the ratios exceed 1 (up to 1.08) and every tracking error stays in '
-    'the path of all the robots behind: the column drifts off the route robot by robot. '
-    '`path` keeps every robot on one path with ratios at 1, and is the default.',
-    'Not run (time): `reference` and `odom_path` on rough ground.',
+    '(0.03 m on flat ground), but the ratios exceed 1 (up to 1.08 flat, 1.32 rough) and '
+    'every tracking error stays in the path of all the robots behind: the column drifts '
+    'off the route robot by robot.',
+    '`smooth_path` (the default): as `path`, on the leader\'s reference '
+    'path averaged over 4 m of arc length. r2\'s reference (eq. 1 on r1\'s measured '
+    'odometry) is the hard one to track (r2: 0.096 m; robots on r1\'s planned path: '
+    '0.005 m, below); with `path` every robot behind tracks that path again, with '
+    '`smooth_path` each robot gets it averaged once more: flat peaks 0.012, 0.009, '
+    '0.007, 0.005 m behind r2, ratios at most 0.771. With a 2 m window '
+    '(`path_smoothing_m: 2.0`, run by hand with `--params`): 0.016, 0.015, 0.014, '
+    '0.012 m, ratios 0.167, 0.929, 0.919, 0.843.',
+    'The cost of `smooth_path`: every robot drives a path a little inside the one ahead '
+    '(`python -m sim_bridge.tools.chain_drift`, kinematic, every robot exactly on its '
+    'reference): largest distance from r2\'s reference path, the path the whole column '
+    'drives with `path`, 0.10, 0.19, 0.26, 0.33 m for r3..r6 with 4 m (0.03, 0.05, '
+    '0.08, 0.10 m with 2 m); from r1\'s path (which r2, on eq. 1, runs up to 1.156 m '
+    'outside of in the turns) 1.114, 1.073, 1.031, 0.990 m (with `path` 1.156 m for '
+    'all). It grows with the number of robots: a long column cuts its corners more and '
+    'more.',
+    'On rough ground `smooth_path` does not help (peaks 0.039-0.040 m, ratios 1.009, '
+    '0.983, 1.005, 1.006): the peaks after the start are at the same place of the route '
+    'for every robot (3 s apart) and the averaging does not lower them; their cause was '
+    'not examined. r3\'s peak, the 1.009, is at t = 5 s, at the start (with `path` too).',
+    'Tried and not kept (measured on convoy6 with code that is not on the branch): '
+    '(1) `path` with the speed the path was driven with at s* instead of the leader\'s '
+    'current speed: the point keeps its arc-length place but is told another speed, so '
+    'r3 was 0.41 m off its reference at the start (the path\'s speeds from rest) and '
+    '1.99 m off at the end (the column stops, the path there says 2 m/s): peaks 0.096, '
+    '1.994, 1.994, 1.994, 1.994 m, ratios 20.8, 1.000, 1.000, 1.000. (2) every follower of '
+    'a follower on r1\'s planned path (`/r1/virtual_odom`) at the summed spacing '
+    '(12, 18, 24, 30 m): peaks 0.096, 0.0049, 0.0049, 0.0049, 0.0049 m, ratios 0.051, '
+    '1.000000, 1.000006, 0.999997: the target only by equality (r5\'s ratio exceeds '
+    'it in the sixth digit), r2 drives another path (eq. 1, up to 1.16 m outside the '
+    'others\' in the turns), and it needs each robot to know the head and the summed spacing.',
+    '`odom` and `reference` give other numbers than in the bench before this one (e.g. '
+    'flat `odom` r6 43.5 m, was 17.8 m): the same `odom` run on the commit this branch '
+    'started from gives the same numbers to the last digit, so the difference comes '
+    'from changes made between that bench and it (the history has, among others, '
+    'changes to the plant identification and to the exact virtual robot at rest; which '
+    'one was not examined); a diverging chain is sensitive to any change.',
 )
 
 
