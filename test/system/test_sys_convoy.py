@@ -25,7 +25,7 @@ def _scenario(name):
 def test_the_convoy_scenarios_are_chains_and_the_paper_scenarios_are_not():
     assert chain_leaders(_scenario('convoy6')) == {'r2': 'r1', 'r3': 'r2', 'r4': 'r3',
                                                    'r5': 'r4', 'r6': 'r5'}
-    for name in ('convoy6', 'convoy6_rough', 'convoy3_short'):
+    for name in ('convoy6', 'convoy6_rough', 'convoy6_tight', 'convoy3_short'):
         assert is_chain(_scenario(name)), name
     for name in ('quick', 'sim1_circle', 'sim2_canyon'):
         assert not is_chain(_scenario(name)), name

@@ -1,7 +1,7 @@
 """String stability of convoys per chain_reference option (a benchmark: numbers to
 report, not a pass/fail test).
 
-    python -m sim_bridge.tools.bench_convoy [--scenarios convoy6,convoy6_rough]
+    python -m sim_bridge.tools.bench_convoy [--scenarios convoy6,convoy6_rough,convoy6_tight]
         [--options odom,reference,path,odom_path] [--out bench/convoy.md]
         [--keep DIR]
 
@@ -78,6 +78,14 @@ NOTES = (
     '0.983, 1.005, 1.006): the peaks after the start are at the same place of the route '
     'for every robot (3 s apart) and the averaging does not lower them; their cause was '
     'not examined. r3\'s peak, the 1.009, is at t = 5 s, at the start (with `path` too).',
+    'convoy6_tight (8 m turns; r2 on r1\'s planned path, `head_reference: path`): with '
+    'eq. 1 for r2, as on convoy6, r6 peaked above r5 (`smooth_path` 0.011 against '
+    '0.010 m, ratio 1.143; `path` 0.198 against 0.166 m, 1.191). Eq. 1\'s point 6 m '
+    'behind r1 swings out in r1\'s turns, so r2\'s reference speed rises by up to '
+    'sqrt(1 + (rho / R)^2) - 1 = 25 % on 8 m turns (8 % on 15 m), and a robot that '
+    'follows at an arc-length delay takes its leader\'s current speed: r6 was in its '
+    'first turn while r1 drove the second. On r1\'s planned path r2\'s reference '
+    'speed is r1\'s.',
     'Tried and not kept (measured on convoy6 with code that is not on the branch): '
     '(1) `path` with the speed the path was driven with at s* instead of the leader\'s '
     'current speed: the point keeps its arc-length place but is told another speed, so '
@@ -195,7 +203,7 @@ def write_report(rows, out: Path) -> str:
 
 def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n\n')[0])
-    parser.add_argument('--scenarios', default='convoy6,convoy6_rough')
+    parser.add_argument('--scenarios', default='convoy6,convoy6_rough,convoy6_tight')
     parser.add_argument('--options', default=','.join(CHAIN_REFERENCES))
     parser.add_argument('--out', type=Path, default=Path('bench/convoy.md'))
     parser.add_argument('--keep', type=Path, help='keep the run directories here; a run '
