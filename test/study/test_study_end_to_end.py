@@ -1,9 +1,13 @@
 """A tiny study end to end (real launches), resumable; one seed's run is bit-identical
-when launched again, and another seed's noise differs."""
+when launched again, and another seed's noise differs; its kept results alone (what a
+clone has, without the bags) rewrite the report and resume it."""
 import json
 import os
+import shutil
 import subprocess
 import sys
+
+import numpy as np
 
 import pytest
 
@@ -42,7 +46,7 @@ def test_a_tiny_study_runs_reports_resumes_and_its_seeds_replay_exactly(repo_roo
     assert 'too few pairs' in report                 # 2 seeds cannot decide a claim
     assert (out / 'errors_base.png').stat().st_size > 10_000
     runs = out / 'runs'
-    first = json.loads((runs / 'base-cm_dynamics-seed01' / 'result.json').read_text())
+    first = json.loads((out / 'results' / 'base-cm_dynamics-seed01.json').read_text())
     assert first['seed'] == 1 and first['mode'] == 'cm_dynamics'
     assert 0.0 < first['metrics']['r2.seg0.peak_position_m'] < 20.0
     # the plant's truth is in the bag: the identification error is measured
@@ -69,3 +73,19 @@ def test_a_tiny_study_runs_reports_resumes_and_its_seeds_replay_exactly(repo_roo
     # another seed: other noise, so other odometry
     other = _messages(runs / 'base-cm_dynamics-seed02' / 'bag')
     assert other['/r2/odom'] != original['/r2/odom']
+
+    # without the launches (a clone has only results/): the same report, nothing to run
+    with np.load(out / 'results' / 'base-cm_dynamics-seed01.npz') as traces:
+        assert traces['r2.position_error_m'].dtype == np.float32
+        assert len(traces['t']) >= 40
+    shutil.rmtree(runs)
+    (out / 'errors_base.png').unlink()
+    rewritten = _study(repo_root, out, '--report-only')
+    assert rewritten.returncode == 0, rewritten.stdout[-3000:]
+    assert (out / 'errors_base.png').stat().st_size > 10_000
+
+    def tables(text):
+        return [line for line in text.splitlines() if line.startswith('|')]
+    assert tables((out / 'report.md').read_text()) == tables(report)
+    again = _study(repo_root, out)
+    assert again.returncode == 0 and '0 to run' in again.stdout, again.stdout

@@ -4,8 +4,9 @@ usage: study.sh STUDY [--seeds N] [--jobs J] [--duration S] [--out DIR] [--repor
        study.sh --list | --readme
 
 STUDY is a name of config/studies/ (``study.sh --list`` lists them) or a YAML file.
-Finished runs are kept in ``<out>/runs/``; the same command again resumes (only runs
-not finished with the same settings are run), ``--report-only`` rewrites the report.
+Launches (bags) go to ``<out>/runs/``, finished runs' results to ``<out>/results/``; the
+same command again resumes (only runs not finished with the same settings are run),
+``--report-only`` rewrites the report from the results.
 Exit codes: 0 every run finished, 1 some failed (the report covers the others),
 2 a bad study or option, 130 interrupted (finished runs kept).
 """

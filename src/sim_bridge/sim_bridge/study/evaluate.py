@@ -8,7 +8,6 @@ import numpy as np
 
 from sim_bridge.analysis.bagread import BagSeries, read_bag
 from sim_bridge.analysis.run_metrics import run_metrics
-from sim_bridge.study.runner import TRACES
 from sim_bridge.study.spec import RunPlan, StudySpec
 
 TRACE_STEP_S = 0.1     # [s] the traces' common time grid
@@ -50,12 +49,14 @@ def run_traces(series: BagSeries, followers: Optional[Sequence[str]] = None) -> 
     return traces
 
 
-def evaluate_run(spec: StudySpec, plan: RunPlan, where: Path) -> dict:
-    """The study runner's evaluation: read the run's bag, write its traces, return its
-    metrics (run_metrics' flat dict)."""
+def evaluate_run(spec: StudySpec, plan: RunPlan, where: Path, traces: Path) -> dict:
+    """The study runner's evaluation: read the run's bag (in ``where``), write its traces
+    to ``traces`` (float32: figures need no more, and the results stay small enough to
+    commit), return its metrics (run_metrics' flat dict)."""
     series = read_bag(where / 'bag')
     followers = list(spec.followers) or None
     # t = 0 counts as an event: the first seconds of identification are not judged
     metrics = run_metrics(series, followers=followers, event_times=[0.0])
-    np.savez_compressed(where / TRACES, **run_traces(series, followers))
+    np.savez_compressed(traces, **{k: v.astype(np.float32)
+                                   for k, v in run_traces(series, followers).items()})
     return {'metrics': metrics, 'switch_times': list(series.switch_times)}

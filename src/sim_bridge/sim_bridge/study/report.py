@@ -18,7 +18,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 
 from sim_bridge.study import stats  # noqa: E402
-from sim_bridge.study.runner import RESULT, TRACES, run_dir  # noqa: E402
+from sim_bridge.study.runner import result_path, traces_path  # noqa: E402
 from sim_bridge.study.spec import StudySpec  # noqa: E402
 
 REPORT = 'report.md'
@@ -44,7 +44,7 @@ def load_results(spec: StudySpec, out: Path) -> List[dict]:
     """The results of the finished runs of the study as it is now (fingerprints match)."""
     results = []
     for plan in spec.runs():
-        path = run_dir(out, plan) / RESULT
+        path = result_path(out, plan)
         try:
             result = json.loads(path.read_text())
         except (OSError, ValueError):
@@ -150,7 +150,7 @@ def _traces(spec: StudySpec, out: Path, variant: str, mode: str) -> List[dict]:
     for plan in spec.runs():
         if plan.variant.name == variant and plan.mode == mode:
             try:
-                with np.load(run_dir(out, plan) / TRACES) as data:
+                with np.load(traces_path(out, plan)) as data:
                     found.append({k: data[k] for k in data.files})
             except OSError:
                 continue

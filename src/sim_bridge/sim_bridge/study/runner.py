@@ -1,10 +1,12 @@
 """Runs a study's runs: in parallel (one ROS domain each), resumable, with progress.
 
 Each run is a real launch (``sim_bridge.run.launcher``, lockstep, recording a bag) in
-``<out>/runs/<run id>/``: ``params.yaml`` (its overrides), ``launch.log``, ``bag/``, and
-when it succeeded ``result.json`` (the run's metrics, written last and atomically) and
-``traces.npz`` (the series the figures draw). A run with a ``result.json`` of the same
-fingerprint is finished and is not run again; a failed or interrupted run is.
+``<out>/runs/<run id>/``: ``params.yaml`` (its overrides), ``launch.log`` and ``bag/``
+(large, not kept in git). When it succeeded, what the report needs is kept apart, small
+enough to commit, in ``<out>/results/``: ``<run id>.npz`` (the series the figures draw)
+and ``<run id>.json`` (the run's metrics, written last and atomically). A run with a
+result of the same fingerprint is finished and is not run again; a failed or interrupted
+run is. So a clone of the repository can rewrite a study's report and resume it.
 """
 from __future__ import annotations
 
@@ -27,8 +29,6 @@ import yaml
 
 from sim_bridge.study.spec import RunPlan, StudySpec
 
-RESULT = 'result.json'
-TRACES = 'traces.npz'
 PROGRESS_PERIOD_S = 10.0
 RUN_TIMEOUT_FACTOR = 20.0     # a run may take this many times its simulated time [s wall]
 RUN_TIMEOUT_MIN_S = 300.0
@@ -59,13 +59,24 @@ def code_version(repo_root: Path) -> str:
 
 
 def run_dir(out: Path, plan: RunPlan) -> Path:
+    """Where a run is launched: its params, log and bag."""
     return out / 'runs' / plan.run_id
+
+
+def result_path(out: Path, plan: RunPlan) -> Path:
+    """The run's metrics (JSON), kept once it finished."""
+    return out / 'results' / f'{plan.run_id}.json'
+
+
+def traces_path(out: Path, plan: RunPlan) -> Path:
+    """The run's traces for the figures (npz), kept once it finished."""
+    return out / 'results' / f'{plan.run_id}.npz'
 
 
 def finished_result(out: Path, spec: StudySpec, plan: RunPlan) -> Optional[dict]:
     """The stored result of a run that finished with this study's fingerprint, else None."""
     try:
-        result = json.loads((run_dir(out, plan) / RESULT).read_text())
+        result = json.loads(result_path(out, plan).read_text())
     except (OSError, ValueError):
         return None
     return result if result.get('fingerprint') == spec.fingerprint(plan) else None
@@ -114,7 +125,7 @@ class StudyRunner:
     """Runs what is not finished yet, ``jobs`` at a time; reports progress."""
 
     def __init__(self, spec: StudySpec, out: Path, jobs: int, repo_root: Path,
-                 evaluate: Callable[[StudySpec, RunPlan, Path], dict],
+                 evaluate: Callable[[StudySpec, RunPlan, Path, Path], dict],
                  say: Callable[[str], None] = print):
         self.spec, self.out, self.jobs, self.repo_root = spec, Path(out), int(jobs), repo_root
         self.evaluate, self.say = evaluate, say
@@ -179,6 +190,8 @@ class StudyRunner:
         where = run_dir(self.out, plan)
         if where.exists():
             shutil.rmtree(where)           # an earlier failed or stale attempt
+        for stale in (result_path(self.out, plan), traces_path(self.out, plan)):
+            stale.unlink(missing_ok=True)
         where.mkdir(parents=True)
         (where / 'params.yaml').write_text(yaml.safe_dump(self.spec.run_params(plan),
                                                           sort_keys=False))
@@ -224,16 +237,19 @@ class StudyRunner:
                 self._procs.pop(plan.run_id, None)
         if code != 0:
             return RunOutcome(plan, False, 0.0, f'the launch exited with code {code}')
+        traces = traces_path(self.out, plan)
+        traces.parent.mkdir(parents=True, exist_ok=True)
         try:
-            result = self.evaluate(self.spec, plan, where)
+            result = self.evaluate(self.spec, plan, where, traces)
         except Exception as exc:    # noqa: BLE001 - a bad bag must not end the study
             return RunOutcome(plan, False, 0.0, f'evaluating its bag failed: {exc}')
         result.update(run_id=plan.run_id, variant=plan.variant.name, mode=plan.mode,
                       seed=plan.seed, fingerprint=self.spec.fingerprint(plan),
                       wall_s=time.monotonic() - began, commit=code_version(self.repo_root))
-        partial = where / (RESULT + '.partial')
+        final = result_path(self.out, plan)
+        partial = final.with_name(final.name + '.partial')
         partial.write_text(json.dumps(result, indent=1, sort_keys=True, default=float))
-        partial.replace(where / RESULT)
+        partial.replace(final)
         return RunOutcome(plan, True, 0.0)
 
     def _progress_loop(self) -> None:
