@@ -193,6 +193,10 @@ class PlantSim:
             p.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt, numSubSteps=0,
                                         deterministicOverlappingPairs=1, physicsClientId=cid)
             p.setRealTimeSimulation(0, physicsClientId=cid)
+            if world.has_heightfield():
+                p.setPhysicsEngineParameter(numSolverIterations=world.rough.solver_iterations,
+                                            physicsClientId=cid)
+            self._sphere_wheels = world.has_heightfield() and world.rough.sphere_wheels
             self._bodies = build_world(cid, world)
             self._ground_ids = frozenset(self._bodies.ground)
             for spec in robots:
@@ -211,7 +215,7 @@ class PlantSim:
         cid, prm = self._client, spec.params
         path = os.path.join(self._tmpdir.name, f'{spec.name}.urdf')
         with open(path, 'w') as handle:
-            handle.write(robot_urdf(prm, spec.name))
+            handle.write(robot_urdf(prm, spec.name, self._sphere_wheels))
         x, y, yaw = (float(v) for v in spec.initial_pose)
         ax, _, az = prm.rear_axle_in_chassis()
         c, s = math.cos(yaw), math.sin(yaw)

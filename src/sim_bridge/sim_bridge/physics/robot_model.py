@@ -96,17 +96,18 @@ def _inertial(mass: float, ixx: float, iyy: float, izz: float) -> str:
             f'<inertia ixx="{ixx!r}" ixy="0" ixz="0" iyy="{iyy!r}" iyz="0" izz="{izz!r}"/></inertial>')
 
 
-def _wheel_link(name: str, p: RobotParams) -> str:
+def _wheel_link(name: str, p: RobotParams, sphere_collision: bool = False) -> str:
     m, r, h = p.wheel_mass_kg, p.wheel_radius_m, p.wheel_width_m
     i_diam = m * (3.0 * r ** 2 + h ** 2) / 12.0
     # Cylinder along the local y axis (the axle): URDF cylinders lie along z, rotate by roll.
     geom = f'<origin xyz="0 0 0" rpy="{math.pi / 2!r} 0 0"/><geometry><cylinder radius="{r!r}" length="{h!r}"/></geometry>'
+    collision = f'<geometry><sphere radius="{r!r}"/></geometry>' if sphere_collision else geom
     return (f'<link name="{name}">{_inertial(m, i_diam, p.wheel_spin_inertia_kg_m2(), i_diam)}'
             f'<visual>{geom}<material name="tyre"><color rgba="0.1 0.1 0.1 1"/></material></visual>'
-            f'<collision>{geom}</collision></link>')
+            f'<collision>{collision}</collision></link>')
 
 
-def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
+def robot_urdf(params: RobotParams, name: str = 'robot', sphere_wheels: bool = False) -> str:
     """URDF text of the robot: chassis box (base), two rear wheels on continuous joints,
     a front axle beam pivoting in roll about the chassis' long axis (as on heavy off-road
     vehicles: without suspension it keeps all four wheels on rough ground, where a rigid
@@ -114,6 +115,8 @@ def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
     each carrying a continuous wheel.
 
     Joint damping and friction are zero: all resistance is modelled explicitly.
+    ``sphere_wheels``: the wheels collide as spheres of the wheel radius (a rounded tyre,
+    what rough ground uses: RoughTerrainConfig.sphere_wheels); they look like cylinders.
     """
     p = params
     lx, ly, lz = p.chassis_length_m, p.chassis_width_m, p.chassis_height_m
@@ -131,7 +134,7 @@ def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
     dyn = '<dynamics damping="0" friction="0"/>'
     for joint, side in zip(REAR_WHEEL_JOINTS, (1.0, -1.0)):
         link = joint.replace('_joint', '')
-        parts.append(_wheel_link(link, p))
+        parts.append(_wheel_link(link, p, sphere_wheels))
         parts.append(f'<joint name="{joint}" type="continuous"><parent link="chassis"/><child link="{link}"/>'
                      f'<origin xyz="{ax!r} {side * half!r} {az!r}" rpy="0 0 0"/><axis xyz="0 1 0"/>{dyn}</joint>')
     am = p.front_axle_mass_kg
@@ -150,7 +153,7 @@ def robot_urdf(params: RobotParams, name: str = 'robot') -> str:
                      f'<origin xyz="0 {side * half!r} 0" rpy="0 0 0"/>'
                      f'<axis xyz="0 0 1"/><limit lower="{-steer_limit!r}" upper="{steer_limit!r}" '
                      f'effort="{p.knuckle_max_force_nm!r}" velocity="100"/>{dyn}</joint>')
-        parts.append(_wheel_link(wheel_link, p))
+        parts.append(_wheel_link(wheel_link, p, sphere_wheels))
         parts.append(f'<joint name="{wheel}" type="continuous"><parent link="{knuckle}"/><child link="{wheel_link}"/>'
                      f'<origin xyz="0 0 0" rpy="0 0 0"/><axis xyz="0 1 0"/>{dyn}</joint>')
     parts.append('</robot>')

@@ -31,6 +31,14 @@ class RoughTerrainConfig:
     seed: int = 0
     num_waves: int = 24
     centre_xy: tuple = (0.0, 0.0)
+    # How wheels meet this ground (flat ground keeps cylinders and PyBullet's solver).
+    # A cylinder wheel meets ~50 of the heightfield's triangles a sub-step, each a GJK
+    # query; a sphere of the wheel radius (a rounded tyre) makes each a cheap
+    # sphere-triangle test: collision detection ~3x cheaper. The solver then dominates
+    # (4 contact rows a wheel here, 1 on flat ground); fewer iterations than PyBullet's
+    # 50 would cut it, but a braked robot then creeps down a slope (docs/method.md).
+    sphere_wheels: bool = True
+    solver_iterations: int = 50
 
     def validate(self) -> None:
         if finite_float('rough.amplitude_m', self.amplitude_m) < 0.0:
@@ -47,6 +55,12 @@ class RoughTerrainConfig:
                 or not 1 <= self.num_waves <= 256:
             raise ValueError(f'rough.num_waves must be an integer in [1, 256], got {self.num_waves!r}')
         float_pair('rough.centre_xy', self.centre_xy)
+        if not isinstance(self.sphere_wheels, bool):
+            raise ValueError(f'rough.sphere_wheels must be true or false, got {self.sphere_wheels!r}')
+        if isinstance(self.solver_iterations, bool) or not isinstance(self.solver_iterations, numbers.Integral) \
+                or not 1 <= self.solver_iterations <= 1000:
+            raise ValueError('rough.solver_iterations must be an integer in [1, 1000], got '
+                             f'{self.solver_iterations!r}')
 
     def grid_points(self) -> int:
         """Number of grid points along each side."""
@@ -136,6 +150,12 @@ class WorldConfig:
     gravity: float = 9.81          # [m/s^2], downwards
     settle_time_s: float = 0.5     # robots rest on the ground this long before t = 0
 
+    def has_heightfield(self) -> bool:
+        """Rough ground of amplitude 0 is flat ground: no heightfield, and no rough-ground
+        contact settings (a heightfield of zeros would lie in the plane below it and every
+        wheel would touch both: twice the contacts, and not the flat ground's)."""
+        return self.terrain == 'rough' and self.rough.amplitude_m > 0.0
+
     def validate(self) -> None:
         """Raise ValueError naming the first bad field."""
         if self.terrain not in TERRAINS:
@@ -209,10 +229,7 @@ def build_world(client: int, world: WorldConfig) -> WorldBodies:
     p.setGravity(0.0, 0.0, -float(world.gravity), physicsClientId=client)
     ground, walls, grid = [], [], None
     plane_z = 0.0
-    # Rough ground of amplitude 0 is flat: a heightfield of zeros would lie in the plane
-    # below it, and every wheel would touch both (twice the contacts: the physics about
-    # 2x slower, and not the flat ground's).
-    if world.terrain == 'rough' and world.rough.amplitude_m > 0.0:
+    if world.has_heightfield():
         cfg = world.rough
         grid = rough_height_grid(cfg)
         n = grid.shape[0]
