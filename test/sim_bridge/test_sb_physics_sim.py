@@ -1,5 +1,6 @@
 """PlantSim in PyBullet: kinematics, dynamics against F = m a, load schedules, determinism,
 terrain, canyon walls, friction patches, braking and bad inputs."""
+import dataclasses
 import math
 
 import numpy as np
@@ -42,6 +43,38 @@ def test_rough_ground_of_amplitude_zero_is_the_flat_ground():
             run_steps(sim, 80)
             states[name] = sim.state('r1')
     assert states['rough 0'] == states['flat']
+
+
+def _wheel_collision_shapes(sim, name):
+    robot = sim._robots[name]
+    return {p.getCollisionShapeData(robot.body, link, physicsClientId=sim.client_id)[0][2]
+            for link in robot.wheels}
+
+
+@pytest.mark.parametrize('world, shape', [
+    (WorldConfig(terrain='flat'), p.GEOM_CYLINDER),
+    (WorldConfig(terrain='rough', rough=SMALL_ROUGH), p.GEOM_SPHERE),
+    (WorldConfig(terrain='rough', rough=dataclasses.replace(SMALL_ROUGH, sphere_wheels=False)),
+     p.GEOM_CYLINDER),
+])
+def test_wheels_meet_rough_ground_as_spheres_and_flat_ground_as_cylinders(world, shape):
+    with PlantSim(world, [RobotSpec('r1', (0.0, 0.0, 0.0), 'drive')]) as sim:
+        assert _wheel_collision_shapes(sim, 'r1') == {shape}
+        sim.set_drive('r1', 1.0, 0.0)
+        run_steps(sim, 120)
+        st = sim.state('r1')
+        # four wheels on the ground, whichever shape: it drives as commanded
+        assert st.v == pytest.approx(1.0, rel=0.05)
+        assert len({c[3] for c in p.getContactPoints(bodyA=sim._robots['r1'].body,
+                                                     physicsClientId=sim.client_id)
+                    if c[3] in sim._robots['r1'].wheels and c[8] <= 1e-3}) == 4
+
+
+@pytest.mark.parametrize('field, value', [('sphere_wheels', 1), ('solver_iterations', 0),
+                                          ('solver_iterations', 2.0), ('solver_iterations', True)])
+def test_rough_contact_settings_are_checked(field, value):
+    with pytest.raises(ValueError, match=f'rough.{field}'):
+        dataclasses.replace(SMALL_ROUGH, **{field: value}).validate()
 
 
 # ------------------------------------------------------------------ kinematics
