@@ -1,6 +1,8 @@
-"""The messaging floor of one lockstep step, all nodes in one process (a benchmark).
+"""The messaging floor of one lockstep step (a benchmark), all nodes in one process or
+one process per node.
 
     python -m sim_bridge.tools.bench_messaging [--robots 2,10] [--seconds 10]
+                                               [--hosting all,node]
 
 The same node graph, topics, message types, QoS, fan-out and executor as a composed run
 (``--compose all``), with every computation taken out: a stand-in plant publishes /clock
@@ -10,13 +12,18 @@ kinematic controller and the inner loop pair their inputs by stamp and publish m
 of the sizes the real nodes publish (virtual_odom; cmd_vel and formation_error; cmd_effort
 and a cm_state of two statuses of nine values), on simulation time like the real nodes.
 The steps per second it reaches is the ceiling of a composed run before physics and
-control: what rclpy costs to publish, deliver and take these messages in Python.
+control: what rclpy costs to publish, deliver and take these messages in Python. With
+``--hosting node`` every relay runs in a process of its own (this one hosts the stand-in
+plant), as in the default launch (``--compose none``): the ceiling of that launch.
 """
 from __future__ import annotations
 
 import argparse
 import os
 import platform
+import signal
+import subprocess
+import sys
 import time
 from typing import Dict, List
 
@@ -149,26 +156,101 @@ class InnerLoopRelay(_Relay):
         return [(self.cmd, cmd), (self.state, state)]
 
 
-def measure(n_robots: int, seconds: float) -> dict:
-    """Steps per second of the stand-in graph for n_robots (r1 leads, the others follow)."""
+# The stand-ins of one robot's chain (r1 leads, the others follow it).
+RELAY_KINDS = {'reference': lambda r: ReferenceRelay(r, leader=r if r == 'r1' else 'r1'),
+               'kinematic_controller': KinematicRelay, 'inner_loop': InnerLoopRelay}
+
+
+def relays_of(robot: str) -> list:
+    return [make(robot) for make in RELAY_KINDS.values()]
+
+
+def serve_relay(kind: str, robot: str) -> int:
+    """One relay in this process until SIGTERM/SIGINT (``--hosting node``'s children)."""
+    rclpy.init()
+    node = RELAY_KINDS[kind](robot)
+    executor = make_executor()
+    executor.add_node(node)
+    stop = []
+    for sig in (signal.SIGTERM, signal.SIGINT):
+        signal.signal(sig, lambda *_: stop.append(True))
+    try:
+        while not stop:
+            executor.spin_once(timeout_sec=0.1)
+    finally:
+        executor.shutdown()
+        node.destroy_node()
+        rclpy.try_shutdown()
+    return 0
+
+
+def _spawn_relays(robots: List[str]) -> list:
+    return [subprocess.Popen([sys.executable, '-m', 'sim_bridge.tools.bench_messaging',
+                              '--serve', kind, robot], stdin=subprocess.DEVNULL)
+            for robot in robots for kind in RELAY_KINDS]
+
+
+def _stop(children: list) -> None:
+    for child in children:
+        child.send_signal(signal.SIGTERM)
+    for child in children:
+        try:
+            child.wait(timeout=10)
+        except subprocess.TimeoutExpired:
+            child.kill()
+            child.wait()
+
+
+def _chains_connected(plant: StandInPlant, robots: List[str]) -> bool:
+    """Every robot's states reach its three relays and its command comes back."""
+    followers = len(robots) - 1
+    for robot, (odom, joints, _load) in plant._pubs.items():
+        # its kinematic controller and inner loop; r1's also every reference
+        readers = 2 + (1 + followers if robot == 'r1' else 0)
+        if odom.get_subscription_count() < readers or joints.get_subscription_count() < 1:
+            return False
+        if plant.count_publishers(f'/{robot}/cmd_effort') < 1:
+            return False
+    return True
+
+
+def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
+    """Steps per second of the stand-in graph for n_robots, its relays in this process
+    (hosting 'all') or one process each ('node')."""
     rclpy.init()
     robots = [f'r{i}' for i in range(1, n_robots + 1)]
     plant = StandInPlant(robots)
     nodes = [plant]
-    for robot in robots:
-        nodes += [ReferenceRelay(robot, leader=robot if robot == 'r1' else 'r1'),
-                  KinematicRelay(robot), InnerLoopRelay(robot)]
+    children = []
+    if hosting == 'all':
+        for robot in robots:
+            nodes += relays_of(robot)
+    else:
+        children = _spawn_relays(robots)
     executor = make_executor()
     for node in nodes:
         executor.add_node(node)
     try:
         settle = time.monotonic() + 2.0                  # discovery inside the process
-        while time.monotonic() < settle:
+        deadline = time.monotonic() + 120.0
+        while time.monotonic() < settle or not _chains_connected(plant, robots):
             executor.spin_once(timeout_sec=0.05)
+            if time.monotonic() > deadline:
+                raise RuntimeError('the stand-in chains did not connect within 120 s')
+        warm = time.monotonic() + (1.0 if hosting == 'all' else 3.0)
         plant.publish_state()
-        warm = time.monotonic() + 1.0
-        while time.monotonic() < warm:
+        last_steps, last_change = plant.steps, time.monotonic()
+        while time.monotonic() < warm or plant.steps == 0:
             executor.spin_once(timeout_sec=0.05)
+            if plant.steps != last_steps:
+                last_steps, last_change = plant.steps, time.monotonic()
+            elif time.monotonic() - last_change > 0.5:
+                # a link inside a chain that matched after its first message: the relays
+                # answer a repeated stamp again (LastAnswer), so say it once more
+                plant.publish_state()
+                last_change = time.monotonic()
+            if time.monotonic() > deadline:
+                raise RuntimeError('the stand-in chains never answered')
         steps0, t0 = plant.steps, time.monotonic()
         while time.monotonic() - t0 < seconds:
             executor.spin_once(timeout_sec=0.05)
@@ -178,8 +260,10 @@ def measure(n_robots: int, seconds: float) -> dict:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        _stop(children)
     rate = steps / wall
-    return {'robots': n_robots, 'steps_per_s': rate, 'rtf': rate * PERIOD_NS * 1e-9,
+    return {'robots': n_robots, 'hosting': hosting, 'processes': 1 + len(children),
+            'steps_per_s': rate, 'rtf': rate * PERIOD_NS * 1e-9,
             'ms_per_step': 1e3 / rate if rate else float('nan')}
 
 
@@ -187,15 +271,24 @@ def main(argv=None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split('\n')[0])
     parser.add_argument('--robots', default='2,10', help='robot counts, comma-separated')
     parser.add_argument('--seconds', type=float, default=10.0, help='[s wall] per count')
+    parser.add_argument('--hosting', default='all',
+                        help='all (one process), node (one process per node), or both: all,node')
+    parser.add_argument('--serve', nargs=2, metavar=('KIND', 'ROBOT'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
+    if args.serve:
+        return serve_relay(*args.serve)
+    hostings = args.hosting.split(',')
+    if any(h not in ('all', 'node') for h in hostings):
+        parser.error(f'--hosting: all, node or all,node, got {args.hosting!r}')
     print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
           f'executor {executor_kind()}')
-    print('| robots | steps/s | real-time factor (T = 0.025 s) | ms per step |')
-    print('|---:|---:|---:|---:|')
+    print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step |')
+    print('|---:|---|---:|---:|---:|---:|')
     for n in (int(x) for x in args.robots.split(',')):
-        r = measure(n, args.seconds)
-        print(f"| {r['robots']} | {r['steps_per_s']:.0f} | {r['rtf']:.1f} | "
-              f"{r['ms_per_step']:.2f} |", flush=True)
+        for hosting in hostings:
+            r = measure(n, args.seconds, hosting)
+            print(f"| {r['robots']} | {r['hosting']} | {r['processes']} | {r['steps_per_s']:.0f} | "
+                  f"{r['rtf']:.1f} | {r['ms_per_step']:.2f} |", flush=True)
     return 0
 
 
