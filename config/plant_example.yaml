@@ -29,6 +29,8 @@ plant:
         amplitude: 0.15            # [m]
         wavelength: 4.0            # [m]
         seed: 0
+        sphere_wheels: false       # true: wheels collide as spheres (faster, docs/design.md)
+        solver_iterations: 50
       canyon:
         enabled: false
         centre_xy: [30.0, 0.0]     # [m]

@@ -53,11 +53,13 @@ def _wheel_collision_shapes(sim, name):
 
 @pytest.mark.parametrize('world, shape', [
     (WorldConfig(terrain='flat'), p.GEOM_CYLINDER),
-    (WorldConfig(terrain='rough', rough=SMALL_ROUGH), p.GEOM_SPHERE),
-    (WorldConfig(terrain='rough', rough=dataclasses.replace(SMALL_ROUGH, sphere_wheels=False)),
+    (WorldConfig(terrain='rough', rough=SMALL_ROUGH), p.GEOM_CYLINDER),
+    (WorldConfig(terrain='rough', rough=dataclasses.replace(SMALL_ROUGH, sphere_wheels=True)),
+     p.GEOM_SPHERE),
+    (WorldConfig(terrain='flat', rough=dataclasses.replace(SMALL_ROUGH, sphere_wheels=True)),
      p.GEOM_CYLINDER),
 ])
-def test_wheels_meet_rough_ground_as_spheres_and_flat_ground_as_cylinders(world, shape):
+def test_wheels_are_cylinders_unless_rough_ground_asks_for_spheres(world, shape):
     with PlantSim(world, [RobotSpec('r1', (0.0, 0.0, 0.0), 'drive')]) as sim:
         assert _wheel_collision_shapes(sim, 'r1') == {shape}
         sim.set_drive('r1', 1.0, 0.0)

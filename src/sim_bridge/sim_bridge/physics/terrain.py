@@ -31,13 +31,15 @@ class RoughTerrainConfig:
     seed: int = 0
     num_waves: int = 24
     centre_xy: tuple = (0.0, 0.0)
-    # How wheels meet this ground (flat ground keeps cylinders and PyBullet's solver).
-    # A cylinder wheel meets ~50 of the heightfield's triangles a sub-step, each a GJK
-    # query; a sphere of the wheel radius (a rounded tyre) makes each a cheap
-    # sphere-triangle test: collision detection ~3x cheaper. The solver then dominates
-    # (4 contact rows a wheel here, 1 on flat ground); fewer iterations than PyBullet's
-    # 50 would cut it, but a braked robot then creeps down a slope (docs/method.md).
-    sphere_wheels: bool = True
+    # How wheels meet this ground. A cylinder wheel meets ~50 of the heightfield's
+    # triangles a sub-step, each a GJK query: collision detection is half of rough
+    # ground's physics, the solver (4 contact rows a wheel, 1 on flat ground) the rest.
+    # sphere_wheels: the wheels collide as spheres of their radius (a rounded tyre), a
+    # cheap sphere-triangle test: the physics ~1.6x faster, but sim 2's final errors
+    # (1-18 mm) move by up to 40 % (convergence times within 3 %, one 16 %), so it is
+    # off by default (docs/method.md). Fewer solver iterations than PyBullet's 50 make
+    # a braked robot creep down a slope.
+    sphere_wheels: bool = False
     solver_iterations: int = 50
 
     def validate(self) -> None:

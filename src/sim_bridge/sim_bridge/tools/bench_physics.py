@@ -82,14 +82,14 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
 
 
 ROWS = (('flat', RoughTerrainConfig()), ('rough', RoughTerrainConfig()),
-        ('rough, cylinder wheels', RoughTerrainConfig(sphere_wheels=False)))
+        ('rough, sphere wheels', RoughTerrainConfig(sphere_wheels=True)))
 
 
 def measure(terrain: str, count: int, steps: int, repeats: int = 2,
             rough: RoughTerrainConfig = RoughTerrainConfig()) -> dict:
     """One row of this benchmark: ``count`` 'drive' robots on a grid. ``terrain`` is the
-    row's label; it starts with the world's terrain ('rough, cylinder wheels': the rough
-    ground's wheels as before their spheres, timed in the same run)."""
+    row's label; it starts with the world's terrain ('rough, sphere wheels': the option
+    RoughTerrainConfig.sphere_wheels, timed in the same run)."""
     world = WorldConfig(terrain=terrain.split(',')[0], rough=rough)
     return {'terrain': terrain, **measure_world(world, _specs(count), steps, repeats)}
 
@@ -123,10 +123,9 @@ def main(argv=None) -> int:
               f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row '
               f'(best of 2, PlantSim and raw timed in turn), '
               f'each robot gets a set_drive and a state() read every period; rough ground: default '
-              f'RoughTerrainConfig (120 m square, 0.25 m grid, amplitude 0.15 m), whose wheels '
-              f'collide as spheres; the rows "cylinder wheels" time them as cylinders (as '
-              f'on flat ground, and on rough ground before 2026-12-22). Raw physics = '
-              f'p.stepSimulation alone on the same world.\n\n')
+              f'RoughTerrainConfig (120 m square, 0.25 m grid, amplitude 0.15 m); the rows '
+              f'"sphere wheels" with its option sphere_wheels (the wheels collide as spheres '
+              f'of their radius). Raw physics = p.stepSimulation alone on the same world.\n\n')
     text = header + table(rows) + '\n'
     out_dir = os.path.dirname(args.out)
     if out_dir:
