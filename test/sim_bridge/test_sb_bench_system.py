@@ -151,12 +151,13 @@ def test_cases_cover_every_count_and_hosting_mode():
 def test_report_rows_show_numbers_or_the_failure(tmp_path):
     ok = bs.Row(bs.Case(2, 'flat', 'robot', False), exit_code=0, wall_s=30.0, processes=3,
                 rss_mib=400.0, pss_mib=250.0, timing={'rtf': 0.5, 'startup_s': 8.0},
-                physics={'rtf': 5.0})
+                physics={'rtf': 5.0}, messaging={'rtf': 5.0})
     failed = bs.Row(bs.Case(10, 'flat', 'none', True), exit_code=1, note='a | b')
     out = tmp_path / 'system.md'
     bs.write_report(out, [ok, failed], '# header\n', done=False, total=5)
     text = out.read_text()
-    assert '| 2 | flat | robot | 3 | 0.50 | 5.00 | 0.100 | 8.0 | 400 | 250 | 30.0 |' in text
+    assert ('| 2 | flat | robot | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 400 | '
+            '250 | 30.0 |') in text
     assert 'FAILED (exit 1): a / b' in text and 'Partial: 2 of 5 runs' in text
 
 
@@ -170,6 +171,7 @@ def test_bench_runs_one_robot_and_writes_a_row_with_numbers(repo_root, tmp_path)
     result = subprocess.run(
         [sys.executable, '-m', 'sim_bridge.tools.bench_system', '--robots', '1', '--rough', '',
          '--compose', 'none', '--duration', '2', '--physics-steps', '20', '--skip-realtime',
+         '--messaging-seconds', '1',
          '--out', str(out), '--run-root', str(tmp_path / 'runs')],
         cwd=repo_root, capture_output=True, text=True, timeout=300,
         env={**os.environ, 'REPO_ROOT': str(repo_root)})
@@ -182,3 +184,15 @@ def test_bench_runs_one_robot_and_writes_a_row_with_numbers(repo_root, tmp_path)
     for cell in cells[4:]:
         float(cell)                                # every figure is a number
     assert 'Partial' not in out.read_text()
+
+
+def test_the_ceiling_is_physics_then_messaging_in_each_step():
+    # 4 ms of physics and 1 ms of messages a 25 ms step: 5 ms, 5x real time
+    assert bs.ceiling_rtf(25 / 4, 25 / 1) == pytest.approx(5.0)
+    assert math.isnan(bs.ceiling_rtf(None, 3.0)) and math.isnan(bs.ceiling_rtf(2.0, 0.0))
+    row = bs.Row(bs.Case(2, 'flat', 'all', False), exit_code=0, processes=1,
+                 timing={'rtf': 2.5, 'startup_s': 2.4}, physics={'rtf': 25 / 4},
+                 messaging={'rtf': 25.0})
+    cells = [c.strip() for c in bs.lockstep_line(row).strip('|').split('|')]
+    assert cells[4:10] == ['2.50', '6.25', '0.400', '25.00', '5.00', '0.500']
+    assert len(cells) == bs.LOCKSTEP_HEAD.splitlines()[0].count('|') - 1

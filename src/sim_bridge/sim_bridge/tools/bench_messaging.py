@@ -2,7 +2,7 @@
 one process per node.
 
     python -m sim_bridge.tools.bench_messaging [--robots 2,10] [--seconds 10]
-                                               [--hosting all,node]
+                                               [--hosting all,bus,robot,node]
 
 The same node graph, topics, message types, QoS, fan-out and executor as a composed run
 (``--compose all``), with every computation taken out: a stand-in plant publishes /clock
@@ -12,9 +12,12 @@ kinematic controller and the inner loop pair their inputs by stamp and publish m
 of the sizes the real nodes publish (virtual_odom; cmd_vel and formation_error; cmd_effort
 and a cm_state of two statuses of nine values), on simulation time like the real nodes.
 The steps per second it reaches is the ceiling of a composed run before physics and
-control: what rclpy costs to publish, deliver and take these messages in Python. With
-``--hosting node`` every relay runs in a process of its own (this one hosts the stand-in
-plant), as in the default launch (``--compose none``): the ceiling of that launch.
+control: what rclpy costs to publish, deliver and take these messages in Python.
+Hostings: ``all`` every node in this process, through DDS; ``bus`` the same with the
+in-process bus of a composed lockstep run (formation_base.in_process, what ``--compose
+all`` uses); ``robot`` each robot's three relays in a process of their own (``--compose
+robot``); ``node`` every relay in a process of its own (the default ``--compose none``).
+This process hosts the stand-in plant in each.
 """
 from __future__ import annotations
 
@@ -31,6 +34,7 @@ import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
+from formation_base import in_process
 from formation_base.in_process import FormationNode
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
@@ -165,12 +169,17 @@ def relays_of(robot: str) -> list:
     return [make(robot) for make in RELAY_KINDS.values()]
 
 
-def serve_relay(kind: str, robot: str) -> int:
-    """One relay in this process until SIGTERM/SIGINT (``--hosting node``'s children)."""
+HOSTINGS = ('all', 'bus', 'robot', 'node')
+
+
+def serve_relays(kind: str, robot: str) -> int:
+    """One relay (``kind``), or a robot's three (``robot``), in this process until
+    SIGTERM/SIGINT: the children of hostings ``node`` and ``robot``."""
     rclpy.init()
-    node = RELAY_KINDS[kind](robot)
+    nodes = relays_of(robot) if kind == 'robot' else [RELAY_KINDS[kind](robot)]
     executor = make_executor()
-    executor.add_node(node)
+    for node in nodes:
+        executor.add_node(node)
     stop = []
     for sig in (signal.SIGTERM, signal.SIGINT):
         signal.signal(sig, lambda *_: stop.append(True))
@@ -179,15 +188,17 @@ def serve_relay(kind: str, robot: str) -> int:
             executor.spin_once(timeout_sec=0.1)
     finally:
         executor.shutdown()
-        node.destroy_node()
+        for node in nodes:
+            node.destroy_node()
         rclpy.try_shutdown()
     return 0
 
 
-def _spawn_relays(robots: List[str]) -> list:
+def _spawn_relays(robots: List[str], hosting: str) -> list:
+    kinds = ['robot'] if hosting == 'robot' else list(RELAY_KINDS)
     return [subprocess.Popen([sys.executable, '-m', 'sim_bridge.tools.bench_messaging',
                               '--serve', kind, robot], stdin=subprocess.DEVNULL)
-            for robot in robots for kind in RELAY_KINDS]
+            for robot in robots for kind in kinds]
 
 
 def _stop(children: list) -> None:
@@ -215,18 +226,22 @@ def _chains_connected(plant: StandInPlant, robots: List[str]) -> bool:
 
 
 def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
-    """Steps per second of the stand-in graph for n_robots, its relays in this process
-    (hosting 'all') or one process each ('node')."""
+    """Steps per second of the stand-in graph for n_robots, hosted as ``hosting`` says
+    (HOSTINGS, module docstring)."""
+    if hosting not in HOSTINGS:
+        raise ValueError(f'hosting must be one of {HOSTINGS}, got {hosting!r}')
+    if hosting == 'bus':
+        in_process.enable()
     rclpy.init()
     robots = [f'r{i}' for i in range(1, n_robots + 1)]
     plant = StandInPlant(robots)
     nodes = [plant]
     children = []
-    if hosting == 'all':
+    if hosting in ('all', 'bus'):
         for robot in robots:
             nodes += relays_of(robot)
     else:
-        children = _spawn_relays(robots)
+        children = _spawn_relays(robots, hosting)
     executor = make_executor()
     for node in nodes:
         executor.add_node(node)
@@ -237,7 +252,8 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
             executor.spin_once(timeout_sec=0.05)
             if time.monotonic() > deadline:
                 raise RuntimeError('the stand-in chains did not connect within 120 s')
-        warm = time.monotonic() + (1.0 if hosting == 'all' else 3.0)
+        warm = time.monotonic() + (1.0 if not children else 3.0)
+        in_process.start_direct_delivery()       # as the plant does at t = 0 (bus only)
         plant.publish_state()
         last_steps, last_change = plant.steps, time.monotonic()
         while time.monotonic() < warm or plant.steps == 0:
@@ -260,6 +276,7 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
+        in_process.disable()
         _stop(children)
     rate = steps / wall
     return {'robots': n_robots, 'hosting': hosting, 'processes': 1 + len(children),
@@ -272,14 +289,15 @@ def main(argv=None) -> int:
     parser.add_argument('--robots', default='2,10', help='robot counts, comma-separated')
     parser.add_argument('--seconds', type=float, default=10.0, help='[s wall] per count')
     parser.add_argument('--hosting', default='all',
-                        help='all (one process), node (one process per node), or both: all,node')
+                        help='comma-separated: all, bus, robot, node (module docstring)')
     parser.add_argument('--serve', nargs=2, metavar=('KIND', 'ROBOT'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.serve:
-        return serve_relay(*args.serve)
+        return serve_relays(*args.serve)
     hostings = args.hosting.split(',')
-    if any(h not in ('all', 'node') for h in hostings):
-        parser.error(f'--hosting: all, node or all,node, got {args.hosting!r}')
+    if any(h not in HOSTINGS for h in hostings):
+        parser.error(f'--hosting: comma-separated names of {", ".join(HOSTINGS)}, '
+                     f'got {args.hosting!r}')
     print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
           f'executor {executor_kind()}')
     print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step |')

@@ -7,8 +7,10 @@ real time, late periods and odom -> command latency.
         [--realtime-robots 2,10] [--realtime-duration 60] [--out bench/system.md]
 
 Lockstep rows: the launch of a generated wedge scenario, and just before it the plant's
-physics alone on the same world (bench_physics.measure_world): their ratio does not
-depend on how fast the machine is. Real-time rows: the launch in real time with a probe
+physics alone on the same world (bench_physics.measure_world) and the messaging floor of
+the same node graph and hosting (bench_messaging: stand-ins, no physics, no control).
+A lockstep step cannot take less than its physics plus its messaging, so together they
+give the row's ceiling; the ratios to them do not depend much on how fast the machine is. Real-time rows: the launch in real time with a probe
 node in this process that notes when every robot's odom and command arrive; the bench
 measures a window of --realtime-duration wall seconds once every robot's chain answers,
 then stops the launch (Ctrl-C, as a user would).
@@ -17,6 +19,7 @@ from __future__ import annotations
 
 import argparse
 import datetime
+import json
 import math
 import os
 import platform
@@ -40,7 +43,7 @@ from sim_bridge.plant import config as plant_config
 from sim_bridge.plant.lockstep import LATE_TICK_PERIODS
 from sim_bridge.run.launcher import COMPOSE_MODES, header_stamp_ns_from_cdr, repo_root
 from sim_bridge.run.scenario import Scenario, load_scenario
-from sim_bridge.tools import bench_physics
+from sim_bridge.tools import bench_messaging, bench_physics
 
 MODE = 'cm_dynamics'             # inner loop of every robot (torques: the plant's effort input)
 SPEED_M_S = 2.0                  # leader's cruise speed
@@ -162,6 +165,32 @@ def physics_alone(scenario: Scenario, steps: int) -> dict:
     return bench_physics.measure_world(cfg.world, cfg.robots, steps,
                                        control_period=cfg.settings.control_period,
                                        physics_substeps=cfg.settings.physics_substeps)
+
+
+# The stand-in hosting (bench_messaging) of each launcher hosting, in lockstep: a composed
+# lockstep run passes messages by the in-process bus.
+MESSAGING_HOSTING = {'none': 'node', 'robot': 'robot', 'all': 'bus'}
+
+
+def messaging_floor(robots: int, compose: str, seconds: float) -> dict:
+    """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be; in a
+    child process, so that its rclpy context and its bus leave this one untouched."""
+    code = ('import json, sys; from sim_bridge.tools import bench_messaging as b; '
+            'print(json.dumps(b.measure(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])))')
+    out = subprocess.run([sys.executable, '-c', code, str(robots), repr(seconds),
+                          MESSAGING_HOSTING[compose]], capture_output=True, text=True,
+                         timeout=300 + seconds, cwd=repo_root())
+    if out.returncode != 0:
+        return {'error': (out.stderr.strip().splitlines() or ['failed'])[-1]}
+    return json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def ceiling_rtf(physics_rtf: float, messaging_rtf: float) -> float:
+    """The fastest a lockstep run can step: each step's physics, then its messages
+    (the plant waits for every command before it steps again): 1 / (1/a + 1/b)."""
+    if not physics_rtf or not messaging_rtf:
+        return math.nan
+    return 1.0 / (1.0 / physics_rtf + 1.0 / messaging_rtf)
 
 
 # ---- what a launch reports ------------------------------------------------------------
@@ -418,6 +447,7 @@ class Row:
     pss_mib: float = math.nan
     timing: dict = field(default_factory=dict)
     physics: dict = field(default_factory=dict)
+    messaging: dict = field(default_factory=dict)
     chains: dict = field(default_factory=dict)
     note: str = ''
 
@@ -536,8 +566,9 @@ def _f(value, digits: int = 2) -> str:
 
 
 LOCKSTEP_HEAD = ('| robots | terrain | hosting | processes | lockstep RTF | physics-alone RTF | '
-                 'system / physics | start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
-                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|')
+                 'system / physics | messaging-floor RTF | ceiling RTF | system / ceiling | '
+                 'start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
+                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 REALTIME_HEAD = ('| robots | hosting | processes | window [s] | RTF in window | '
                  'plant late ticks | odom gaps > 1.5 T | commands late or missing | states | '
                  'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
@@ -554,12 +585,14 @@ def _failed(row: Row, columns: int) -> str:
 
 
 def lockstep_line(row: Row) -> str:
-    c, t, ph = row.case, row.timing, row.physics
+    c, t, ph, msg = row.case, row.timing, row.physics, row.messaging
     if row.exit_code != 0 or 'rtf' not in t:
-        return _failed(row, 11)
+        return _failed(row, 14)
     ratio = t['rtf'] / ph['rtf'] if ph.get('rtf') else math.nan
+    ceiling = ceiling_rtf(ph.get('rtf'), msg.get('rtf'))
     return (f"| {c.robots} | {c.terrain} | {c.compose} | {row.processes} | {_f(t['rtf'])} | "
-            f"{_f(ph.get('rtf'))} | {_f(ratio, 3)} | {_f(t.get('startup_s'), 1)} | "
+            f"{_f(ph.get('rtf'))} | {_f(ratio, 3)} | {_f(msg.get('rtf'))} | {_f(ceiling)} | "
+            f"{_f(t['rtf'] / ceiling, 3)} | {_f(t.get('startup_s'), 1)} | "
             f"{_f(row.rss_mib, 0)} | {_f(row.pss_mib, 0)} | {_f(row.wall_s, 1)} |")
 
 
@@ -582,7 +615,14 @@ HOW_TO_READ = (
     'stepping the same world and robots with no ROS at all, timed in this bench just '
     'before the launch; *system / physics* = lockstep RTF / physics-alone RTF is the share '
     'of the physics rate the system keeps, which depends much less on the machine than '
-    'either rate (1 would mean ROS costs nothing). *Start-up* is from the launch until '
+    'either rate (1 would mean ROS costs nothing). *Messaging-floor RTF* is the same node '
+    'graph, hosted the same way, with stand-ins for the plant and the controllers (no '
+    'physics, no control: `scripts/bench_messaging.sh`, hostings node/robot/bus for '
+    'none/robot/all), timed just after the launch: what publishing, delivering and taking '
+    'the messages alone allows. *Ceiling RTF* = 1 / (1/physics + 1/messaging): a lockstep '
+    'step is its physics, then its messages, so no run of that row can step faster; '
+    '*system / ceiling* is how close the run came (the rest is the controllers\' and the '
+    'plant node\'s own Python). *Start-up* is from the launch until '
     'the plant\'s first state (lockstep) or until every robot\'s command was seen (real '
     'time). *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
     'sampled near the end, so shared libraries count once per process; *PSS* shares them '
@@ -631,7 +671,7 @@ def make_header(args, load_start, load_end, started: datetime.datetime) -> str:
             f'the rough ground of {ROUGH_SOURCE} (without its canyon). Options: robots '
             f'{args.robots}, rough {args.rough or "none"}, hosting {args.compose}, lockstep '
             f'{args.duration:g} s simulated, physics alone {args.physics_steps} periods (best '
-            f'of 2); real time '
+            f'of 2), messaging floor {args.messaging_seconds:g} s; real time '
             + ('skipped' if args.skip_realtime else
                f'{args.realtime_robots} robots, {args.realtime_duration:g} s window')
             + '.\n')
@@ -671,8 +711,9 @@ def summary_line(row: Row) -> str:
         return (f"RTF {_f(ch.get('rtf'), 3)}, latency median {_f(ch['latency_median_ms'])} ms, "
                 f"p99 {_f(ch['latency_p99_ms'])} ms, {ch['commands_late']} late commands, "
                 f"{row.processes} processes, RSS {_f(row.rss_mib, 0)} MiB")
-    t, ph = row.timing, row.physics
-    return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}), start-up "
+    t, ph, msg = row.timing, row.physics, row.messaging
+    return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}, messaging floor "
+            f"{_f(msg.get('rtf'))}{', ' + msg['error'] if 'error' in msg else ''}), start-up "
             f"{_f(t.get('startup_s'), 1)} s, {row.processes} processes, RSS "
             f"{_f(row.rss_mib, 0)} MiB, wall {row.wall_s:.1f} s")
 
@@ -689,6 +730,8 @@ def run_case(case: Case, index: int, args, run_root: Path) -> Row:
     physics = physics_alone(scenario, args.physics_steps)
     row = run_lockstep(case, scenario_path, args.duration, run_dir)
     row.physics = physics
+    if args.messaging_seconds > 0:
+        row.messaging = messaging_floor(case.robots, case.compose, args.messaging_seconds)
     return row
 
 
@@ -702,6 +745,8 @@ def parse_args(argv):
                         help='lockstep: simulated seconds per run')
     parser.add_argument('--physics-steps', type=int, default=200,
                         help='control periods of physics alone timed per lockstep row')
+    parser.add_argument('--messaging-seconds', type=float, default=5.0,
+                        help='[s wall] the messaging floor timed per lockstep row (0: not)')
     parser.add_argument('--skip-realtime', action='store_true', help='lockstep rows only')
     parser.add_argument('--realtime-robots', default='2,10', help='robot counts in real time')
     parser.add_argument('--realtime-duration', type=float, default=60.0,
