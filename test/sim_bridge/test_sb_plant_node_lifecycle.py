@@ -85,3 +85,22 @@ def test_same_commands_give_bit_identical_odometry(tmp_path):
         start, end = first[robot][0], first[robot][-1]
         assert abs(end[1] - start[1]) + abs(end[2] - start[2]) > 1.0
         assert abs(end[6] - start[6]) > 0.01
+
+
+def test_the_progress_line_is_written_once_per_period_however_often_its_timer_fires():
+    """A composed process's EventsExecutor was seen calling the progress timer at every
+    step for a while (52 lines in 0.6 s): the line is rate-limited to its period."""
+    from types import SimpleNamespace
+
+    from sim_bridge.plant.node import PlantNode
+    lines = []
+    stub = SimpleNamespace(settings=SimpleNamespace(progress_period=5.0),
+                           _last_progress=float('-inf'),
+                           _stats=SimpleNamespace(format=lambda now: 'sim time 1.000 s'),
+                           get_logger=lambda: SimpleNamespace(info=lines.append))
+    for _ in range(50):
+        PlantNode._on_progress(stub)
+    assert lines == ['progress: sim time 1.000 s']
+    stub._last_progress -= 5.0                  # one period later
+    PlantNode._on_progress(stub)
+    assert len(lines) == 2

@@ -102,6 +102,7 @@ class PlantNode(FormationNode):
         self._wait_timer = None
         self._step_timer = None
         self._startup_timer = None
+        self._last_progress = -math.inf
         if s.progress_period > 0.0:
             self.create_timer(s.progress_period, self._on_progress, clock=self._steady)
         if s.mode == 'lockstep':
@@ -662,7 +663,14 @@ class PlantNode(FormationNode):
         return out
 
     def _on_progress(self):
-        self.get_logger().info(f'progress: {self._stats.format(time.monotonic())}')
+        # In a composed process the EventsExecutor sometimes calls this wall-clock timer
+        # at every step for a while (seen: 52 times in 0.6 s, cause not found): one line
+        # per period, whatever the executor does.
+        now = time.monotonic()
+        if now - self._last_progress < 0.5 * self.settings.progress_period:
+            return
+        self._last_progress = now
+        self.get_logger().info(f'progress: {self._stats.format(now)}')
 
     def run_report(self):
         """The run's lockstep record (lockstep.RunReport)."""
