@@ -4,11 +4,13 @@
 README.md from the finished runs of every study of config/studies (except the smoke
 study): per claim and variant the two modes' mean ± std, the verdict and its test, and
 the identification error. Nothing is typed by hand, so the README says what the runs say.
+A study whose results this checkout does not have (``study/<name>/results/`` missing,
+e.g. runs from before results were kept) keeps the section the block already has.
 """
 from __future__ import annotations
 
 from pathlib import Path
-from typing import List
+from typing import Dict, List
 
 from sim_bridge.study import stats
 from sim_bridge.study.report import load_results, verdicts
@@ -35,7 +37,23 @@ def _identification_line(results, spec) -> str:
             'first 3 s after each event left out): ' + '; '.join(parts) + '.') if parts else ''
 
 
-def study_block(root: Path) -> List[str]:
+def _sections(block: str) -> Dict[str, List[str]]:
+    """The block's lines per study (a section starts at its ``**`name`**`` line)."""
+    sections: Dict[str, List[str]] = {}
+    current = None
+    for line in block.splitlines():
+        if line.startswith('**`') and '`**' in line:
+            current = line[3:line.index('`**')]
+            sections[current] = []
+        if current is not None:
+            sections[current].append(line)
+    return sections
+
+
+def study_block(root: Path, previous: str = '') -> List[str]:
+    """The block's lines; ``previous``: the block as it is (kept for studies without
+    results here)."""
+    kept = _sections(previous)
     lines = []
     paths = sorted((root / 'config' / 'studies').glob('*.yaml'),
                    key=lambda p: (ORDER.index(p.stem) if p.stem in ORDER else len(ORDER), p.stem))
@@ -45,6 +63,9 @@ def study_block(root: Path) -> List[str]:
             continue
         out = root / 'study' / spec.name
         results = load_results(spec, out)
+        if not results and kept.get(spec.name):
+            lines += kept[spec.name]
+            continue
         total = len(spec.runs())
         report = (f'[report](study/{spec.name}/report.md); '
                   if (out / 'report.md').is_file() else '')
@@ -72,6 +93,7 @@ def rewrite_readme(root: Path) -> Path:
     if BEGIN not in text or END not in text:
         raise ValueError(f'{path}: the marker lines of the study block are missing')
     head, rest = text.split(BEGIN, 1)
-    _, tail = rest.split(END, 1)
-    path.write_text(head + BEGIN + '\n' + '\n'.join(study_block(root)) + '\n' + END + tail)
+    previous, tail = rest.split(END, 1)
+    path.write_text(head + BEGIN + '\n' + '\n'.join(study_block(root, previous)) + '\n'
+                    + END + tail)
     return path

@@ -264,9 +264,13 @@ def _machine() -> str:
 
 def write_report(spec: StudySpec, out: Path, wall_s: Optional[float] = None,
                  runs_failed: int = 0) -> Path:
-    """report.md and the figures in ``out``; the path of report.md."""
+    """report.md and the figures in ``out``; the path of report.md. With no results here
+    an existing report is left as it is (it came from results this checkout lacks)."""
     out = Path(out)
     results = load_results(spec, out)
+    if not results and (out / 'report.md').is_file():
+        return out / 'report.md'
+
     followers = list(spec.followers) or sorted(
         {k.split('.')[0] for r in results for k in r['metrics'] if '.seg' in k})
     robots = sorted({k.split('.')[0] for r in results for k in r['metrics']})
