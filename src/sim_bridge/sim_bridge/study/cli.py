@@ -86,9 +86,13 @@ def main(argv: Optional[List[str]] = None) -> int:
         outcomes = runner.run()
         failed = sum(1 for o in outcomes if not o.ok)
         interrupted = runner.interrupted
-    report = write_report(spec, out, wall_s=None if args.report_only else
-                          time.monotonic() - began, runs_failed=failed)
-    _say(f'report: {report}')
+    from sim_bridge.study.report import load_results
+    if not load_results(spec, out) and (out / 'report.md').is_file():
+        _say(f'no finished runs in {out / "results"}: {out / "report.md"} is left as it is')
+    else:
+        report = write_report(spec, out, wall_s=None if args.report_only else
+                              time.monotonic() - began, runs_failed=failed)
+        _say(f'report: {report}')
     if interrupted:
         return 130
     return 1 if failed else 0
