@@ -193,10 +193,11 @@ class PlantSim:
             p.setPhysicsEngineParameter(fixedTimeStep=self.physics_dt, numSubSteps=0,
                                         deterministicOverlappingPairs=1, physicsClientId=cid)
             p.setRealTimeSimulation(0, physicsClientId=cid)
-            if world.has_heightfield():
+            rough = world.has_heightfield()
+            if rough:
                 p.setPhysicsEngineParameter(numSolverIterations=world.rough.solver_iterations,
                                             physicsClientId=cid)
-            self._sphere_wheels = world.has_heightfield() and world.rough.sphere_wheels
+            self._sphere_wheels = rough and world.rough.sphere_wheels
             self._bodies = build_world(cid, world)
             self._ground_ids = frozenset(self._bodies.ground)
             for spec in robots:

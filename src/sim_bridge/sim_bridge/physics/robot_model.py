@@ -115,8 +115,8 @@ def robot_urdf(params: RobotParams, name: str = 'robot', sphere_wheels: bool = F
     each carrying a continuous wheel.
 
     Joint damping and friction are zero: all resistance is modelled explicitly.
-    ``sphere_wheels``: the wheels collide as spheres of the wheel radius (a rounded tyre,
-    what rough ground uses: RoughTerrainConfig.sphere_wheels); they look like cylinders.
+    ``sphere_wheels``: the wheels collide as spheres of the wheel radius (a rounded tyre:
+    the rough-ground option RoughTerrainConfig.sphere_wheels); they look like cylinders.
     """
     p = params
     lx, ly, lz = p.chassis_length_m, p.chassis_width_m, p.chassis_height_m

@@ -35,10 +35,10 @@ class RoughTerrainConfig:
     # triangles a sub-step, each a GJK query: collision detection is half of rough
     # ground's physics, the solver (4 contact rows a wheel, 1 on flat ground) the rest.
     # sphere_wheels: the wheels collide as spheres of their radius (a rounded tyre), a
-    # cheap sphere-triangle test: the physics ~1.6x faster, but sim 2's final errors
-    # (1-18 mm) move by up to 40 % (convergence times within 3 %, one 16 %), so it is
-    # off by default (docs/method.md). Fewer solver iterations than PyBullet's 50 make
-    # a braked robot creep down a slope.
+    # cheap sphere-triangle test: the physics 1.1-1.9x faster, but sim 2's final errors
+    # (0.1-19 mm) move by up to 40 % and more (convergence times within 3 %, one 16 %),
+    # so it is off by default (docs/design.md, bench/rough_wheels.md). Fewer solver
+    # iterations than PyBullet's 50 make a braked robot creep down a slope.
     sphere_wheels: bool = False
     solver_iterations: int = 50
 

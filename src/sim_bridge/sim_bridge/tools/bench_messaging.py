@@ -42,7 +42,7 @@ from sensor_msgs.msg import JointState
 from std_msgs.msg import Float64
 
 from formation_base.interfaces import CM_STATE_KEYS, JOINT_NAMES, WORLD_FRAME
-from formation_base.node_main import executor_kind, make_executor
+from formation_base.node_main import executor_kind, make_executor, run_nodes
 from formation_base.qos import CLOCK_QOS, OUTPUT_QOS, STATE_QOS
 from formation_base.stamps import LastAnswer, StampPairer, ns_to_stamp, stamp_to_ns
 
@@ -174,24 +174,10 @@ HOSTINGS = ('all', 'bus', 'robot', 'node')
 
 def serve_relays(kind: str, robot: str) -> int:
     """One relay (``kind``), or a robot's three (``robot``), in this process until
-    SIGTERM/SIGINT: the children of hostings ``node`` and ``robot``."""
-    rclpy.init()
-    nodes = relays_of(robot) if kind == 'robot' else [RELAY_KINDS[kind](robot)]
-    executor = make_executor()
-    for node in nodes:
-        executor.add_node(node)
-    stop = []
-    for sig in (signal.SIGTERM, signal.SIGINT):
-        signal.signal(sig, lambda *_: stop.append(True))
-    try:
-        while not stop:
-            executor.spin_once(timeout_sec=0.1)
-    finally:
-        executor.shutdown()
-        for node in nodes:
-            node.destroy_node()
-        rclpy.try_shutdown()
-    return 0
+    SIGTERM/SIGINT, as every node process runs: the children of hostings ``node`` and
+    ``robot``."""
+    kinds = list(RELAY_KINDS) if kind == 'robot' else [kind]
+    return run_nodes([lambda k=k: RELAY_KINDS[k](robot) for k in kinds])
 
 
 def _spawn_relays(robots: List[str], hosting: str) -> list:
