@@ -28,6 +28,15 @@ study:
       params:
         /r1/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
         /r2/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
+    # the follower's noisy reference keeps its torque at the limit about half the time, and
+    # the tyres give less than the rigid-rolling model there: its speed identifier skips
+    # the periods next to a clipped input instead of low-passing (the prefilter smears
+    # those periods into every sample); the leader, never clipped, keeps the prefilter
+    - name: freeze
+      label: 'sensor noise, the follower identifies only from unclipped periods'
+      params:
+        /r1/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
+        /r2/inner_loop: {speed.prefilter_cutoff_hz: 0.0, speed.freeze_when_saturated: true}
     - name: quiet
       label: 'no sensor noise (uncertain load and start)'
       params:

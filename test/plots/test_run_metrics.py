@@ -135,6 +135,15 @@ def test_total_variation_ignores_offsets_and_scales_with_the_signal(times, seed,
     assert rm.sign_changes_per_s(t, u, 0.1) * 0.2 <= tv + 1e-12
 
 
+def test_saturation_fraction_counts_clipped_periods_and_skips_nan():
+    flags = np.r_[np.ones(30), np.zeros(70)]
+    assert rm.saturation_fraction(flags) == pytest.approx(0.3)
+    assert rm.saturation_fraction(np.r_[flags, np.full(50, np.nan)]) == pytest.approx(0.3)
+    assert rm.saturation_fraction(np.zeros(10)) == 0.0
+    assert math.isnan(rm.saturation_fraction([]))
+    assert math.isnan(rm.saturation_fraction([np.nan, np.nan]))   # a bag without the key
+
+
 # -- settling, segments ----------------------------------------------------------------
 def test_settling_time_of_an_exponential_at_a_stated_tolerance():
     t = uneven_times(10.0, 4000, seed=3)
@@ -267,7 +276,8 @@ def synthetic_series():
         'joint_states': _axis(t, wheel_speed=np.full(n, 5.0), steering=np.full(n, 0.08))}
     cm = _axis(t, reference=np.full(n, 2.0), measured=np.full(n, 2.0) - 0.05, e=np.zeros(n),
                s=np.zeros(n), u=np.where(np.arange(n) % 2, 100.0, -100.0),
-               f1=np.full(n, 1.0), f2=np.zeros(n), g0=np.where(t < 5.0, 3e-5, 2.2e-5))
+               f1=np.full(n, 1.0), f2=np.zeros(n), g0=np.where(t < 5.0, 3e-5, 2.2e-5),
+               saturated=(t >= 7.5).astype(float))
     truth = _axis(t, f1=np.full(n, 1.0), f2=np.zeros(n), g0=np.full(n, 2e-5), g1=np.zeros(n))
     series.robots['r2'] = {
         'formation_error': _axis(t, x_e=e, y_e=np.zeros(n), theta_e=np.zeros(n)),
@@ -293,6 +303,8 @@ def test_run_metrics_keys_values_and_json():
     assert out['r2.speed.chattering_sign_changes_per_s'] == pytest.approx(40.0)
     assert out['r2.steering.effort'] == 0.0
     assert out['r2.steering.chattering_sign_changes_per_s'] == 0.0
+    assert out['r2.speed.saturation_fraction'] == pytest.approx(101 / 401)   # t ≥ 7.5 s
+    assert math.isnan(out['r1.speed.saturation_fraction'])                   # no cm_state
     # ĝ0 is 50 % high until the switch at 5 s, then 10 % high; 3 s after it are skipped:
     # 200 samples at 0.5, 81 at 0.1
     assert out['r2.speed.g0_median_rel_error'] == pytest.approx(0.5)
@@ -450,7 +462,7 @@ def test_run_metrics_of_a_real_quick_run(repo_root, tmp_path):
     for robot in ('r1', 'r2'):
         for axis in rm.AXES:
             for key in ('tracking_rms', 'effort', 'chattering_tv_per_s',
-                        'chattering_sign_changes_per_s'):
+                        'chattering_sign_changes_per_s', 'saturation_fraction'):
                 assert math.isfinite(out[f'{robot}.{axis}.{key}']), (robot, axis, key)
             assert out[f'{robot}.{axis}.effort'] > 0.0
             has_truth = series.has(robot, f'truth_{axis}')

@@ -87,8 +87,9 @@ COMMAND_TOPIC_FOR_ACTUATOR = {'effort': CMD_EFFORT, 'drive': CMD_DRIVE}
 # bias), 'paper' (eqs. 16-18 as printed).
 CM_LAWS = ('practical', 'practical-bias', 'paper')
 # Keys of each axis' DiagnosticStatus on cm_state, in order: modes cm_dynamics,
-# cm_compensation and pid (pid sends f1, f2, g0 as nan: it identifies nothing) ...
-CM_STATE_KEYS = ('mode', 'reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+# cm_compensation and pid (pid sends f1, f2, g0 as nan: it identifies nothing; saturated
+# is 1.0 when u was clipped at the axis' limit, else 0.0) ...
+CM_STATE_KEYS = ('mode', 'reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0', 'saturated')
 # ... and mode passthrough (no controller: u is 0, e = measured - reference).
 PASSTHROUGH_STATE_KEYS = ('mode', 'reference', 'measured', 'u', 'e')
 ROLES = ('leader', 'follower')

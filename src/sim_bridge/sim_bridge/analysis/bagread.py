@@ -25,7 +25,7 @@ from sim_bridge.bag.reader import decode, open_bag
 
 TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/(odom|virtual_odom|formation_error|cmd_vel|cmd_drive|'
                    r'joint_states|cm_state|load_mass|model_truth)$')
-CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0')
+CM_KEYS = ('reference', 'measured', 'e', 's', 'u', 'f1', 'f2', 'g0', 'saturated')
 TRUTH_KEYS = ('f1', 'f2', 'g0', 'g1')   # the plant's true characteristic model, per axis
 LEADER_TOPIC = re.compile(r'^/([A-Za-z0-9_]+)/formation_leader$')
 PARAMETER_EVENTS = '/parameter_events'

@@ -25,7 +25,9 @@ Keys of ``run_metrics`` (``<robot>`` as in the bag, e.g. r2; NaN where there is 
   cm_state, cmd_vel/cmd_drive against odom/joint_states as figures.inner_loop_tracking),
   ``effort`` (∫|u| dt: [N m s] in the torque modes, [m] or [rad s] in cm_compensation),
   ``chattering_tv_per_s`` (total variation of u per second, [u]/s),
-  ``chattering_sign_changes_per_s`` [1/s], ``g0_median_rel_error`` (|ĝ0 − g0|/|g0|) and
+  ``chattering_sign_changes_per_s`` [1/s], ``saturation_fraction`` (the share of
+  periods whose u was clipped at the axis' limit, from cm_state's ``saturated``; NaN
+  for passthrough and for bags recorded before that key), ``g0_median_rel_error`` (|ĝ0 − g0|/|g0|) and
   ``f_sum_median_abs_error`` (|f̂1 + f̂2 − (f1 + f2)|), both dimensionless medians over
   the samples outside ``exclude_after_events_s`` after each event, against the plant's
   /<robot>/model_truth. passthrough's u is 0 (effort and chattering 0); pid identifies
@@ -60,7 +62,7 @@ RUN_KEYS = ('t_start_s', 't_end_s', 'iae_position_m_s', 'ise_position_m2_s',
             'iae_angle_rad_s', 'ise_angle_rad2_s', 'peak_position_m', 'peak_angle_rad',
             'rms_position_m', 'rms_angle_rad')
 AXIS_KEYS = ('tracking_rms', 'effort', 'chattering_tv_per_s',
-             'chattering_sign_changes_per_s', 'g0_median_rel_error',
+             'chattering_sign_changes_per_s', 'saturation_fraction', 'g0_median_rel_error',
              'f_sum_median_abs_error')
 
 
@@ -229,6 +231,16 @@ def sign_changes_per_s(t, u, dead_band: float = DEAD_BAND) -> float:
     return float(np.count_nonzero(signs[1:] != signs[:-1]) / span)
 
 
+def saturation_fraction(saturated) -> float:
+    """Share [0, 1] of the periods whose input was clipped at its limit (``saturated``:
+    1 or 0 per period; NaN samples are left out). An input at its limit for most periods
+    is a bang-bang loop, whatever its law: its effort and chattering say little then, and
+    a model identified from those periods describes the plant at its limits."""
+    flags = np.asarray(saturated, dtype=float)
+    flags = flags[np.isfinite(flags)]
+    return float(np.mean(flags > 0.5)) if flags.size else math.nan
+
+
 def commanded_steering_rad(robot_data, wheelbase_m: float = WHEELBASE_M):
     """(t [s], steering setpoint [rad], what it is) of a robot's BagSeries data: the
     cm_state reference, else cmd_drive's angle, else atan(l ω / v) of cmd_vel; None
@@ -350,7 +362,9 @@ def axis_metrics(robot_data, axis: str, event_times: Iterable[float] = (),
     u_t, u = (cm['t'], cm['u']) if cm is not None else ((), ())
     out = {'tracking_rms': axis_tracking_rms(robot_data, axis, wheelbase_m, wheel_radius_m),
            'effort': effort(u_t, u), 'chattering_tv_per_s': total_variation_per_s(u_t, u),
-           'chattering_sign_changes_per_s': sign_changes_per_s(u_t, u, dead_band)}
+           'chattering_sign_changes_per_s': sign_changes_per_s(u_t, u, dead_band),
+           'saturation_fraction': saturation_fraction(
+               cm['saturated'] if cm is not None and 'saturated' in cm else ())}
     out.update(identification_errors(cm, robot_data.get(f'truth_{axis}'), event_times,
                                      exclude_after_events_s))
     return out

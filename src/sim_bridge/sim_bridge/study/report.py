@@ -35,6 +35,7 @@ TABLE_METRICS = (
     ('effort', 'control effort ∫|u| dt', 3),
     ('chattering_tv_per_s', 'chattering: total variation of u per s', 3),
     ('chattering_sign_changes_per_s', 'chattering: sign changes of u per s', 2),
+    ('saturation_fraction', 'share of periods with u at its limit', 2),
     ('g0_median_rel_error', 'ĝ0 median relative error (3 s after events left out)', 3),
 )
 SWEEP_METRICS = ('settling_s', 'iae_position_m_s', 'tracking_rms', 'g0_median_rel_error')

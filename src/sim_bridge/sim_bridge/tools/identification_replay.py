@@ -48,17 +48,35 @@ VARIANTS = {
     'levels': lambda c: {**c, 'with_bias': False},
     'levels_0.995': lambda c: {**c, 'with_bias': False, 'forgetting_factor': 0.995},
     'levels_0.999': lambda c: {**c, 'with_bias': False, 'forgetting_factor': 0.999},
+    'prefilter_0.5': lambda c: {**c, 'prefilter_cutoff_hz': 0.5},
+    'freeze_when_saturated': lambda c: {**c, 'freeze_when_saturated': True},
+    'prefilter_0.5_freeze': lambda c: {**c, 'prefilter_cutoff_hz': 0.5,
+                                       'freeze_when_saturated': True},
 }
 
 
+def saturated_periods(cm_row: Dict[str, np.ndarray], config) -> np.ndarray:
+    """Whether each period's u was clipped: cm_state's ``saturated`` where the bag has it,
+    else u at the config's limits (bags recorded before that key)."""
+    flags = np.asarray(cm_row.get('saturated', np.full(len(cm_row['u']), np.nan)), float)
+    if np.isfinite(flags).all():
+        return flags > 0.5
+    u = np.asarray(cm_row['u'], dtype=float)
+    tolerance = 1e-9 * max(abs(config['u_min']), abs(config['u_max']))
+    return (u <= config['u_min'] + tolerance) | (u >= config['u_max'] - tolerance)
+
+
 def replay(cm_row: Dict[str, np.ndarray], config, compensation: bool) -> np.ndarray:
-    """g0 after each period's update, as the inner loop computes it (axis_controller)."""
+    """g0 after each period's update, as the inner loop computes it (axis_controller:
+    with ``freeze_when_saturated`` no update while u(k-1) or u(k-2) was clipped)."""
     identifier = identifier_from_config(config)
     x, u, ref = cm_row['measured'], cm_row['u'], cm_row['reference']
     w = u + ref if compensation else u          # the input the identifier regresses
+    frozen = saturated_periods(cm_row, config) if config.get('freeze_when_saturated') \
+        else np.zeros(len(x), dtype=bool)
     g0 = np.empty(len(x))
     for k in range(len(x)):
-        if k >= 2:
+        if k >= 2 and not (frozen[k - 1] or frozen[k - 2]):
             identifier.update(x[k], x[k - 1], x[k - 2], w[k - 1], w[k - 2])
         g0[k] = identifier.estimate.g0
     return g0
