@@ -38,3 +38,26 @@ def test_the_report_of_a_study_without_results_here_is_left_as_it_is(tmp_path, r
     out.mkdir()
     (out / 'report.md').write_text('# the report of 40 runs\n')
     assert write_report(spec, out).read_text() == '# the report of 40 runs\n'
+
+
+def test_a_study_that_claims_nothing_gets_no_empty_claims_table(tmp_path, repo_root):
+    """sim2_identification only measures: its section is the identification line."""
+    import json
+    from sim_bridge.study.runner import result_path
+    root = _root(tmp_path, repo_root)
+    shutil.copy(repo_root / 'config' / 'studies' / 'sim2_identification.yaml',
+                root / 'config' / 'studies')
+    spec = load_study(root / 'config' / 'studies' / 'sim2_identification.yaml')
+    assert not spec.claims
+    for plan in spec.runs():
+        path = result_path(root / 'study' / spec.name, plan)
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.write_text(json.dumps({
+            'fingerprint': spec.fingerprint(plan), 'variant': plan.variant.name,
+            'mode': plan.mode, 'seed': plan.seed,
+            'metrics': {'r2.speed.g0_median_rel_error': 0.25}}))
+    block = rewrite_readme(root).read_text().split(BEGIN, 1)[1].split(END, 1)[0]
+    section = block.split('**`sim2_identification`**', 1)[1]
+    assert '40 of 40 runs finished' in section
+    assert '| claim |' not in section
+    assert 'cm_compensation r2.speed: 25 %' in section

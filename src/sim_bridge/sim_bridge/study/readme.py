@@ -19,7 +19,7 @@ from sim_bridge.study.spec import load_study
 BEGIN = '<!-- study results: begin (scripts/study.sh --readme writes this block) -->'
 END = '<!-- study results: end -->'
 SKIPPED = ('smoke',)
-ORDER = ('sim1', 'sim2', 'load_sweep', 'terrain_sweep')   # (a)-(d) of the README
+ORDER = ('sim1', 'sim2', 'sim2_identification', 'load_sweep', 'terrain_sweep')  # README order
 
 
 def _identification_line(results, spec) -> str:
@@ -74,15 +74,17 @@ def study_block(root: Path, previous: str = '') -> List[str]:
         if not results:
             lines += ['Not run yet: `scripts/study.sh ' + spec.name + '`.', '']
             continue
-        lines += ['| claim | variant | metric | A | B | A | B | verdict |',
-                  '|---|---|---|---|---|---:|---:|---|']
-        for v in verdicts(spec, results):
-            d = 2 if not v['metric'].endswith('tracking_rms') else 4
-            lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | `{v['a']}` | `{v['b']}` | "
-                         f"{v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
-                         f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
+        if spec.claims:                   # a study may only measure, claiming nothing
+            lines += ['| claim | variant | metric | A | B | A | B | verdict |',
+                      '|---|---|---|---|---|---:|---:|---|']
+            for v in verdicts(spec, results):
+                d = 2 if not v['metric'].endswith('tracking_rms') else 4
+                lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | `{v['a']}` | `{v['b']}` | "
+                             f"{v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
+                             f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
+            lines.append('')
         ident = _identification_line(results, spec)
-        lines += ([''] + [ident] if ident else []) + ['']
+        lines += [ident, ''] if ident else []
     return lines
 
 
