@@ -37,6 +37,14 @@ study:
       params:
         /r1/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
         /r2/inner_loop: {speed.prefilter_cutoff_hz: 0.0, speed.freeze_when_saturated: true}
+    # one prefilter for both robots, at 2 Hz: replayed offline on this study's base runs it
+    # brought both robots' speed g0 under 10 % (the leader 5 %, the follower 7 %; 0.5 Hz:
+    # 3 % and 23 %), also on sim 2's rough ground
+    - name: prefilter_2hz
+      label: 'sensor noise, both robots prefiltered at 2 Hz'
+      params:
+        /r1/inner_loop: {speed.prefilter_cutoff_hz: 2.0}
+        /r2/inner_loop: {speed.prefilter_cutoff_hz: 2.0}
     - name: quiet
       label: 'no sensor noise (uncertain load and start)'
       params:

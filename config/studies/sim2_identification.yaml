@@ -32,3 +32,11 @@ study:
         /r1/inner_loop: {speed.prefilter_cutoff_hz: 0.5}
         /r2/inner_loop: {speed.freeze_when_saturated: true}
         /r3/inner_loop: {speed.freeze_when_saturated: true}
+    # one prefilter for every robot at 2 Hz (offline on study sim2's torque-mode runs: speed
+    # g0 within 5 % for leader and follower, against 20 % and 16 % at 0.5 Hz)
+    - name: prefilter_2hz
+      label: 'every robot prefiltered at 2 Hz'
+      params:
+        /r1/inner_loop: {speed.prefilter_cutoff_hz: 2.0}
+        /r2/inner_loop: {speed.prefilter_cutoff_hz: 2.0}
+        /r3/inner_loop: {speed.prefilter_cutoff_hz: 2.0}
