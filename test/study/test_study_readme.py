@@ -58,6 +58,7 @@ def test_a_study_that_claims_nothing_gets_no_empty_claims_table(tmp_path, repo_r
             'metrics': {'r2.speed.g0_median_rel_error': 0.25}}))
     block = rewrite_readme(root).read_text().split(BEGIN, 1)[1].split(END, 1)[0]
     section = block.split('**`sim2_identification`**', 1)[1]
-    assert '40 of 40 runs finished' in section
+    n = len(spec.runs())
+    assert f'{n} of {n} runs finished' in section
     assert '| claim |' not in section
     assert 'cm_compensation r2.speed: 25 %' in section
