@@ -3,7 +3,7 @@
 # variant is study sim2's runs of these two modes exactly (same scenario, noise and
 # seeds: the same fingerprints, so copied results count as finished here).
 study:
-  description: Simulation 2, the default identifier against sim 1's freeze settings, in cm_compensation and cm_dynamics
+  description: Simulation 2, the default identifier against sim 1's freeze settings and a 2 Hz prefilter, in cm_compensation and cm_dynamics
   scenario: sim2_canyon
   duration: 100.0
   seeds: 10
