@@ -1,5 +1,6 @@
 # Simulation 2 with the identifier settings that met the 10 % target in simulation 1 with
-# sensor noise (study sim1, variant freeze), in both characteristic-model modes. Its base
+# sensor noise (study sim1, variant freeze), and with one 2 Hz prefilter for every robot,
+# in both characteristic-model modes. Its base
 # variant is study sim2's runs of these two modes exactly (same scenario, noise and
 # seeds: the same fingerprints, so copied results count as finished here).
 study:
