@@ -20,7 +20,8 @@ Choices, each measured on plants.py (numbers in the test suite):
 * ``prefilter_cutoff_hz`` is 0 (off) on every axis: at 0.5 Hz it brings g0 under 10 %
   with measurement noise (speed 250 % -> 8 %, steering 99 % -> 7 %), but it costs the
   sliding law the model's accuracy at high frequency (docs/method.md, "Prefilter"); a
-  noisy setup turns it on.
+  noisy setup turns it on (the studies with sensor noise: 2 Hz on every robot's speed
+  axis, docs/method.md, "A faster prefilter instead").
 * practical law (incremental model inversion), reference extrapolated linearly,
   boundary layer 2 x the minimum epsilon T / (1 - qT). The paper law (eq. 17) gets
   epsilon above the steady disturbance acceleration and the sgn switching, as in the
