@@ -1,9 +1,11 @@
 """The README's study block: a study whose results this checkout lacks keeps its section
 (and its report), so a clone without results cannot wipe what the runs once showed."""
+import json
 import shutil
 
 from sim_bridge.study.readme import BEGIN, END, rewrite_readme
 from sim_bridge.study.report import write_report
+from sim_bridge.study.runner import result_path
 from sim_bridge.study.spec import load_study
 
 OLD_SIM1 = ['**`sim1`** — Simulation 1 (as measured before). 40 of 40 runs finished.', '',
@@ -42,8 +44,6 @@ def test_the_report_of_a_study_without_results_here_is_left_as_it_is(tmp_path, r
 
 def test_a_study_that_claims_nothing_gets_no_empty_claims_table(tmp_path, repo_root):
     """sim2_identification only measures: its section is the identification line."""
-    import json
-    from sim_bridge.study.runner import result_path
     root = _root(tmp_path, repo_root)
     shutil.copy(repo_root / 'config' / 'studies' / 'sim2_identification.yaml',
                 root / 'config' / 'studies')
