@@ -120,7 +120,9 @@ def test_a_node_stopped_shorter_than_the_stall_limit_changes_nothing(repo_root, 
     proc, lines = _start_launch(repo_root, run_dir, '--stall-timeout', '8')
     victim = _node_pid(run_dir, 'cm_dynamics.inner_loop_node', 'r2')
     try:
-        time.sleep(2.0)                   # mid-run
+        # A moment into the run: the whole 8 s can take under 2 s of wall time on a fast
+        # day (it did, with the discovery profile), so a longer wait may find it over.
+        time.sleep(0.2)
         os.kill(victim, signal.SIGSTOP)
         time.sleep(2.0)
     finally:
