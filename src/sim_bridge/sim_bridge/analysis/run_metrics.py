@@ -29,9 +29,9 @@ Keys of ``run_metrics`` (``<robot>`` as in the bag, e.g. r2; NaN where there is 
   periods whose u was clipped at the axis' limit, from cm_state's ``saturated``; NaN
   for passthrough and for bags recorded before that key), ``g0_median_rel_error``
   (|ĝ0 − g0|/|g0|) and ``f_sum_median_abs_error`` (|f̂1 + f̂2 − (f1 + f2)|), both
-  dimensionless medians over the samples outside ``exclude_after_events_s`` after each event, against the plant's
-  /<robot>/model_truth. passthrough's u is 0 (effort and chattering 0); pid identifies
-  nothing (identification errors NaN).
+  dimensionless medians over the samples outside ``exclude_after_events_s`` after each
+  event, against the plant's /<robot>/model_truth. passthrough's u is 0 (effort and
+  chattering 0); pid identifies nothing (identification errors NaN).
 """
 from __future__ import annotations
 

@@ -79,7 +79,8 @@ def study_block(root: Path, previous: str = '') -> List[str]:
                       '|---|---|---|---|---|---:|---:|---|']
             for v in verdicts(spec, results):
                 d = 2 if not v['metric'].endswith('tracking_rms') else 4
-                lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | `{v['a']}` | `{v['b']}` | "
+                lines.append(f"| {v['claim']} | {v['variant']} | `{v['metric']}` | "
+                             f"`{v['a']}` | `{v['b']}` | "
                              f"{v['a_spread'].describe(d)} | {v['b_spread'].describe(d)} | "
                              f"**{v['paired'].verdict}** ({v['paired'].describe()}) |")
             lines.append('')
