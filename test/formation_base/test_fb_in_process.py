@@ -89,6 +89,46 @@ def test_before_the_run_starts_everything_goes_by_dds(bus):
     assert bus.dds_topics['/x'] == 1 and bus.delivered == 0
 
 
+@pytest.mark.parametrize('without_plant', [True, False])
+def test_a_process_without_the_plant_starts_at_the_first_clock_after_t0(bus, without_plant):
+    from builtin_interfaces.msg import Time
+    from rclpy.parameter import Parameter
+    from rosgraph_msgs.msg import Clock
+    """A chain node on sim time; /clock from a node off the bus (as from the plant's
+    process): with start_on_clock, the bus goes direct at t > 0, not at t = 0."""
+    chain = FormationNode('chain', parameter_overrides=[Parameter('use_sim_time', value=True)])
+    plant = bus.make('plant_stand_in', plain=True)    # destroyed by the fixture
+    if without_plant:
+        in_process.start_on_clock()
+    pub = plant.create_publisher(Clock, '/clock', LATCHED_QOS)
+    ticks = []
+    chain.create_subscription(Clock, '/clock', ticks.append, LATCHED_QOS)
+    executor = make_executor()
+    for node in (chain, plant):
+        executor.add_node(node)
+
+    def spin_until(predicate, timeout=10.0):
+        deadline = time.monotonic() + timeout
+        while time.monotonic() < deadline and not predicate():
+            executor.spin_once(timeout_sec=0.02)
+        return predicate()
+
+    try:
+        assert spin_until(lambda: pub.get_subscription_count() >= 2)
+        pub.publish(Clock(clock=Time(sec=0, nanosec=0)))
+        assert spin_until(lambda: len(ticks) == 1)
+        assert not bus.direct                         # t = 0: the run has not begun
+        pub.publish(Clock(clock=Time(sec=0, nanosec=25_000_000)))
+        assert spin_until(lambda: len(ticks) == 2)
+        assert spin_until(lambda: chain.get_clock().now().nanoseconds == 25_000_000)
+        assert bus.direct is without_plant
+    finally:
+        for node in (chain, plant):
+            executor.remove_node(node)
+        executor.shutdown()
+        chain.destroy_node()
+
+
 def test_a_listener_outside_the_bus_gets_every_message_once_and_so_do_the_local_ones(bus):
     talker, listener = bus.make('talker'), bus.make('listener')
     outsider = bus.make('outsider', plain=True)       # a plain rclpy node: not on the bus

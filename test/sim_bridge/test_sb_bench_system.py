@@ -1,5 +1,5 @@
 """The system benchmark's pure parts: scenario generator, parsing of a run's summary and
-the plant's log, latency and late-period figures; no timing is asserted."""
+of the plant's log (its real-time answer timing), the report; no timing is asserted."""
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -8,6 +8,7 @@ import pytest
 
 from formation_base.planar import PlanarState
 from formation_kinematics.virtual_robot import virtual_position
+from sim_bridge.plant.answer_timing import AnswerTiming
 from sim_bridge.run.monitor import timing_line
 from sim_bridge.run.scenario import load_scenario
 from sim_bridge.tools import bench_system as bs
@@ -42,19 +43,44 @@ def test_parse_timing_reads_what_the_monitor_writes_including_late_ticks():
     assert bs.parse_timing('- outcome: interrupted\n') == {'outcome': 'interrupted'}
 
 
-def test_late_ticks_since_subtracts_the_count_before_the_window():
-    log = ('[INFO] [100.500000000] [plant]: progress: sim time 5.000 s, 200 steps, '
-           'real-time factor 1.00, 40.0 steps/s, 3 late ticks of 200 (longest gap 90 ms)\n'
-           '[INFO] [105.500000000] [plant]: progress: sim time 10.000 s, 400 steps, '
-           'real-time factor 1.00, 40.0 steps/s, 5 late ticks of 400 (longest gap 90 ms)\n'
-           '[INFO] [106.000000000] [r1.inner_loop]: 99 late ticks of 7\n'
-           '[INFO] [110.500000000] [plant]: signal SIGINT: shutting down; sim time 15.000 s, '
-           '600 steps, real-time factor 1.00, 40.0 steps/s, 12 late ticks of 600 (longest '
-           'gap 90 ms) (r1: 0 late, 0 refused); not lockstep\n')
-    assert bs.late_ticks_since(log, 104.0) == 12 - 3
-    assert bs.late_ticks_since(log, 106.0) == 12 - 5
-    assert bs.late_ticks_since(log, 50.0) == 12
-    assert bs.late_ticks_since('[INFO] [1.0] [plant]: nothing\n', 0.0) is None
+def plant_log_of_a_real_time_run():
+    """A plant log as the node writes it: the start line, then progress lines carrying
+    the answer timing (AnswerTiming.format), the last one at Ctrl-C."""
+    timing = AnswerTiming(['r1', 'r2'], T_NS)
+    lines = ['[INFO] [100.000000000] [plant]: plant: robots [\'r1\', \'r2\'] ...',
+             f'[INFO] [101.250000000] [plant]: {bs.ANSWERS_START}; answer timing counts '
+             'from the next state']
+    wall = 10**12
+    for k in range(400):
+        wall += 2 * T_NS if k == 100 else T_NS      # one late tick
+        timing.states_sent(k * T_NS, {'r1': wall, 'r2': wall})
+        timing.answer_received('r1', k * T_NS, wall + 2 * MS)
+        if k != 200:                                  # r2 misses state 200
+            timing.answer_received('r2', k * T_NS, wall + 4 * MS)
+        if k in (199, 399):
+            lines.append(f'[INFO] [{106 + k / 40:.9f}] [plant]: progress: sim time ..., '
+                         f'12 late ticks of 4000 (longest gap 90 ms); {timing.format()}')
+    lines.append('[INFO] [116.000000000] [r1.inner_loop]: answers over 9.0 s since every '
+                 'robot answered: nothing the bench reads')
+    return '\n'.join(lines) + '\n', timing
+
+
+def test_the_bench_reads_the_plants_own_answer_timing_from_its_log():
+    log, timing = plant_log_of_a_real_time_run()
+    assert bs.answers_started_at(log) == pytest.approx(101.25)
+    assert bs.answers_started_at('[INFO] [1.0] [plant]: progress: ...\n') is None
+    f = bs.answer_figures(log)
+    truth = timing.figures()
+    assert f['states'] == truth['states'] == 2 * 399    # from state 1: 0 made them heard
+    assert f['commands_late'] == truth['late_answers'] == 1
+    assert f['plant_late_ticks'] == truth['late_ticks'] == 1
+    assert f['ticks'] == truth['ticks'] == 398
+    assert f['latency_median_ms'] == pytest.approx(truth['latency_median_ms'], abs=0.01)
+    assert f['latency_p99_ms'] == pytest.approx(truth['latency_p99_ms'], abs=0.01)
+    assert f['latency_max_ms'] == pytest.approx(4.0, abs=0.1)
+    assert f['rtf'] == pytest.approx(398 / 399, abs=1e-3)     # 398 periods in 399
+    assert f['window_s'] == pytest.approx(truth['window_s'], abs=0.1)
+    assert bs.answer_figures('[INFO] [1.0] [plant]: progress: sim time 1 s\n') == {}
 
 
 @pytest.mark.parametrize('count,terrain', [(1, 'flat'), (2, 'flat'), (5, 'flat'),
@@ -91,45 +117,6 @@ def test_wedge_alternates_right_and_left_with_rho_growing_by_rank():
     assert places == {'r2': (7.0, bs.WEDGE_PHI_RAD), 'r3': (7.0, -bs.WEDGE_PHI_RAD),
                       'r4': (14.0, bs.WEDGE_PHI_RAD), 'r5': (14.0, -bs.WEDGE_PHI_RAD)}
     assert bs.wedge_formation(1) == {}
-
-
-def test_percentile_interpolates_and_is_nan_without_values():
-    values = list(range(1, 101))                  # 1 .. 100
-    assert bs.percentile(values, 50) == pytest.approx(50.5)
-    assert bs.percentile(values, 99) == pytest.approx(99.01)
-    assert math.isnan(bs.percentile([], 50))
-
-
-def test_chain_figures_on_synthetic_receive_times():
-    start = 10**12
-    # r1: states every T, commands 3 ms later; stamp 4 arrives 2 T after stamp 3 (a late
-    # period), the command of stamp 6 never arrives, that of stamp 7 after the next odom.
-    odom = {k * T_NS: start + k * T_NS + (T_NS if k >= 4 else 0) for k in range(10)}
-    cmd = {s: r + 3 * MS for s, r in odom.items() if s not in (6 * T_NS, 7 * T_NS)}
-    cmd[7 * T_NS] = odom[8 * T_NS] + 1 * MS
-    # r2: every command 5 ms after its state.
-    odom2 = {k * T_NS: start + k * T_NS for k in range(10)}
-    cmd2 = {s: r + 5 * MS for s, r in odom2.items()}
-    window = (start, start + 20 * T_NS)
-    one = bs.robot_chain_figures(odom, cmd, T_NS, window)
-    assert one['states'] == 10 and one['odom_gaps'] == 1 and one['commands_late'] == 2
-    assert sorted(one['latencies_ms'])[-1] == pytest.approx(25 + 1)   # stamp 7: T + 1 ms
-    figures = bs.chain_figures({'r1': odom, 'r2': odom2}, {'r1': cmd, 'r2': cmd2}, T_NS, window)
-    assert figures['states'] == 20 and figures['odom_gaps'] == 1
-    assert figures['commands_late'] == 2
-    latencies = [3.0] * 8 + [26.0] + [5.0] * 10
-    assert figures['latency_median_ms'] == pytest.approx(bs.percentile(latencies, 50))
-    assert figures['latency_p99_ms'] == pytest.approx(bs.percentile(latencies, 99))
-    assert figures['latency_max_ms'] == pytest.approx(26.0)
-    # r1: 9 periods simulated in 10 periods of wall time (the late one)
-    assert figures['rtf'] == pytest.approx(0.9)
-
-
-def test_chain_figures_keep_only_states_received_inside_the_window():
-    odom = {k * T_NS: k * T_NS for k in range(100)}
-    cmd = {s: r + MS for s, r in odom.items()}
-    f = bs.robot_chain_figures(odom, cmd, T_NS, (10 * T_NS, 19 * T_NS))
-    assert f['states'] == 10 and f['commands_late'] == 0 and f['odom_gaps'] == 0
 
 
 def test_cases_cover_every_count_and_hosting_mode():

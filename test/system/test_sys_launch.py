@@ -2,6 +2,7 @@
 import csv
 import math
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -45,6 +46,13 @@ def _processes_with(text):
     return [int(p) for p in out.stdout.split() if int(p) != os.getpid()]
 
 
+def _direct_deliveries(log: Path) -> int:
+    """Messages a composed process's bus handed over without DDS (its summary line)."""
+    found = re.findall(r'in-process delivery: (\d+) deliveries', log.read_text())
+    assert found, f'{log.name} has no in-process summary'
+    return int(found[-1])
+
+
 @pytest.mark.parametrize('mode', ['cm_dynamics', 'pid'])
 def test_quick_scenario_converges(repo_root, tmp_path, mode):
     run_dir = tmp_path / 'run'
@@ -76,8 +84,38 @@ def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp
                         'robot': ['plant.log', 'r1.log', 'r2.log'],
                         'all': ['all.log']}[compose], logs
         streams[i] = (run_dir / 'formation_errors.csv').read_text()
+        if compose != 'none':       # the hosted nodes delivered to each other directly
+            for log in (run_dir / 'logs').glob('*.log'):
+                if log.name != 'plant.log':
+                    assert _direct_deliveries(log) > 100, (compose, log.name)
     assert streams[0].count('\n') == 2 * 241 + 1
     assert streams[0] == streams[1] == streams[2] == streams[3]
+
+
+def test_real_time_composed_runs_deliver_in_process_and_the_plant_times_the_answers(
+        repo_root, tmp_path):
+    """Real time, one process per robot: the chains' own messages go directly once
+    running, and the plant's figures of the answers reach the summary. With a bag being
+    recorded the containers use DDS only (the recorder must get every message)."""
+    run_dir = tmp_path / 'robot'
+    result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record',
+                     '--compose', 'robot', '--realtime')
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    for robot in ('r1', 'r2'):
+        assert _direct_deliveries(run_dir / 'logs' / f'{robot}.log') > 100
+    plant = (run_dir / 'logs' / 'plant.log').read_text()
+    assert 'real time: every robot has answered' in plant, plant[-3000:]
+    summary = (run_dir / 'summary.md').read_text()
+    found = re.search(r'answers since every robot answered \(([\d.]+) s\): odom->command '
+                      r'median ([\d.]+) ms, p99 ([\d.]+) ms, (\d+) of (\d+) late', summary)
+    assert found, summary
+    window_s, states = float(found.group(1)), int(found.group(5))
+    assert 3.0 < window_s < 6.0 and states >= 2 * 0.9 * window_s / 0.025
+    recorded = tmp_path / 'recorded'
+    result = _launch(repo_root, recorded, 'quick', '--duration', '4', '--compose', 'robot',
+                     '--realtime', '--record', str(tmp_path / 'bag'))
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert 'in-process delivery' not in (recorded / 'logs' / 'r2.log').read_text()
 
 
 def test_bad_scenario_fails_fast_naming_the_problem(repo_root, tmp_path):

@@ -8,11 +8,11 @@ cm_dynamics.inner_loop_node:InnerLoopNode``); the ``--ros-args`` apply to every 
 they would to a process of its own: params files (node-specific entries by full name,
 ``/**`` for all), ``-p`` (all nodes), logging. The nodes are the same classes as in one
 process each, with their parameter services and topics; only the hosting differs, so
-results in lockstep are the same (docs/design.md, Hosting). ``--in-process`` (for lockstep
-runs) delivers messages between the hosted nodes without DDS while no other process
-subscribes to them (formation_base.in_process). Such a process runs with the glibc
-tunables ``glibc.malloc.perturb=255:glibc.malloc.tcache_count=0`` (it starts itself
-again with them added to ``GLIBC_TUNABLES``): every allocation is then zeroed (the
+results in lockstep are the same (docs/design.md, Hosting). ``--in-process`` delivers
+messages between the hosted nodes without DDS while no other process subscribes to them
+(formation_base.in_process). Such a process runs with the glibc tunables
+``glibc.malloc.perturb=255:glibc.malloc.tcache_count=0`` (it starts itself again with
+them added to ``GLIBC_TUNABLES``): every allocation is then zeroed (the
 thread cache would bypass that, so it is off), and so is the CDR alignment padding that
 rclpy's ``serialize_message`` leaves uninitialised: the bytes a hosted recorder writes
 are the same in every run. No cost was measurable on the quick scenario; other C
@@ -27,6 +27,7 @@ import os
 import sys
 from typing import Callable, List, Optional, Tuple
 
+IN_PROCESS_FLAG = '--in-process'
 ZEROED_ALLOCATIONS_ENV = 'GLIBC_TUNABLES'
 ZEROED_ALLOCATIONS = 'glibc.malloc.perturb=255:glibc.malloc.tcache_count=0'
 
@@ -54,7 +55,7 @@ def parse_args(argv: List[str]) -> Tuple[List[Tuple[str, str]], bool]:
     parser = argparse.ArgumentParser(prog='container', description=__doc__.split('\n')[0])
     parser.add_argument('--node', nargs=2, action='append', required=True,
                         metavar=('NAMESPACE', 'MODULE:CLASS'), help='a node to host')
-    parser.add_argument('--in-process', action='store_true',
+    parser.add_argument(IN_PROCESS_FLAG, action='store_true',
                         help='deliver between the hosted nodes without DDS (lockstep runs)')
     args = parser.parse_args(argv)
     return [tuple(n) for n in args.node], args.in_process
@@ -79,7 +80,7 @@ def restart_with_zeroed_allocations(argv: List[str]) -> None:
     them (same PID, same arguments); otherwise return."""
     own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     tunables = os.environ.get(ZEROED_ALLOCATIONS_ENV, '')
-    if '--in-process' in own and ZEROED_ALLOCATIONS not in tunables:
+    if IN_PROCESS_FLAG in own and ZEROED_ALLOCATIONS not in tunables:
         os.execve(sys.executable, [sys.executable, '-m', 'formation_base.container'] + argv[1:],
                   {**os.environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
                       t for t in (tunables, ZEROED_ALLOCATIONS) if t)})

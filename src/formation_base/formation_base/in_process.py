@@ -18,14 +18,18 @@ publisher's matched count changes, and DDS too while the two counts disagree). S
 subscriber receives each message exactly once, by one way or the other. Messages are
 shared, not copied: a callback must not change a message it receives (none here does).
 
-Direct delivery starts only when the run does (``start_direct_delivery``, called by the
-plant as it publishes the state of t = 0): until then every message goes by DDS, so the
-writers' transient-local histories hold what a listener joining during start-up expects
-(the launcher's monitor waits for /plant/paused_at). What differs from DDS after that,
-and why the bus is for lockstep runs, where the launcher connects every listener before
-t = 0: a transient-local publisher's history is kept here for subscriptions of this
-process that join later, but a subscriber from another process that joins mid-run gets
-only what is published after it matched, not the messages that went by the bus before.
+Direct delivery starts only when the run does: until then every message goes by DDS,
+so the writers' transient-local histories hold what a listener joining during start-up
+expects. A process hosting the plant starts when the plant says so
+(``start_direct_delivery``: in lockstep as it publishes the state of t = 0, once the
+launcher has connected every listener; in real time once every robot has answered). A
+process without the plant (a robot's chain) starts at the first /clock after t = 0
+(``start_on_clock``): in lockstep that is after the launcher's check too. What differs
+from DDS after that: a transient-local publisher's history is kept here for
+subscriptions of this process that join later, but a subscriber from another process
+that joins mid-run gets only what is published after it matched, not the messages that
+went by the bus before (so the launcher starts a restarted process without the bus, and
+a real-time run that records a bag without it: the recorder must have every message).
 """
 from __future__ import annotations
 
@@ -64,6 +68,13 @@ def start_direct_delivery() -> None:
     """From now on deliver directly where nobody outside listens (no-op without a bus)."""
     if _bus is not None:
         _bus.direct = True
+
+
+def start_on_clock() -> None:
+    """This process has no plant: start direct delivery at the first /clock after t = 0
+    (no-op without a bus)."""
+    if _bus is not None:
+        _bus.start_on_clock = True
 
 
 def _keeps_history(qos) -> bool:
@@ -137,6 +148,7 @@ class InProcessBus:
         self._ready: Deque[_LocalSubscription] = deque()
         self._executor_node: Optional[Node] = None   # whose executor runs the deliveries
         self.direct = False         # False: everything by DDS (start-up)
+        self.start_on_clock = False  # True: go direct at the first /clock after t = 0
         self.delivered = 0          # messages handed to a local callback
         self.published_dds = 0      # messages that went by DDS instead
         self.unheard = 0            # volatile messages nobody anywhere subscribed to
@@ -180,6 +192,15 @@ class InProcessBus:
             if local.subscription is subscription:
                 local.alive = False
         subs[:] = [s for s in subs if s.alive]
+
+    def watch_clock(self, callback: Callable) -> Callable:
+        """A /clock callback that first starts direct delivery if start_on_clock is set
+        and the clock is past t = 0."""
+        def on_clock(msg):
+            if self.start_on_clock and not self.direct and (msg.clock.sec or msg.clock.nanosec):
+                self.direct = True
+            callback(msg)
+        return on_clock
 
     # -- delivery ----------------------------------------------------------------------
     def _matches(self, route: _Route, local: _LocalSubscription) -> bool:
@@ -271,6 +292,8 @@ class FormationNode(Node):
         return publisher
 
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
+        if getattr(self, '_bus', None) is not None and topic == '/clock':
+            callback = self._bus.watch_clock(callback)   # the TimeSource's, from Node.__init__
         subscription = super().create_subscription(msg_type, topic, callback, qos_profile,
                                                    **kwargs)
         if getattr(self, '_bus', None) is not None:   # set before Node.__init__ (its /clock)

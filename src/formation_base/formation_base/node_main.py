@@ -156,6 +156,9 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
             node = factory()
             nodes.append(node)
             logger = node.get_logger()
+        if in_process_bus.current() is not None and not any(
+                getattr(n, 'starts_direct_delivery', False) for n in nodes):
+            in_process_bus.start_on_clock()     # no plant here to say when the run begins
         executor = make_executor(kind=kind(nodes) if callable(kind) else kind)
         for node in nodes:
             executor.add_node(node)

@@ -17,6 +17,7 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from formation_base.in_process import FormationNode, start_direct_delivery
+from sim_bridge.plant.answer_timing import AnswerTiming
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 
@@ -57,6 +58,8 @@ GUI_EVERY = 2               # --gui: redraw the camera and markers every this ma
 class PlantNode(FormationNode):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
 
+    starts_direct_delivery = True   # its process's in-process bus begins when it says so
+
     def __init__(self, plant_factory=None, **node_kwargs):
         """ConfigError (naming the parameter) if the configuration is unusable.
 
@@ -81,6 +84,7 @@ class PlantNode(FormationNode):
         self._wait_noted = False      # policy wait: "still waiting" logged for this step
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
         self._held = {name: None for name in self.robots}     # real-time mode
+        self._answers = AnswerTiming(self.robots, self._period_ns)   # real time: latency
         self._refused = {name: 0 for name in self.robots}   # commands refused
         self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
         self._warned_at = {}
@@ -101,6 +105,7 @@ class PlantNode(FormationNode):
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)  # from t = 0 out
         self._wait_timer = None
         self._step_timer = None
+        self._direct_delivery = False
         self._startup_timer = None
         self._last_progress = -math.inf
         if s.progress_period > 0.0:
@@ -236,6 +241,7 @@ class PlantNode(FormationNode):
             if answered_s < self._now_s() - self._watchdog.timeout_s:
                 return
             self._held[robot] = command
+            self._answers.answer_received(robot, stamp_ns, time.monotonic_ns())
             if self._watchdog.note_command(robot, answered_s):
                 self.get_logger().info(f'watchdog: commands from {robot} resumed')
                 self._report_watchdog(robot, DiagnosticStatus.OK, 'commands resumed')
@@ -497,6 +503,12 @@ class PlantNode(FormationNode):
         if self._phase.finished:
             return
         self._stats.note_tick(time.monotonic())
+        if not self._direct_delivery and self._answers.every_robot_answered:
+            # Hosted with the chains: they are all connected now (formation_base.in_process)
+            start_direct_delivery()
+            self._direct_delivery = True
+            self.get_logger().info('real time: every robot has answered; answer timing '
+                                   'counts from the next state')
         for robot in self._watchdog.check(self._now_s()):
             self.get_logger().warn(
                 f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
@@ -589,15 +601,19 @@ class PlantNode(FormationNode):
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
         noise = self.config.uncertainty
+        sent_ns = {}              # real time: when each robot's state went out [ns wall]
         for index, robot in enumerate(self.robots):
             state = self.plant.state(robot)
             states[robot] = state
             measured = measured_state(noise, index, self._step_index, state)
             self._odom_pub[robot].publish(conv.odometry_from_state(robot, measured, stamp_ns))
+            sent_ns[robot] = time.monotonic_ns()
             self._joint_pub[robot].publish(conv.joint_state_from_state(measured, stamp_ns))
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
             if self._truth_every and self._step_index % self._truth_every == 0:
                 self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
+        if self.settings.mode == 'realtime':
+            self._answers.states_sent(stamp_ns, sent_ns)
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
         if self._gui is not None and self._step_index % GUI_EVERY == 0:
@@ -670,7 +686,12 @@ class PlantNode(FormationNode):
         if now - self._last_progress < 0.5 * self.settings.progress_period:
             return
         self._last_progress = now
-        self.get_logger().info(f'progress: {self._stats.format(now)}')
+        self.get_logger().info(f'progress: {self._stats.format(now)}{self._answers_text()}')
+
+    def _answers_text(self):
+        """Real time: '; ' and the answer timing line, once it counts; else ''."""
+        text = self._answers.format()
+        return f'; {text}' if text else ''
 
     def run_report(self):
         """The run's lockstep record (lockstep.RunReport)."""
@@ -686,7 +707,8 @@ class PlantNode(FormationNode):
         s = self._stats.summary(time.monotonic())
         return {'startup_s': self._stats.startup_s or 0.0, 'sim_time_s': s['sim_time_s'],
                 'wall_s': s['wall_s'], 'real_time_factor': s['real_time_factor'],
-                **self._stats.tick_figures()}
+                **self._stats.tick_figures(),
+                **{f'answers.{k}': v for k, v in self._answers.figures().items()}}
 
     def summary(self):
         """Run figures for the log: stats, per robot late steps / refused commands, and
@@ -695,7 +717,7 @@ class PlantNode(FormationNode):
                            for r in self.robots)
         again = (f'; {self._republished} waited-for state(s) published again'
                  if self._republished else '')
-        return (f'{self._stats.format(time.monotonic())} ({faults}); '
+        return (f'{self._stats.format(time.monotonic())}{self._answers_text()} ({faults}); '
                 f'{self.run_report().describe()}{again}')
 
     def publish_run_report(self):

@@ -55,6 +55,7 @@ from typing import Dict, List, Optional, Tuple
 
 import yaml
 
+from formation_base.container import IN_PROCESS_FLAG
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
 from formation_kinematics.chain import CHAIN_REFERENCES
@@ -186,9 +187,9 @@ def container_spec(name: str, hosted: List[Tuple[str, str, str]],
                    in_process: bool = False) -> ProcessSpec:
     """One process hosting nodes (formation_base.container); hosted: (node name,
     namespace, module:Class). The chain nodes run on simulation time; the plant, which
-    owns /clock, refuses it in its own entry of the launch overrides. ``in_process``
-    (lockstep): the hosted nodes deliver to each other without DDS."""
-    argv = _module('formation_base.container') + (['--in-process'] if in_process else [])
+    owns /clock, refuses it in its own entry of the launch overrides. ``in_process``:
+    the hosted nodes deliver to each other without DDS (formation_base.in_process)."""
+    argv = _module('formation_base.container') + ([IN_PROCESS_FLAG] if in_process else [])
     for _node, namespace, component in hosted:
         argv += ['--node', namespace, component]
     argv += ['--ros-args'] + params + ['-p', 'use_sim_time:=true']
@@ -262,6 +263,9 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     # gets their messages without DDS too (formation_base.in_process), and is the last
     # node of the process to stop. Otherwise it has a process of its own, stopped last.
     recorder_hosted = opts.compose == 'all' and not opts.realtime
+    # In real time the recorder has its own process and must get every message: with a
+    # bag, the containers deliver by DDS only (formation_base.in_process).
+    in_process = not opts.realtime or opts.record_dir is None
     if opts.record_dir is not None and not recorder_hosted:
         specs.append(ProcessSpec(RECORDER_NODE, _module('sim_bridge.bag_nodes.recorder') + [
             '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],
@@ -271,12 +275,12 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
         hosted.append((PLANT_NODE, '/', PLANT_COMPONENT))
         if opts.record_dir is not None and recorder_hosted:
             hosted.append((RECORDER_NODE, '/', RECORDER_COMPONENT))
-        specs.append(container_spec('all', hosted, params, in_process=not opts.realtime))
+        specs.append(container_spec('all', hosted, params, in_process=in_process))
         return specs
     for robot, role in sc.robots.items():
         if opts.compose == 'robot':
             specs.append(container_spec(robot, robot_components(robot, role), params,
-                                        robot=robot, in_process=not opts.realtime))
+                                        robot=robot, in_process=in_process))
         else:
             specs += robot_node_specs(robot, role, params)
     specs.append(ProcessSpec(PLANT_NODE, _module('sim_bridge.plant.node') + ['--ros-args']
@@ -371,7 +375,9 @@ class Supervisor:
         log.write(f'\n[launch] ---- restarted (the previous process exited with code '
                   f'{self.procs[name].returncode}) ----\n')
         log.flush()
-        argv = list(self.specs[name].argv)
+        # Without the in-process bus: a listener of another process (the recorder) may
+        # not have matched the new process's publishers when its run begins.
+        argv = [a for a in self.specs[name].argv if a != IN_PROCESS_FLAG]
         if extra_params is not None:
             argv += ['--params-file', str(extra_params)]   # argv ends in its --ros-args
         self._popen(name, argv)

@@ -26,7 +26,6 @@ from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from rclpy.signals import SignalHandlerOptions
 from rclpy.qos import DurabilityPolicy
-from rosgraph_msgs.msg import Clock
 from std_msgs.msg import Float64
 from std_srvs.srv import Trigger
 
@@ -138,14 +137,14 @@ def spin_pending(node, timeout: float) -> None:
 class LaunchMonitor(Node):
     """Collects every robot's formation_error (for the summary) and the simulation time.
 
-    In real time the time comes from /clock. In lockstep each step's formation errors
-    carry its stamp, so the monitor reads the time from them and does not subscribe to
-    /clock: a subscriber from outside would make every node of a composed process take
-    /clock through DDS at every step (formation_base.in_process)."""
+    The simulation time is the newest stamp of the formation errors (each state's
+    errors carry its stamp), not /clock: a subscriber from outside would make every node
+    of a composed process take /clock through DDS at every step
+    (formation_base.in_process)."""
 
-    def __init__(self, robots: List[str], clock: bool = True):
+    def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
-        self.sim_time = None            # [s] latest /clock, or latest formation error
+        self.sim_time = None            # [s] the newest formation error's stamp
         # What the nodes changed at run time (a restarted node gets it back) and what the
         # run reports on /diagnostics (deaths, restarts; the plant: its watchdog).
         self.parameters = ParameterMemory()
@@ -167,10 +166,6 @@ class LaunchMonitor(Node):
         self._resume = self.create_client(Trigger, '/plant/resume')
         self.errors: Dict[str, list] = {r: [] for r in robots}
         self.stale_errors: Dict[str, int] = {}      # robot -> out-of-order errors dropped
-        self._time_from_errors = not clock
-        if clock:
-            self.create_subscription(Clock, '/clock', self._on_clock, QoSProfile(
-                depth=10, reliability=ReliabilityPolicy.BEST_EFFORT))
         for robot in robots:
             self.create_subscription(Vector3Stamped, f'/{robot}/formation_error',
                                      lambda m, r=robot: self._on_error(r, m), ERROR_QOS)
@@ -197,10 +192,6 @@ class LaunchMonitor(Node):
                                        values=[KeyValue(key=k, value=str(v))
                                                for k, v in values.items()])]
         self.diagnostics.publish(msg)
-
-    def _on_clock(self, msg: Clock) -> None:
-        self.callbacks_run += 1
-        self.sim_time = stamp_to_ns(msg.clock) * 1e-9
 
     def _on_paused(self, msg: Float64) -> None:
         self.callbacks_run += 1
@@ -255,7 +246,7 @@ class LaunchMonitor(Node):
             self.stale_errors[robot] = self.stale_errors.get(robot, 0) + (t < series[-1][0])
             return
         series.append((t, msg.vector.x, msg.vector.y, msg.vector.z))
-        if self._time_from_errors and t > (self.sim_time or 0.0):
+        if t > (self.sim_time or 0.0):
             self.sim_time = t
 
 
@@ -309,7 +300,7 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
 
 def _in_process_delivery(opts) -> bool:
     """Whether the run's containers deliver between their nodes without DDS."""
-    return (opts.compose != 'none' and not opts.realtime
+    return (opts.compose != 'none' and (not opts.realtime or opts.record_dir is None)
             and os.environ.get('FORMATION_IN_PROCESS', 'on').strip().lower() != 'off')
 
 
@@ -355,8 +346,8 @@ class SupervisedRun:
         self.event_log: List[str] = []
         self.handled_pause = None
         self.started = False              # lockstep: t = 0 released to connected listeners
-        self.first_clock_wall = None
-        self.first_clock_sim = None
+        self.first_time_wall = None
+        self.first_time_sim = None
         self.plant_end_wall = None        # [s wall] since launch, when the plant ended
         self.stop_requested = []
         self.report_seen_wall = None      # [s monotonic] the plant's end-of-run report came
@@ -377,7 +368,7 @@ class SupervisedRun:
             s: signal.signal(s, lambda signum, _f: self.stop_requested.append(signum))
             for s in (signal.SIGINT, signal.SIGTERM)}
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
-        self.monitor = LaunchMonitor(list(self.sc.robots), clock=self.opts.realtime)
+        self.monitor = LaunchMonitor(list(self.sc.robots))
         self.executor = make_executor()          # monitor.executor (a weak reference)
         self.executor.add_node(self.monitor)
         # Lockstep: the plant holds the step until the event is applied, so waiting longer
@@ -409,8 +400,8 @@ class SupervisedRun:
             spin_pending(monitor, 0.05)
             now = time.monotonic()
             t = monitor.sim_time
-            if t is not None and t > 0 and self.first_clock_wall is None:
-                self.first_clock_wall, self.first_clock_sim = now, t
+            if t is not None and t > 0 and self.first_time_wall is None:
+                self.first_time_wall, self.first_time_sim = now, t
                 _say(f'system up after {now - self.wall_start:.1f} s; simulating')
             exited = self._new_deaths()
             if exited and self._on_exited(exited):
@@ -553,7 +544,7 @@ class SupervisedRun:
 
     def _startup_overdue(self, now: float) -> bool:
         """True (the run failed) if the plant is not up within the start-up limit."""
-        plant_up = (self.first_clock_wall is not None if self.opts.realtime
+        plant_up = (self.first_time_wall is not None if self.opts.realtime
                     else self.monitor.paused_at is not None)
         limit = max(STARTUP_TIMEOUT, self.stall_s)
         if plant_up or now - self.wall_start <= limit:
@@ -608,10 +599,10 @@ class SupervisedRun:
         if self.opts.quiet or now - self.last_progress < PROGRESS_PERIOD or t is None:
             return
         self.last_progress = now
-        # From the first clock this launcher saw (in real time the plant may have run a
+        # From the first time this launcher saw (in real time the plant may have run a
         # while before it connected: counting from t = 0 would overstate the factor).
-        wall = now - (self.first_clock_wall or now)
-        rtf = (t - (self.first_clock_sim or 0.0)) / wall if wall > 0 else float('nan')
+        wall = now - (self.first_time_wall or now)
+        rtf = (t - (self.first_time_sim or 0.0)) / wall if wall > 0 else float('nan')
         _say(f'sim time {t:7.2f} / {self.opts.duration:g} s, real-time factor {rtf:.2f}')
 
     def stop(self) -> None:
@@ -738,6 +729,11 @@ def timing_line(report, plant_end_wall) -> List[str]:
         line += (f"; late ticks {timing['late_ticks']:.0f} (more than "
                  f"{lockstep.LATE_TICK_PERIODS:g} periods after the previous; longest gap "
                  f"{timing.get('max_tick_gap_s', float('nan')) * 1e3:.0f} ms)")
+    if 'answers.states' in timing:
+        line += (f"; answers since every robot answered ({timing['answers.window_s']:.1f} s): "
+                 f"odom->command median {timing['answers.latency_median_ms']:.2f} ms, p99 "
+                 f"{timing['answers.latency_p99_ms']:.2f} ms, "
+                 f"{timing['answers.late_answers']:.0f} of {timing['answers.states']:.0f} late")
     return [line]
 
 

@@ -10,10 +10,11 @@ Lockstep rows: the launch of a generated wedge scenario, and just before it the 
 physics alone on the same world (bench_physics.measure_world) and the messaging floor of
 the same node graph and hosting (bench_messaging: stand-ins, no physics, no control).
 A lockstep step cannot take less than its physics plus its messaging, so together they
-give the row's ceiling; the ratios to them do not depend much on how fast the machine is. Real-time rows: the launch in real time with a probe
-node in this process that notes when every robot's odom and command arrive; the bench
-measures a window of --realtime-duration wall seconds once every robot's chain answers,
-then stops the launch (Ctrl-C, as a user would).
+give the row's ceiling; the ratios to them do not depend much on how fast the machine
+is. Real-time rows: the launch in real time; once the plant has had every robot's first
+command, a window of --realtime-duration wall seconds, then the bench stops the launch
+(Ctrl-C, as a user would) and reads the plant's own figures of that window from its log
+(latency from a state to its command, late commands, late ticks: plant.answer_timing).
 """
 from __future__ import annotations
 
@@ -33,15 +34,13 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Dict, List, Optional, Tuple
 
-import numpy as np
 import yaml
 
-from formation_base.interfaces import ACTUATOR_FOR_MODE, command_topic, robot_topic
+from formation_base.interfaces import ACTUATOR_FOR_MODE
 from formation_base.planar import PlanarState
 from formation_kinematics.virtual_robot import virtual_position
 from sim_bridge.plant import config as plant_config
-from sim_bridge.plant.lockstep import LATE_TICK_PERIODS
-from sim_bridge.run.launcher import COMPOSE_MODES, header_stamp_ns_from_cdr, repo_root
+from sim_bridge.run.launcher import COMPOSE_MODES, repo_root
 from sim_bridge.run.scenario import Scenario, load_scenario
 from sim_bridge.tools import bench_messaging, bench_physics
 
@@ -53,9 +52,7 @@ LOAD_KG = 2000.0                 # constant load of every robot
 ROUGH_SOURCE = 'sim2_canyon'     # rough rows use this scenario's rough ground (no canyon)
 ROUGH_MARGIN_M = 10.0            # rough: last follower this far inside the heightfield
 SAMPLE_PERIOD_S = 1.0            # [s wall] between memory samples
-CHAINS_UP_TIMEOUT_S = 180.0      # [s wall] real time: until every robot's command is seen
-SETTLE_S = 2.0                   # [s wall] real time: after that, before the window opens
-DRAIN_S = 1.0                    # [s wall] real time: for the probe to handle the window
+CHAINS_UP_TIMEOUT_S = 180.0      # [s wall] real time: until the plant saw every robot answer
 RT_EXTRA_DURATION_S = 900.0      # real time: the plant's duration beyond the window
 STOP_TIMEOUT_S = 60.0            # [s wall] for the launch to stop after Ctrl-C
 
@@ -221,20 +218,6 @@ def parse_timing(text: str) -> dict:
     return out
 
 
-_PLANT_TICKS = re.compile(r'\[(\d+\.\d+)\] \[plant\]: .*?(\d+) late ticks of (\d+)')
-
-
-def late_ticks_since(log_text: str, since_epoch_s: float) -> Optional[int]:
-    """Real time: the plant's late ticks after ``since_epoch_s`` [s, wall clock]: its last
-    count minus the count of its last log line (progress every 5 s) before that time;
-    None if the log has no count."""
-    counts = [(float(t), int(late)) for t, late, _ticks in _PLANT_TICKS.findall(log_text)]
-    if not counts:
-        return None
-    before = [late for t, late in counts if t <= since_epoch_s]
-    return counts[-1][1] - (before[-1] if before else 0)
-
-
 # ---- processes and memory -----------------------------------------------------------
 
 def processes_with(marker: str) -> List[int]:
@@ -297,125 +280,37 @@ class MemorySampler:
         self._thread.join()
 
 
-# ---- real time: the probe and its figures ---------------------------------------------
+# ---- real time: the plant's answer timing --------------------------------------------
 
-class ChainProbe:
-    """A node in its own rclpy context, spun in a thread: per robot, the receive time
-    [ns, wall clock] of each stamp of its odom and of its command. The time is the
-    middleware's reception timestamp where it has one (not the probe's callback, which
-    may run late), else time.time_ns()."""
-
-    def __init__(self, robots: List[str], mode: str = MODE):
-        import rclpy
-        from rclpy.executors import SingleThreadedExecutor
-        from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
-        from rclpy.signals import SignalHandlerOptions
-        from sim_bridge.run.monitor import CHAIN_TYPES
-        from nav_msgs.msg import Odometry
-        self._rclpy = rclpy
-        self.context = rclpy.Context()
-        rclpy.init(context=self.context, signal_handler_options=SignalHandlerOptions.NO)
-        self.node = rclpy.create_node('bench_probe', context=self.context)
-        # Volatile: only what is sent from now on (the outputs' transient-local history
-        # would arrive late and look like latency); deep, so a busy probe loses nothing.
-        qos = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
-                         reliability=ReliabilityPolicy.RELIABLE,
-                         durability=DurabilityPolicy.VOLATILE)
-        cmd = command_topic(mode)
-        self.odom: Dict[str, Dict[int, int]] = {r: {} for r in robots}
-        self.cmd: Dict[str, Dict[int, int]] = {r: {} for r in robots}
-        self._lock = threading.Lock()
-        for robot in robots:
-            self.node.create_subscription(
-                Odometry, robot_topic(robot, 'odom'),
-                lambda data, info, r=robot: self._note(self.odom[r], data, info), qos, raw=True)
-            self.node.create_subscription(
-                CHAIN_TYPES[cmd], robot_topic(robot, cmd),
-                lambda data, info, r=robot: self._note(self.cmd[r], data, info), qos, raw=True)
-        self.executor = SingleThreadedExecutor(context=self.context)
-        self.executor.add_node(self.node)
-        self._stop = threading.Event()
-        self._thread = threading.Thread(target=self._spin, daemon=True)
-        self._thread.start()
-
-    def _spin(self) -> None:
-        while not self._stop.is_set():
-            self.executor.spin_once(timeout_sec=0.1)
-
-    def _note(self, series: Dict[int, int], data: bytes, info) -> None:
-        received = (info or {}).get('received_timestamp') or time.time_ns()
-        try:
-            stamp = header_stamp_ns_from_cdr(data)
-        except ValueError:
-            return
-        with self._lock:
-            series.setdefault(stamp, received)
-
-    def every_chain_answers(self) -> bool:
-        with self._lock:
-            return all(self.cmd.values())
-
-    def snapshot(self) -> Tuple[Dict[str, Dict[int, int]], Dict[str, Dict[int, int]]]:
-        with self._lock:
-            return ({r: dict(s) for r, s in self.odom.items()},
-                    {r: dict(s) for r, s in self.cmd.items()})
-
-    def close(self) -> None:
-        """Stop the spin thread first: shutting the context down under a spinning
-        executor deadlocked in rclpy's logging teardown (seen with 10 robots)."""
-        self._stop.set()
-        self._thread.join(timeout=5.0)
-        self.executor.shutdown()
-        self.node.destroy_node()
-        self._rclpy.try_shutdown(context=self.context)
+# The plant measures its robots' answers itself (sim_bridge.plant.answer_timing): a
+# listener here would make a composed process send the chains' messages through DDS.
+ANSWERS_START = 'real time: every robot has answered'
+_PLANT_LINE = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
+_ANSWERS = re.compile(
+    r'answers over ([\d.]+) s since every robot answered: odom->command median '
+    r'([\d.]+|nan) ms, p99 ([\d.]+|nan) ms, max ([\d.]+) ms; (\d+) of (\d+) late; '
+    r'(\d+) late ticks of (\d+); real-time factor ([\d.]+|nan)')
 
 
-def percentile(values, q: float) -> float:
-    """The q-th percentile (linear interpolation); NaN for no values."""
-    return float(np.percentile(values, q)) if len(values) else math.nan
+def answers_started_at(log_text: str) -> Optional[float]:
+    """[s, wall clock] when the plant saw every robot answer (its log line), else None."""
+    for stamp, text in _PLANT_LINE.findall(log_text):
+        if text.startswith(ANSWERS_START):
+            return float(stamp)
+    return None
 
 
-def robot_chain_figures(odom: Dict[int, int], cmd: Dict[int, int], period_ns: int,
-                        window_ns: Tuple[int, int]) -> dict:
-    """One robot, the states whose odom arrived inside window_ns [ns, wall clock]:
-    latencies [ms] (command stamped t received - odom stamped t received), odom gaps
-    longer than LATE_TICK_PERIODS periods (a late or missed period on the way to the
-    robot), commands late or missing (not in before the next state's odom), states."""
-    start, end = window_ns
-    stamps = sorted(s for s, recv in odom.items() if start <= recv <= end)
-    latencies = [(cmd[s] - odom[s]) * 1e-6 for s in stamps if s in cmd]
-    gaps = sum(1 for a, b in zip(stamps, stamps[1:])
-               if odom[b] - odom[a] > LATE_TICK_PERIODS * period_ns)
-    unanswered = sum(1 for a, b in zip(stamps, stamps[1:])
-                     if a not in cmd or cmd[a] > odom[b])
-    return {'latencies_ms': latencies, 'odom_gaps': gaps, 'commands_late': unanswered,
-            'states': len(stamps)}
-
-
-def window_rtf(odom: Dict[int, int], window_ns: Tuple[int, int]) -> float:
-    """Simulated time over wall time between the first and last odom in the window."""
-    inside = sorted((recv, stamp) for stamp, recv in odom.items()
-                    if window_ns[0] <= recv <= window_ns[1])
-    if len(inside) < 2 or inside[-1][0] == inside[0][0]:
-        return math.nan
-    return (inside[-1][1] - inside[0][1]) / (inside[-1][0] - inside[0][0])
-
-
-def chain_figures(odom: Dict[str, Dict[int, int]], cmd: Dict[str, Dict[int, int]],
-                  period_ns: int, window_ns: Tuple[int, int]) -> dict:
-    """Every robot of a real-time run: latency median and p99 [ms] over all robots'
-    states, odom gaps, commands late or missing, states, real-time factor (r1's odom)."""
-    per_robot = [robot_chain_figures(odom[r], cmd.get(r, {}), period_ns, window_ns)
-                 for r in odom]
-    latencies = [v for f in per_robot for v in f['latencies_ms']]
-    first = next(iter(odom), None)
-    return {'latency_median_ms': percentile(latencies, 50.0),
-            'latency_p99_ms': percentile(latencies, 99.0),
-            'latency_max_ms': max(latencies) if latencies else math.nan,
-            'odom_gaps': sum(f['odom_gaps'] for f in per_robot),
-            'commands_late': sum(f['commands_late'] for f in per_robot),
-            'states': sum(f['states'] for f in per_robot),
-            'rtf': window_rtf(odom[first], window_ns) if first else math.nan}
+def answer_figures(log_text: str) -> dict:
+    """The plant's last answer-timing figures in its log ({} if it wrote none)."""
+    found = [m for _stamp, text in _PLANT_LINE.findall(log_text)
+             if (m := _ANSWERS.search(text))]
+    if not found:
+        return {}
+    g = found[-1].groups()
+    return {'window_s': float(g[0]), 'latency_median_ms': float(g[1]),
+            'latency_p99_ms': float(g[2]), 'latency_max_ms': float(g[3]),
+            'commands_late': int(g[4]), 'states': int(g[5]),
+            'plant_late_ticks': int(g[6]), 'ticks': int(g[7]), 'rtf': float(g[8])}
 
 
 # ---- runs -----------------------------------------------------------------------------
@@ -506,33 +401,25 @@ def _plant_log(run_dir: Path) -> str:
 
 
 def run_realtime(case: Case, scenario: Scenario, window_s: float, run_dir: Path) -> Row:
-    """One real-time launch: once every robot's command is seen (start-up), SETTLE_S,
-    then a window of window_s wall seconds measured by the probe; then Ctrl-C."""
+    """One real-time launch: once the plant has seen every robot answer (start-up), a
+    window of window_s wall seconds, then Ctrl-C; the figures are the plant's own."""
     row = Row(case)
     out = run_dir.parent / f'{run_dir.name}.out'
-    probe = ChainProbe(list(scenario.robots))
-    start = time.monotonic()
+    start, start_epoch = time.monotonic(), time.time()
     proc = _start(_launch_argv(scenario.path, case, window_s + RT_EXTRA_DURATION_S, run_dir),
                   out)
     sampler = MemorySampler(str(run_dir), proc.pid)
+    answered_at = None
     try:
-        while not probe.every_chain_answers() and proc.poll() is None:
-            if time.monotonic() - start > CHAINS_UP_TIMEOUT_S:
+        while proc.poll() is None and time.monotonic() - start <= CHAINS_UP_TIMEOUT_S:
+            answered_at = answers_started_at(_plant_log(run_dir))
+            if answered_at is not None:
                 break
             time.sleep(0.1)
-        if probe.every_chain_answers() and proc.poll() is None:
-            row.timing['startup_s'] = time.monotonic() - start
-            time.sleep(SETTLE_S)
-            window = (time.time_ns(), None)
-            window_start_s = time.time()
+        if answered_at is not None and proc.poll() is None:
+            row.timing['startup_s'] = answered_at - start_epoch
             time.sleep(window_s)
-            window = (window[0], time.time_ns())
             sampler.sample()
-            time.sleep(DRAIN_S)                 # what arrived in the window, handled
-            odom, cmd = probe.snapshot()
-            period_ns = round(float(scenario.plant_parameter('control_period')) * 1e9)
-            row.chains = chain_figures(odom, cmd, period_ns, window)
-            row.chains['window_s'] = (window[1] - window[0]) * 1e-9
         else:
             row.note = (f'not every chain answered within {CHAINS_UP_TIMEOUT_S:g} s'
                         if proc.poll() is None else _last_line(out))
@@ -545,13 +432,11 @@ def run_realtime(case: Case, scenario: Scenario, window_s: float, run_dir: Path)
                 proc.kill()
                 proc.wait()
         sampler.stop()
-        probe.close()
     row.exit_code = proc.returncode
     row.wall_s = time.monotonic() - start
     row.processes, row.rss_mib, row.pss_mib = sampler.processes, sampler.rss_mib, sampler.pss_mib
-    if row.chains:
-        late = late_ticks_since(_plant_log(run_dir), window_start_s)
-        row.chains['plant_late_ticks'] = math.nan if late is None else late
+    if answered_at is not None:
+        row.chains = answer_figures(_plant_log(run_dir))
         if row.exit_code == 130:                # stopped by us: the expected end
             row.exit_code = 0
     return row
@@ -570,10 +455,10 @@ LOCKSTEP_HEAD = ('| robots | terrain | hosting | processes | lockstep RTF | phys
                  'start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
                  '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 REALTIME_HEAD = ('| robots | hosting | processes | window [s] | RTF in window | '
-                 'plant late ticks | odom gaps > 1.5 T | commands late or missing | states | '
+                 'late ticks | commands late | states | '
                  'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
                  'RSS [MiB] | PSS [MiB] |\n'
-                 '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+                 '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 
 
 def _failed(row: Row, columns: int) -> str:
@@ -599,9 +484,9 @@ def lockstep_line(row: Row) -> str:
 def realtime_line(row: Row) -> str:
     c, ch = row.case, row.chains
     if row.exit_code != 0 or not ch:
-        return _failed(row, 15)
+        return _failed(row, 14)
     return (f"| {c.robots} | {c.compose} | {row.processes} | {_f(ch['window_s'], 1)} | "
-            f"{_f(ch['rtf'], 3)} | {_f(ch.get('plant_late_ticks'), 0)} | {ch['odom_gaps']} | "
+            f"{_f(ch['rtf'], 3)} | {ch['plant_late_ticks']} | "
             f"{ch['commands_late']} | {ch['states']} | {_f(ch['latency_median_ms'], 2)} | "
             f"{_f(ch['latency_p99_ms'], 2)} | {_f(ch['latency_max_ms'], 1)} | "
             f"{_f(row.timing.get('startup_s'), 1)} | {_f(row.rss_mib, 0)} | "
@@ -623,17 +508,18 @@ HOW_TO_READ = (
     'step is its physics, then its messages, so no run of that row can step faster; '
     '*system / ceiling* is how close the run came (the rest is the controllers\' and the '
     'plant node\'s own Python). *Start-up* is from the launch until '
-    'the plant\'s first state (lockstep) or until every robot\'s command was seen (real '
-    'time). *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
+    'the plant\'s first state (lockstep) or until the plant had every robot\'s first '
+    'command (real time). *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
     'sampled near the end, so shared libraries count once per process; *PSS* shares them '
-    'out and is closer to what the launch really costs. In real time, the figures are over '
-    'a window that opens once every chain answers: *plant late ticks* are the plant\'s own '
-    'count of step ticks more than 1.5 periods after the previous one (from its progress '
-    'lines, so the window edges are within its 5 s progress period); *odom gaps* are the '
-    'same seen at the receiver; *commands late or missing* are states whose command did '
-    'not arrive before the next state; the latency is the command\'s receive time minus '
-    'the receive time of the odom with the same stamp (middleware reception timestamps, '
-    'in this bench\'s process, which also spends CPU on receiving them).')
+    'out and is closer to what the launch really costs. In real time, the figures are the '
+    'plant\'s own (`sim_bridge.plant.answer_timing`; nothing outside the run listens to the '
+    'chains, which would send a composed process\'s messages through DDS), over a window '
+    'that opens when every robot has answered once and closes at Ctrl-C: *late ticks* are '
+    'steps more than 1.5 periods after the previous one (the plant overran a period); '
+    '*commands late* are states whose command was not in before the robot\'s next state '
+    'went out (that step used its previous command); *states* are states sent, summed '
+    'over the robots; the latency runs from the plant handing a robot its state to the '
+    'plant\'s callback taking the command that answers it.')
 
 
 def write_report(path: Path, rows: List[Row], header: str, done: bool, total: int) -> None:
@@ -708,8 +594,9 @@ def summary_line(row: Row) -> str:
         return f'FAILED (exit {row.exit_code}) {row.note}'
     if row.case.realtime:
         ch = row.chains
-        return (f"RTF {_f(ch.get('rtf'), 3)}, latency median {_f(ch['latency_median_ms'])} ms, "
-                f"p99 {_f(ch['latency_p99_ms'])} ms, {ch['commands_late']} late commands, "
+        return (f"RTF {_f(ch.get('rtf'), 3)}, latency median {_f(ch.get('latency_median_ms'))} "
+                f"ms, p99 {_f(ch.get('latency_p99_ms'))} ms, {ch.get('commands_late')} late "
+                f"commands, {ch.get('plant_late_ticks')} late ticks, "
                 f"{row.processes} processes, RSS {_f(row.rss_mib, 0)} MiB")
     t, ph, msg = row.timing, row.physics, row.messaging
     return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}, messaging floor "
