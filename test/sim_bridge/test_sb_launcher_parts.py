@@ -102,3 +102,33 @@ def test_a_node_of_another_computer_is_not_tailed_but_said_to_run_elsewhere(tmp_
         f'last lines of {tmp_path / "plant.log"}:\n    one\n    two'
     assert node_log_text(supervisor, 'r2/inner_loop') == \
         'r2/inner_loop runs on another computer (--part robots): see its log there'
+
+
+def _in_process(opts):
+    return {s.name: launcher.IN_PROCESS_FLAG in s.argv
+            for s in launcher.build_process_specs(opts) if s.name not in ('plant', 'recorder')}
+
+
+def test_containers_get_the_in_process_bus_unless_a_real_time_run_records(tmp_path):
+    for compose, names in (('robot', ['r1', 'r2', 'r3']), ('all', ['all'])):
+        for realtime, record, bus in ((False, True, True), (False, False, True),
+                                      (True, False, True), (True, True, False)):
+            opts = _opts(tmp_path, compose=compose, record=record)
+            opts.realtime = realtime
+            assert _in_process(opts) == {n: bus for n in names}, (compose, realtime, record)
+    assert not any(_in_process(_opts(tmp_path)).values())      # one process per node
+
+
+def test_a_restarted_container_comes_back_without_the_bus(tmp_path, monkeypatch):
+    opts = _opts(tmp_path, compose='robot', record=False)
+    spec = next(s for s in launcher.build_process_specs(opts) if s.name == 'r2')
+    supervisor = launcher.Supervisor(tmp_path)
+    started = []
+    monkeypatch.setattr(supervisor, '_popen', lambda name, argv: started.append(argv))
+    supervisor.start(spec, {})
+    supervisor.procs['r2'] = type('Dead', (), {'returncode': -9})()
+    supervisor.restart('r2', tmp_path / 'kept.yaml')
+    first, again = started
+    assert launcher.IN_PROCESS_FLAG in first and launcher.IN_PROCESS_FLAG not in again
+    assert again == [a for a in first if a != launcher.IN_PROCESS_FLAG] + [
+        '--params-file', str(tmp_path / 'kept.yaml')]

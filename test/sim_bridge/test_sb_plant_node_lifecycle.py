@@ -97,6 +97,7 @@ def test_the_progress_line_is_written_once_per_period_however_often_its_timer_fi
     stub = SimpleNamespace(settings=SimpleNamespace(progress_period=5.0),
                            _last_progress=float('-inf'),
                            _stats=SimpleNamespace(format=lambda now: 'sim time 1.000 s'),
+                           _answers_text=lambda: '',
                            get_logger=lambda: SimpleNamespace(info=lines.append))
     for _ in range(50):
         PlantNode._on_progress(stub)

@@ -1,6 +1,7 @@
 """The plant node in real time: it steps on the wall clock, holds the last command, and
 its watchdog brings a robot whose commands stop to rest."""
 import math
+import re
 
 import pytest
 
@@ -52,5 +53,16 @@ def test_watchdog_brakes_a_robot_whose_commands_stop(tmp_path):
             assert all(b > a for a, b in zip(stamps, stamps[1:]))
             assert stamps[-1] < 60 * 10**9
             assert plant.stop() == 0
+            # The plant timed the answers from the first state after both had answered:
+            # r1's silence lasted more than the watchdog's 0.3 s of simulation time: every
+            # state of it was late (how many of the rest were depends on this machine).
+            log = plant.log()
+            assert 'real time: every robot has answered' in log, log[-3000:]
+            timed = re.findall(r'answers over ([\d.]+) s since every robot answered: '
+                               r'odom->command median ([\d.]+) ms.*?; (\d+) of (\d+) late', log)
+            assert timed, log[-3000:]
+            window_s, median_ms, late, states = timed[-1]
+            assert float(window_s) > 0.5 and float(median_ms) > 0.0
+            assert 0.3 / 0.025 <= int(late) <= int(states)
     finally:
         client.close()
