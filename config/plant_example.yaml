@@ -31,6 +31,8 @@ plant:
         seed: 0
         sphere_wheels: false       # true: wheels collide as spheres (faster, docs/design.md)
         solver_iterations: 50
+        cone_friction: true        # false: pyramid friction (faster, docs/design.md)
+        solver_residual: 1.0e-7    # solver stops below this residual (PyBullet's default)
       canyon:
         enabled: false
         centre_xy: [30.0, 0.0]     # [m]

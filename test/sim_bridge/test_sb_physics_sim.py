@@ -73,7 +73,10 @@ def test_wheels_are_cylinders_unless_rough_ground_asks_for_spheres(world, shape)
 
 
 @pytest.mark.parametrize('field, value', [('sphere_wheels', 1), ('solver_iterations', 0),
-                                          ('solver_iterations', 2.0), ('solver_iterations', True)])
+                                          ('solver_iterations', 2.0), ('solver_iterations', True),
+                                          ('cone_friction', 0), ('solver_residual', 0.0),
+                                          ('solver_residual', float('nan')),
+                                          ('solver_residual', 0.5)])
 def test_rough_contact_settings_are_checked(field, value):
     with pytest.raises(ValueError, match=f'rough.{field}'):
         dataclasses.replace(SMALL_ROUGH, **{field: value}).validate()

@@ -196,6 +196,8 @@ class PlantSim:
             rough = world.has_heightfield()
             if rough:
                 p.setPhysicsEngineParameter(numSolverIterations=world.rough.solver_iterations,
+                                            enableConeFriction=int(world.rough.cone_friction),
+                                            solverResidualThreshold=world.rough.solver_residual,
                                             physicsClientId=cid)
             self._sphere_wheels = rough and world.rough.sphere_wheels
             self._bodies = build_world(cid, world)

@@ -41,6 +41,13 @@ class RoughTerrainConfig:
     # iterations than PyBullet's 50 make a braked robot creep down a slope.
     sphere_wheels: bool = False
     solver_iterations: int = 50
+    # PyBullet's friction model and the solver's early stop on rough ground (flat ground
+    # keeps PyBullet's defaults): cone friction (True, PyBullet's default) or the cheaper
+    # pyramid approximation; the solver stops iterating once its residual is below
+    # solver_residual (PyBullet's default 1e-7). False and 1e-6 make the physics 1.25x
+    # faster but move sim 2's mm-level final errors by 15-38 %: options, off by default.
+    cone_friction: bool = True
+    solver_residual: float = 1e-7
 
     def validate(self) -> None:
         if finite_float('rough.amplitude_m', self.amplitude_m) < 0.0:
@@ -59,6 +66,11 @@ class RoughTerrainConfig:
         float_pair('rough.centre_xy', self.centre_xy)
         if not isinstance(self.sphere_wheels, bool):
             raise ValueError(f'rough.sphere_wheels must be true or false, got {self.sphere_wheels!r}')
+        if not isinstance(self.cone_friction, bool):
+            raise ValueError(f'rough.cone_friction must be true or false, got {self.cone_friction!r}')
+        residual = finite_float('rough.solver_residual', self.solver_residual)
+        if not 0.0 < residual <= 0.1:
+            raise ValueError(f'rough.solver_residual must be in (0, 0.1], got {self.solver_residual!r}')
         if isinstance(self.solver_iterations, bool) or not isinstance(self.solver_iterations, numbers.Integral) \
                 or not 1 <= self.solver_iterations <= 1000:
             raise ValueError('rough.solver_iterations must be an integer in [1, 1000], got '

@@ -15,8 +15,8 @@ The steps per second it reaches is the ceiling of a composed run before physics 
 control: what rclpy costs to publish, deliver and take these messages in Python.
 Hostings: ``all`` every node in this process, through DDS; ``bus`` the same with the
 in-process bus of a composed lockstep run (formation_base.in_process, what ``--compose
-all`` uses); ``robot`` each robot's three relays in a process of their own (``--compose
-robot``); ``node`` every relay in a process of its own (the default ``--compose none``).
+all`` uses); ``robot`` each robot's three relays in a process of their own, with the bus
+(``--compose robot``); ``node`` every relay in a process of its own (the default ``--compose none``).
 This process hosts the stand-in plant in each.
 """
 from __future__ import annotations
@@ -177,7 +177,10 @@ def serve_relays(kind: str, robot: str) -> int:
     SIGTERM/SIGINT, as every node process runs: the children of hostings ``node`` and
     ``robot``."""
     kinds = list(RELAY_KINDS) if kind == 'robot' else [kind]
-    return run_nodes([lambda k=k: RELAY_KINDS[k](robot) for k in kinds])
+    # A robot's relays share the bus, as a --compose robot container's nodes do (it
+    # begins at the first /clock after t = 0).
+    return run_nodes([lambda k=k: RELAY_KINDS[k](robot) for k in kinds],
+                     in_process=kind == 'robot')
 
 
 def _spawn_relays(robots: List[str], hosting: str) -> list:
