@@ -56,7 +56,8 @@ def parse_args(argv: List[str]) -> Tuple[List[Tuple[str, str]], bool]:
     parser.add_argument('--node', nargs=2, action='append', required=True,
                         metavar=('NAMESPACE', 'MODULE:CLASS'), help='a node to host')
     parser.add_argument(IN_PROCESS_FLAG, action='store_true',
-                        help='deliver between the hosted nodes without DDS (lockstep runs)')
+                        help='deliver between the hosted nodes without DDS while nobody '
+                        'outside listens (formation_base.in_process)')
     args = parser.parse_args(argv)
     return [tuple(n) for n in args.node], args.in_process
 
