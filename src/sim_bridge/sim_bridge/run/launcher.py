@@ -196,6 +196,13 @@ def container_spec(name: str, hosted: List[Tuple[str, str, str]],
     return ProcessSpec(name, argv, nodes=tuple(node for node, _ns, _c in hosted), robot=robot)
 
 
+def containers_use_the_bus(opts: RunOptions) -> bool:
+    """Whether composed processes get --in-process (formation_base.in_process): in
+    lockstep always; in real time only without a bag, whose recorder has a process of its
+    own there and must get every message."""
+    return not opts.realtime or opts.record_dir is None
+
+
 def robot_components(robot: str, role: str) -> List[Tuple[str, str, str]]:
     return [(f'{robot}/{node.name}', f'/{robot}', node.component)
             for node in chain_nodes(role)]
@@ -263,9 +270,7 @@ def build_process_specs(opts: RunOptions) -> List[ProcessSpec]:
     # gets their messages without DDS too (formation_base.in_process), and is the last
     # node of the process to stop. Otherwise it has a process of its own, stopped last.
     recorder_hosted = opts.compose == 'all' and not opts.realtime
-    # In real time the recorder has its own process and must get every message: with a
-    # bag, the containers deliver by DDS only (formation_base.in_process).
-    in_process = not opts.realtime or opts.record_dir is None
+    in_process = containers_use_the_bus(opts)
     if opts.record_dir is not None and not recorder_hosted:
         specs.append(ProcessSpec(RECORDER_NODE, _module('sim_bridge.bag_nodes.recorder') + [
             '--ros-args', '-p', f'output:={opts.record_dir}', '-p', 'use_sim_time:=true'],

@@ -38,7 +38,8 @@ from formation_base.qos import DIAGNOSTICS_QOS, OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
-                                     header_stamp_ns_from_cdr, silent_link)
+                                     containers_use_the_bus, header_stamp_ns_from_cdr,
+                                     silent_link)
 from sim_bridge.run.supervision import (CARRY_ON, END_RUN, ParameterMemory, RespawnBook,
                                         teardown_was_cut)
 
@@ -300,7 +301,7 @@ def describe_stall(opts, monitor, supervisor, report) -> Tuple[List[str], List[s
 
 def _in_process_delivery(opts) -> bool:
     """Whether the run's containers deliver between their nodes without DDS."""
-    return (opts.compose != 'none' and (not opts.realtime or opts.record_dir is None)
+    return (opts.compose != 'none' and containers_use_the_bus(opts)
             and os.environ.get('FORMATION_IN_PROCESS', 'on').strip().lower() != 'off')
 
 
