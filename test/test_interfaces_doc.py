@@ -204,8 +204,13 @@ def test_run_report_keys_are_those_the_plant_sends():
     for row in doc_table('key'):
         documented |= set(ticks(row['key']))
     stall = lockstep.Stall(stamp_ns=25_000_000, robots=('r2',), waited_s=30.0)
+    from sim_bridge.plant.answer_timing import AnswerTiming
+    answers = AnswerTiming(['r1'], 25_000_000)      # a real-time plant's, once counting
+    answers.answer_received('r1', 0, 0)
+    answers.states_sent(0, {'r1': 0})
     timing = {key: 1.0 for key in ('startup_s', 'sim_time_s', 'wall_s', 'real_time_factor',
                                    'late_ticks', 'max_tick_gap_s')}
+    timing.update({f'answers.{key}': 1.0 for key in answers.figures()})
     report = lockstep.RunReport(mode='lockstep', policy='wait', steps=1,
                                 late_steps=[(0, ('r2',))], outcome='stalled', stall=stall,
                                 robots=('r1', 'r2'), timing=timing)
