@@ -91,11 +91,12 @@ def test_before_the_run_starts_everything_goes_by_dds(bus):
 
 @pytest.mark.parametrize('without_plant', [True, False])
 def test_a_process_without_the_plant_starts_at_the_first_clock_after_t0(bus, without_plant):
+    """A chain node on sim time; /clock from a node off the bus (as from the plant's
+    process): with start_on_clock (no plant here), the bus goes direct at t > 0, not at
+    t = 0; without it (the plant would say when) /clock starts nothing."""
     from builtin_interfaces.msg import Time
     from rclpy.parameter import Parameter
     from rosgraph_msgs.msg import Clock
-    """A chain node on sim time; /clock from a node off the bus (as from the plant's
-    process): with start_on_clock, the bus goes direct at t > 0, not at t = 0."""
     chain = FormationNode('chain', parameter_overrides=[Parameter('use_sim_time', value=True)])
     plant = bus.make('plant_stand_in', plain=True)    # destroyed by the fixture
     if without_plant:
