@@ -59,7 +59,7 @@ def plant_log_of_a_real_time_run():
     the answer timing (AnswerTiming.format), the last one at Ctrl-C."""
     timing = AnswerTiming(['r1', 'r2'], T_NS)
     lines = ['[INFO] [100.000000000] [plant]: plant: robots [\'r1\', \'r2\'] ...',
-             f'[INFO] [101.250000000] [plant]: {bs.ANSWERS_START}; answer timing counts '
+             f'[INFO] [101.250000000] [plant]: {bs.EVERY_ROBOT_ANSWERED}; answer timing counts '
              'from the next state']
     wall = 10**12
     for k in range(400):

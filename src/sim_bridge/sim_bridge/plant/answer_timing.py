@@ -20,6 +20,7 @@ import numpy as np
 
 from sim_bridge.plant.lockstep import LATE_TICK_PERIODS
 
+EVERY_ROBOT_ANSWERED = 'real time: every robot has answered'   # the plant's log line
 BIN_MS = 0.05                # [ms] latency histogram resolution
 MAX_BINNED_MS = 500.0        # [ms] longer latencies share the last bin (the max is exact)
 KEPT_STATES = 8              # states per robot whose send time is kept for late answers
@@ -36,7 +37,6 @@ class AnswerTiming:
             raise ValueError(f'period_ns must be > 0, got {period_ns}')
         self._period_ns = int(period_ns)
         self._heard = set()
-        self.counting = False       # from the first state after every robot answered
         self._sent: Dict[str, Dict[int, int]] = {r: {} for r in self.robots}  # stamp -> wall
         self._answered: Dict[str, bool] = {r: True for r in self.robots}   # the latest state
         self._histogram = np.zeros(int(MAX_BINNED_MS / BIN_MS) + 1, dtype=np.int64)
@@ -50,16 +50,19 @@ class AnswerTiming:
         self._last: Optional[tuple] = None
 
     @property
+    def counting(self) -> bool:
+        """True from the first state sent after every robot answered."""
+        return self._first is not None
+
+    @property
     def every_robot_answered(self) -> bool:
         """True once every robot has answered a state (every chain is connected)."""
         return len(self._heard) == len(self.robots)
 
     def states_sent(self, stamp_ns: int, sent_wall_ns: Dict[str, int]) -> None:
         """One step's states went out: robot -> the wall time its state was handed over."""
-        if not self.counting:
-            if not self.every_robot_answered:
-                return
-            self.counting = True
+        if not self.counting and not self.every_robot_answered:
+            return
         wall = min(sent_wall_ns.values())
         if self._last is not None:
             self.ticks += 1

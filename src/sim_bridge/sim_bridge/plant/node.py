@@ -17,7 +17,7 @@ import time
 
 from rclpy.clock import Clock, ClockType
 from formation_base.in_process import FormationNode, start_direct_delivery
-from sim_bridge.plant.answer_timing import AnswerTiming
+from sim_bridge.plant.answer_timing import EVERY_ROBOT_ANSWERED, AnswerTiming
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 
@@ -105,7 +105,6 @@ class PlantNode(FormationNode):
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)  # from t = 0 out
         self._wait_timer = None
         self._step_timer = None
-        self._direct_delivery = False
         self._startup_timer = None
         self._last_progress = -math.inf
         if s.progress_period > 0.0:
@@ -503,12 +502,12 @@ class PlantNode(FormationNode):
         if self._phase.finished:
             return
         self._stats.note_tick(time.monotonic())
-        if not self._direct_delivery and self._answers.every_robot_answered:
-            # Hosted with the chains: they are all connected now (formation_base.in_process)
+        if self._answers.every_robot_answered and not self._answers.counting:
+            # Once (this step's states start the counting): hosted with the chains, they
+            # are all connected now (formation_base.in_process)
             start_direct_delivery()
-            self._direct_delivery = True
-            self.get_logger().info('real time: every robot has answered; answer timing '
-                                   'counts from the next state')
+            self.get_logger().info(f'{EVERY_ROBOT_ANSWERED}; answer timing counts from the '
+                                   'next state')
         for robot in self._watchdog.check(self._now_s()):
             self.get_logger().warn(
                 f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
@@ -601,18 +600,20 @@ class PlantNode(FormationNode):
         self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
         noise = self.config.uncertainty
+        realtime = self.settings.mode == 'realtime'
         sent_ns = {}              # real time: when each robot's state went out [ns wall]
         for index, robot in enumerate(self.robots):
             state = self.plant.state(robot)
             states[robot] = state
             measured = measured_state(noise, index, self._step_index, state)
             self._odom_pub[robot].publish(conv.odometry_from_state(robot, measured, stamp_ns))
-            sent_ns[robot] = time.monotonic_ns()
+            if realtime:
+                sent_ns[robot] = time.monotonic_ns()
             self._joint_pub[robot].publish(conv.joint_state_from_state(measured, stamp_ns))
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
             if self._truth_every and self._step_index % self._truth_every == 0:
                 self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
-        if self.settings.mode == 'realtime':
+        if realtime:
             self._answers.states_sent(stamp_ns, sent_ns)
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))

@@ -40,6 +40,7 @@ from formation_base.interfaces import ACTUATOR_FOR_MODE
 from formation_base.planar import PlanarState
 from formation_kinematics.virtual_robot import virtual_position
 from sim_bridge.plant import config as plant_config
+from sim_bridge.plant.answer_timing import EVERY_ROBOT_ANSWERED
 from sim_bridge.run.launcher import COMPOSE_MODES, repo_root
 from sim_bridge.run.scenario import Scenario, load_scenario
 from sim_bridge.tools import bench_messaging, bench_physics
@@ -284,7 +285,6 @@ class MemorySampler:
 
 # The plant measures its robots' answers itself (sim_bridge.plant.answer_timing): a
 # listener here would make a composed process send the chains' messages through DDS.
-ANSWERS_START = 'real time: every robot has answered'
 _PLANT_LINE = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 _ANSWERS = re.compile(
     r'answers over ([\d.]+) s since every robot answered: odom->command median '
@@ -295,7 +295,7 @@ _ANSWERS = re.compile(
 def answers_started_at(log_text: str) -> Optional[float]:
     """[s, wall clock] when the plant saw every robot answer (its log line), else None."""
     for stamp, text in _PLANT_LINE.findall(log_text):
-        if text.startswith(ANSWERS_START):
+        if text.startswith(EVERY_ROBOT_ANSWERED):
             return float(stamp)
     return None
 
