@@ -202,3 +202,69 @@ def test_incompatible_qos_or_type_is_not_delivered_as_dds_would_not(bus):
     assert got == []
     with pytest.raises(TypeError):
         pub.publish(String(data='wrong type'))
+
+
+def _two_chains(bus):
+    """A source node publishing /a then /b; node 'hop' answers /a on /a2; the log records
+    who got what, in delivery order. (source pub /a, pub /b, log)"""
+    source, hop, sink = bus.make('source'), bus.make('hop'), bus.make('sink')
+    log = []
+    pub_a = source.create_publisher(Float64, '/a', OUTPUT_QOS)
+    pub_b = source.create_publisher(Float64, '/b', OUTPUT_QOS)
+    pub_a2 = hop.create_publisher(Float64, '/a2', OUTPUT_QOS)
+
+    def on_a(msg):
+        log.append(('a', msg.data))
+        pub_a2.publish(Float64(data=msg.data))
+    hop.create_subscription(Float64, '/a', on_a, DEEP)
+    sink.create_subscription(Float64, '/a2', lambda m: log.append(('a2', m.data)), DEEP)
+    sink.create_subscription(Float64, '/b', lambda m: log.append(('b', m.data)), DEEP)
+    for pub in (pub_a, pub_b, pub_a2):
+        _wait_matched(bus, pub, 1)
+    return pub_a, pub_b, log
+
+
+@pytest.mark.parametrize('chains_first', [False, True])
+def test_chains_first_runs_each_chain_to_its_end_before_the_next_message(bus, chains_first):
+    pub_a, pub_b, log = _two_chains(bus)
+    in_process.start_direct_delivery(chains_first=chains_first)
+    for i in range(3):
+        pub_a.publish(Float64(data=float(i)))
+        pub_b.publish(Float64(data=float(i)))
+    assert bus.spin_until(lambda: len(log) == 9)
+    if chains_first:     # each /a's answer before the next message, which waited
+        assert log == [e for i in range(3) for e in (('a', i), ('a2', i), ('b', i))]
+    else:                # rounds: the answers after everything published before them
+        assert log == ([e for i in range(3) for e in (('a', i), ('b', i))]
+                       + [('a2', i) for i in range(3)])
+
+
+def test_chains_first_sends_what_goes_to_other_processes_after_the_chains(bus):
+    """A message for a subscriber of another process only, published inside a chain,
+    goes by DDS once the local deliveries are through, in the order published, once."""
+    outsider = bus.make('outsider', plain=True)      # (every node before the first spin)
+    outside = []
+    pub_out = bus.make('reporter').create_publisher(Float64, '/out', OUTPUT_QOS)
+    outsider.create_subscription(Float64, '/out', outside.append, DEEP)
+    pub_a, pub_b, log = _two_chains(bus)
+    _wait_matched(bus, pub_out, 1)
+    route = bus._routes['/out'][0]
+    dds_write = route.publish_dds
+    route.publish_dds = lambda msg: (log.append(('out', msg.data)), dds_write(msg))
+    in_process.start_direct_delivery(chains_first=True)
+    pub_a.publish(Float64(data=0.0))       # a chain under way: /out is held back ...
+    pub_out.publish(Float64(data=1.0))
+    pub_out.publish(Float64(data=2.0))
+    pub_b.publish(Float64(data=0.0))
+    assert ('out', 1.0) not in log
+    assert bus.spin_until(lambda: len(outside) == 2)
+    assert log == [('a', 0.0), ('a2', 0.0), ('b', 0.0), ('out', 1.0), ('out', 2.0)]
+    assert [m.data for m in outside] == [1.0, 2.0]
+    pub_out.publish(Float64(data=3.0))     # ... and with nothing to deliver, sent at once
+    assert log[-1] == ('out', 3.0)
+    pub_a.publish(Float64(data=1.0))
+    pub_out.publish(Float64(data=4.0))
+    in_process.flush()                     # the way out (node_main) sends what is held
+    assert log[-1] == ('out', 4.0)
+    bus.spin_until(lambda: False, timeout=0.3)
+    assert [m.data for m in outside] == [1.0, 2.0, 3.0, 4.0]

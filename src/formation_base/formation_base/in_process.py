@@ -30,6 +30,12 @@ subscriptions of this process that join later, but a subscriber from another pro
 that joins mid-run gets only what is published after it matched, not the messages that
 went by the bus before (so the launcher starts a restarted process without the bus, and
 a real-time run that records a bag without it: the recorder must have every message).
+
+In lockstep delivery goes by rounds (what a round's callbacks publish waits for the next
+round). In real time the plant's process delivers chains first (``start_direct_delivery``'s
+``chains_first``): depth first, each state's chain through to its command before the
+next message, and what goes only to other processes after the chains (``flush`` at the
+way out sends what is still held).
 """
 from __future__ import annotations
 
@@ -43,6 +49,7 @@ from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_che
 from rclpy.serialization import serialize_message
 
 RECOUNT_PERIOD_S = 0.2   # [s wall] how often a route whose counts disagree is counted again
+CHAIN_FIRST_BUDGET = 200  # chains first: deliveries a task makes before others get a turn
 
 _bus: Optional['InProcessBus'] = None
 
@@ -64,10 +71,23 @@ def current() -> Optional['InProcessBus']:
     return _bus
 
 
-def start_direct_delivery() -> None:
-    """From now on deliver directly where nobody outside listens (no-op without a bus)."""
+def start_direct_delivery(chains_first: bool = False) -> None:
+    """From now on deliver directly where nobody outside listens (no-op without a bus).
+
+    ``chains_first`` (real time): what a callback publishes is delivered before older
+    messages, so each state's chain runs through to its command before the next chain
+    starts, and messages that go only to other processes wait until the deliveries are
+    through (still in the order published): a command is not held up by another robot's
+    chain or by outputs for bags and monitors. Lockstep keeps delivery by rounds."""
     if _bus is not None:
         _bus.direct = True
+        _bus.chains_first = chains_first
+
+
+def flush() -> None:
+    """Publish what chains-first delivery holds back for other processes (the way out)."""
+    if _bus is not None:
+        _bus.flush_outbound()
 
 
 def start_on_clock() -> None:
@@ -149,6 +169,10 @@ class InProcessBus:
         self._executor_node: Optional[Node] = None   # whose executor runs the deliveries
         self.direct = False         # False: everything by DDS (start-up)
         self.start_on_clock = False  # True: go direct at the first /clock after t = 0
+        self.chains_first = False   # True: depth-first delivery, outbound messages after
+        self._outbound: Deque[Tuple[_Route, Any]] = deque()   # chains first: held back
+        self._published: Optional[List[_LocalSubscription]] = None  # during a delivery
+        self._drain_pending = False
         self.delivered = 0          # messages handed to a local callback
         self.published_dds = 0      # messages that went by DDS instead
         self.unheard = 0            # volatile messages nobody anywhere subscribed to
@@ -240,7 +264,10 @@ class InProcessBus:
             self._count_dds(route)
             if route.history:
                 route.history.clear()      # DDS keeps the history from now on
-            route.publish_dds(msg)
+            if not local and self.chains_first and (self._drain_pending or self._outbound):
+                self._outbound.append((route, msg))   # for other processes: after the chains
+            else:
+                route.publish_dds(msg)
             return
         if route.history is not None:
             route.history.append(msg)
@@ -257,21 +284,54 @@ class InProcessBus:
         self.dds_topics[route.topic] = self.dds_topics.get(route.topic, 0) + 1
 
     def _enqueue(self, sub: _LocalSubscription, item) -> None:
-        if not self._ready:
-            self._executor_node.executor.create_task(self._drain)
         sub.queue.append(item)
+        if self._published is not None:    # chains first, inside a delivery: next
+            self._published.append(sub)
+            return
+        if not self._drain_pending:
+            self._drain_pending = True
+            self._executor_node.executor.create_task(self._drain)
         self._ready.append(sub)
 
     def _drain(self) -> None:
-        """Deliver what was queued before this call (what the callbacks publish waits
-        for the next round, so timers, services and DDS messages get their turn)."""
-        for _ in range(len(self._ready)):
-            sub = self._ready.popleft()
-            if sub.alive and sub.queue:    # empty: dropped by its depth, as DDS would
-                self.delivered += 1
-                sub.callback(sub.queue.popleft())
-        if self._ready:
-            self._executor_node.executor.create_task(self._drain)
+        """Deliver what is queued: by rounds (what the callbacks publish waits for the
+        next round, so timers, services and DDS messages get their turn) or, chains
+        first, depth first up to CHAIN_FIRST_BUDGET deliveries a task."""
+        try:
+            if self.chains_first:
+                self._drain_depth_first()
+            else:
+                for _ in range(len(self._ready)):
+                    self._deliver(self._ready.popleft())
+        finally:
+            self._drain_pending = bool(self._ready)
+            if self._drain_pending:
+                self._executor_node.executor.create_task(self._drain)
+            else:
+                self.flush_outbound()
+
+    def _drain_depth_first(self) -> None:
+        for _ in range(CHAIN_FIRST_BUDGET):
+            if not self._ready:
+                return
+            self._published = []
+            try:
+                self._deliver(self._ready.popleft())
+            finally:   # first published, first delivered; before what was queued
+                self._ready.extendleft(reversed(self._published))
+                self._published = None
+        self.flush_outbound()        # a long backlog: the other processes get theirs now
+
+    def _deliver(self, sub: _LocalSubscription) -> None:
+        if sub.alive and sub.queue:    # empty: dropped by its depth, as DDS would
+            self.delivered += 1
+            sub.callback(sub.queue.popleft())
+
+    def flush_outbound(self) -> None:
+        """Publish by DDS what chains-first delivery held back, in the order published."""
+        while self._outbound:
+            route, msg = self._outbound.popleft()
+            route.publish_dds(msg)
 
 
 class FormationNode(Node):

@@ -171,6 +171,7 @@ def run_nodes(node_factories: Sequence[Callable[[], Any]], args: Optional[List[s
             _spin(executor, nodes, stop.event)
         reason = f'signal {stop.signal_name}' if stop.signal_name else 'done'
         if in_process_bus.current() is not None:
+            in_process_bus.flush()
             logger.info(in_process_bus.current().summary())
         _guard_the_way_out(nodes)
         for node in nodes:

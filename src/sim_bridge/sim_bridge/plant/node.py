@@ -505,7 +505,7 @@ class PlantNode(FormationNode):
         if self._answers.every_robot_answered and not self._answers.counting:
             # Once (this step's states start the counting): hosted with the chains, they
             # are all connected now (formation_base.in_process)
-            start_direct_delivery()
+            start_direct_delivery(chains_first=True)
             self.get_logger().info(f'{EVERY_ROBOT_ANSWERED}; answer timing counts from the '
                                    'next state')
         for robot in self._watchdog.check(self._now_s()):
@@ -601,15 +601,15 @@ class PlantNode(FormationNode):
         states = {}
         noise = self.config.uncertainty
         realtime = self.settings.mode == 'realtime'
-        sent_ns = {}              # real time: when each robot's state went out [ns wall]
+        sent_ns = {}     # real time: when each robot's joint_states and odom were out [ns wall]
         for index, robot in enumerate(self.robots):
             state = self.plant.state(robot)
             states[robot] = state
             measured = measured_state(noise, index, self._step_index, state)
+            self._joint_pub[robot].publish(conv.joint_state_from_state(measured, stamp_ns))
             self._odom_pub[robot].publish(conv.odometry_from_state(robot, measured, stamp_ns))
             if realtime:
                 sent_ns[robot] = time.monotonic_ns()
-            self._joint_pub[robot].publish(conv.joint_state_from_state(measured, stamp_ns))
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
             if self._truth_every and self._step_index % self._truth_every == 0:
                 self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
