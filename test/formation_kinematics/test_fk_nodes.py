@@ -27,8 +27,10 @@ def _follower_nodes(start_node, variant='paper'):
 
 
 def _collect(node, topic, kind):
+    """Every message of a node's output (transient-local: an output published before this
+    reader matched still arrives; CI once lost the first virtual_odom that way)."""
     got = []
-    node.create_subscription(kind, topic, got.append, STATE_QOS)
+    node.create_subscription(kind, topic, got.append, LATCHED_PROBE)
     return got
 
 
