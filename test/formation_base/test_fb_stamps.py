@@ -42,3 +42,15 @@ def test_last_answer_sends_the_same_messages_for_the_last_stamp_only():
     assert cmd.sent == ['cmd10', 'cmd20', 'cmd20'] and diag.sent == ['diag10', 'diag20',
                                                                        'diag20']
     assert cmd.sent[1] is cmd.sent[2]           # the very same message object
+
+
+def test_a_message_published_also_is_part_of_the_answer_sent_again():
+    cmd, diag = _Publisher(), _Publisher()
+    answer = LastAnswer()
+    answer.publish(10, (cmd, 'cmd10'))
+    answer.publish_also(diag, 'diag10')         # built after the command went out
+    answer.publish(20, (cmd, 'cmd20'))
+    answer.publish_also(diag, 'diag20')
+    assert answer.resend(20)
+    assert cmd.sent == ['cmd10', 'cmd20', 'cmd20'] and diag.sent == ['diag10', 'diag20',
+                                                                       'diag20']

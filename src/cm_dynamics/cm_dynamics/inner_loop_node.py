@@ -228,9 +228,9 @@ class InnerLoopNode(FormationNode):
             out.twist.linear.x = float(v_ref + u['speed'])
             limit = p['max_steering_angle']
             out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
-        diagnostics = self._diagnostics(stamp, references, measurements, u)
-        self._answer.publish(stamp_ns, (self.cmd_pub, out),
-                             (self.state_pub, diagnostics))
+        self._answer.publish(stamp_ns, (self.cmd_pub, out))    # the command first
+        self._answer.publish_also(self.state_pub,
+                                  self._diagnostics(stamp, references, measurements, u))
 
     def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:
         array = DiagnosticArray()

@@ -95,6 +95,12 @@ class LastAnswer:
         for publisher, message in sent:
             publisher.publish(message)
 
+    def publish_also(self, publisher, message) -> None:
+        """Publish one more message as part of the last answer: what only bags and tools
+        read, built after the chain's own output is on its way."""
+        self._sent += ((publisher, message),)
+        publisher.publish(message)
+
     def resend(self, stamp_ns: int) -> bool:
         """Publish the last answer again if ``stamp_ns`` is its stamp; True if so."""
         if self.stamp_ns is None or stamp_ns != self.stamp_ns:

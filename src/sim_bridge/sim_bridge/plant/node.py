@@ -597,12 +597,11 @@ class PlantNode(FormationNode):
         if self._step_index == 0:
             self._stats.start(time.monotonic())  # the run's wall time counts from t = 0 out
         stamp = conv.ns_to_time(stamp_ns)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
         noise = self.config.uncertainty
         realtime = self.settings.mode == 'realtime'
         sent_ns = {}     # real time: when each robot's joint_states and odom were out [ns wall]
-        for index, robot in enumerate(self.robots):
+        for index, robot in enumerate(self.robots):     # the chains' inputs first
             state = self.plant.state(robot)
             states[robot] = state
             measured = measured_state(noise, index, self._step_index, state)
@@ -610,11 +609,15 @@ class PlantNode(FormationNode):
             self._odom_pub[robot].publish(conv.odometry_from_state(robot, measured, stamp_ns))
             if realtime:
                 sent_ns[robot] = time.monotonic_ns()
+        if realtime:
+            self._answers.states_sent(stamp_ns, sent_ns)
+        for robot, state in states.items():             # then what bags and tools read
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
             if self._truth_every and self._step_index % self._truth_every == 0:
                 self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
-        if realtime:
-            self._answers.states_sent(stamp_ns, sent_ns)
+        # /clock last: it wakes every node, and the chains' inputs need not wait behind
+        # it (a node takes a stamp up to MAX_STAMP_LEAD_NS ahead of its clock)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
         if self._gui is not None and self._step_index % GUI_EVERY == 0:

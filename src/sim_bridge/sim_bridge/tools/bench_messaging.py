@@ -6,7 +6,7 @@ one process per node.
 
 The same node graph, topics, message types, QoS, fan-out and executor as a composed run
 (``--compose all``), with every computation taken out: a stand-in plant publishes /clock
-and each robot's odom, joint_states and load_mass (no physics) and steps as soon as every
+and each robot's joint_states, odom and load_mass (no physics) and steps as soon as every
 robot's cmd_effort for the stamp is in; per robot, relays in place of the reference, the
 kinematic controller and the inner loop pair their inputs by stamp and publish messages
 of the sizes the real nodes publish (virtual_odom; cmd_vel and formation_error; cmd_effort
@@ -68,9 +68,8 @@ class StandInPlant(FormationNode):
                                      lambda msg, r=r: self._on_command(r, msg), STATE_QOS)
 
     def publish_state(self) -> None:
-        stamp = ns_to_stamp(self._stamp_ns)
-        self._clock.publish(Clock(clock=stamp))
-        for robot, (odom_pub, joint_pub, load_pub) in self._pubs.items():
+        stamp = ns_to_stamp(self._stamp_ns)      # in the plant's order (its _publish_state)
+        for robot, (odom_pub, joint_pub, _) in self._pubs.items():
             odom = Odometry()
             odom.header.stamp = stamp
             odom.header.frame_id = WORLD_FRAME
@@ -79,9 +78,11 @@ class StandInPlant(FormationNode):
             joints = JointState(name=list(JOINT_NAMES), position=[0.0, 0.0],
                                 velocity=[0.0, 0.0], effort=[0.0, 0.0])
             joints.header.stamp = stamp
-            odom_pub.publish(odom)
             joint_pub.publish(joints)
+            odom_pub.publish(odom)
+        for _, _, load_pub in self._pubs.values():
             load_pub.publish(Float64(data=2000.0))
+        self._clock.publish(Clock(clock=stamp))
 
     def _on_command(self, robot: str, msg: JointState) -> None:
         if stamp_to_ns(msg.header.stamp) != self._stamp_ns:
