@@ -597,6 +597,7 @@ class PlantNode(FormationNode):
         if self._step_index == 0:
             self._stats.start(time.monotonic())  # the run's wall time counts from t = 0 out
         stamp = conv.ns_to_time(stamp_ns)
+        self._clock_pub.publish(ClockMsg(clock=stamp))
         states = {}
         noise = self.config.uncertainty
         realtime = self.settings.mode == 'realtime'
@@ -615,9 +616,6 @@ class PlantNode(FormationNode):
             self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
             if self._truth_every and self._step_index % self._truth_every == 0:
                 self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
-        # /clock last: it wakes every node, and the chains' inputs need not wait behind
-        # it (a node takes a stamp up to MAX_STAMP_LEAD_NS ahead of its clock)
-        self._clock_pub.publish(ClockMsg(clock=stamp))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
         if self._gui is not None and self._step_index % GUI_EVERY == 0:

@@ -69,6 +69,7 @@ class StandInPlant(FormationNode):
 
     def publish_state(self) -> None:
         stamp = ns_to_stamp(self._stamp_ns)      # in the plant's order (its _publish_state)
+        self._clock.publish(Clock(clock=stamp))
         for robot, (odom_pub, joint_pub, _) in self._pubs.items():
             odom = Odometry()
             odom.header.stamp = stamp
@@ -82,7 +83,6 @@ class StandInPlant(FormationNode):
             odom_pub.publish(odom)
         for _, _, load_pub in self._pubs.values():
             load_pub.publish(Float64(data=2000.0))
-        self._clock.publish(Clock(clock=stamp))
 
     def _on_command(self, robot: str, msg: JointState) -> None:
         if stamp_to_ns(msg.header.stamp) != self._stamp_ns:
