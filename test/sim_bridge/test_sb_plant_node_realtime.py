@@ -6,6 +6,7 @@ import re
 import pytest
 
 from plant_fixtures import PlantClient, PlantProcess, T_NS, speed
+from sim_bridge.plant.answer_timing import EVERY_ROBOT_ANSWERED
 
 pytestmark = pytest.mark.integration
 
@@ -57,7 +58,7 @@ def test_watchdog_brakes_a_robot_whose_commands_stop(tmp_path):
             # r1's silence lasted more than the watchdog's 0.3 s of simulation time: every
             # state of it was late (how many of the rest were depends on this machine).
             log = plant.log()
-            assert log.count('real time: every robot has answered') == 1, log[-3000:]
+            assert log.count(EVERY_ROBOT_ANSWERED) == 1, log[-3000:]
             timed = re.findall(r'answers over ([\d.]+) s since every robot answered: '
                                r'odom->command median ([\d.]+) ms.*?; (\d+) of (\d+) late', log)
             assert timed, log[-3000:]
