@@ -9,6 +9,11 @@
 /plant:
   ros__parameters:
     control_period: 0.025
+    # r3 is stepped in a second process, in parallel with r1 and r2 (rough ground's
+    # physics is most of a period). The robots stay metres apart, so they move exactly as
+    # in one world (the same formation errors, bit for bit); were two of different
+    # worlds to come within reach, the plant would warn that they cannot collide.
+    physics_workers: 1
     world:
       terrain: rough
       rough:

@@ -81,6 +81,54 @@ class RobotSpec:
             self.drive_gains.validate()
 
 
+def effort_command(spec: RobotSpec, drive_torque, steering_torque) -> tuple:
+    """(drive [N m], steering [N m]) of a set_effort for robot ``spec``, as floats;
+    ValueError if a value is not finite or the robot has not actuator 'effort'."""
+    drive = finite_float(f'{spec.name}: drive_torque [N m]', drive_torque)
+    steer = finite_float(f'{spec.name}: steering_torque [N m]', steering_torque)
+    if spec.actuator != 'effort':
+        raise ValueError(f'robot {spec.name!r} has actuator {spec.actuator!r}; '
+                         "set_effort needs actuator 'effort'")
+    return drive, steer
+
+
+def drive_command(spec: RobotSpec, speed, steering_angle) -> tuple:
+    """(speed [m/s], steering angle [rad]) of a set_drive for robot ``spec``, as floats;
+    ValueError if a value is not finite or the robot has not actuator 'drive'."""
+    v = finite_float(f'{spec.name}: speed [m/s]', speed)
+    phi = finite_float(f'{spec.name}: steering_angle [rad]', steering_angle)
+    if spec.actuator != 'drive':
+        raise ValueError(f'robot {spec.name!r} has actuator {spec.actuator!r}; '
+                         "set_drive needs actuator 'drive'")
+    return v, phi
+
+
+def checked_plant_arguments(world, robots, control_period, physics_substeps) -> tuple:
+    """(control period [s], [RobotSpec]) of a plant's arguments; ValueError naming the
+    first bad one (PlantSim's and SplitPlantSim's checks)."""
+    if not isinstance(world, WorldConfig):
+        raise ValueError(f'world must be a WorldConfig, got {world!r}')
+    world.validate()
+    period = finite_float('control_period', control_period)
+    if period <= 0.0 or period > 1.0:
+        raise ValueError(f'control_period must be in (0, 1] s, got {control_period!r}')
+    if isinstance(physics_substeps, bool) or not isinstance(physics_substeps, numbers.Integral) \
+            or not 1 <= physics_substeps <= 1000:
+        raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {physics_substeps!r}')
+    robots = list(robots)
+    if not robots:
+        raise ValueError('robots must name at least one RobotSpec')
+    for i, spec in enumerate(robots):
+        if not isinstance(spec, RobotSpec):
+            raise ValueError(f'robots[{i}] must be a RobotSpec, got {spec!r}')
+        spec.validate(i)
+    names = [spec.name for spec in robots]
+    duplicates = sorted({n for n in names if names.count(n) > 1})
+    if duplicates:
+        raise ValueError(f'robot names must be unique, repeated: {duplicates}')
+    return period, robots
+
+
 @dataclass(frozen=True)
 class RobotState:
     """State of one robot at PlantSim.time. Pose and speeds are of the rear-axle centre."""
@@ -145,26 +193,8 @@ class PlantSim:
                  physics_substeps: int = 6, gui: bool = False):
         self._client = None
         self._tmpdir = None
-        if not isinstance(world, WorldConfig):
-            raise ValueError(f'world must be a WorldConfig, got {world!r}')
-        world.validate()
-        period = finite_float('control_period', control_period)
-        if period <= 0.0 or period > 1.0:
-            raise ValueError(f'control_period must be in (0, 1] s, got {control_period!r}')
-        if isinstance(physics_substeps, bool) or not isinstance(physics_substeps, numbers.Integral) \
-                or not 1 <= physics_substeps <= 1000:
-            raise ValueError(f'physics_substeps must be an integer in [1, 1000], got {physics_substeps!r}')
-        robots = list(robots)
-        if not robots:
-            raise ValueError('robots must name at least one RobotSpec')
-        for i, spec in enumerate(robots):
-            if not isinstance(spec, RobotSpec):
-                raise ValueError(f'robots[{i}] must be a RobotSpec, got {spec!r}')
-            spec.validate(i)
+        period, robots = checked_plant_arguments(world, robots, control_period, physics_substeps)
         names = [spec.name for spec in robots]
-        duplicates = sorted({n for n in names if names.count(n) > 1})
-        if duplicates:
-            raise ValueError(f'robot names must be unique, repeated: {duplicates}')
 
         self.world = world
         self.control_period = period
@@ -307,11 +337,7 @@ class PlantSim:
         and steering [N m]; saturated at the robot's limits, held until replaced."""
         self._require_open()
         robot = self._robot(name)
-        drive = finite_float(f'{name}: drive_torque [N m]', drive_torque)
-        steer = finite_float(f'{name}: steering_torque [N m]', steering_torque)
-        if robot.spec.actuator != 'effort':
-            raise ValueError(f'robot {name!r} has actuator {robot.spec.actuator!r}; '
-                             "set_effort needs actuator 'effort'")
+        drive, steer = effort_command(robot.spec, drive_torque, steering_torque)
         prm = robot.params
         robot.effort = (saturate(drive, prm.max_drive_torque_nm),
                         saturate(steer, prm.max_steering_torque_nm))
@@ -322,11 +348,7 @@ class PlantSim:
         angle [rad] (clipped to the steering limit); held until replaced."""
         self._require_open()
         robot = self._robot(name)
-        v = finite_float(f'{name}: speed [m/s]', speed)
-        phi = finite_float(f'{name}: steering_angle [rad]', steering_angle)
-        if robot.spec.actuator != 'drive':
-            raise ValueError(f'robot {name!r} has actuator {robot.spec.actuator!r}; '
-                             "set_drive needs actuator 'drive'")
+        v, phi = drive_command(robot.spec, speed, steering_angle)
         if robot.mode == 'brake':
             robot.speed_pi.reset()
         robot.setpoint = (v, saturate(phi, robot.params.max_steering_angle_rad))

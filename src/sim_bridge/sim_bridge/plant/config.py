@@ -71,6 +71,7 @@ class NodeSettings:
     gui: bool = False            # PyBullet's GUI window instead of DIRECT (it only draws)
     gui_follow: str = 'centroid'  # the window's camera follows: centroid or leader
     gui_leader: str = ''         # the robot the camera follows in 'leader' ('' = the first)
+    physics_workers: int = 0     # processes stepping a share of the robots (SplitPlantSim)
 
 
 @dataclass(frozen=True)
@@ -118,6 +119,11 @@ def global_param_specs():
                   'control period T [s]: one state/command exchange per T', 1e-4, 1.0),
         ParamSpec('physics_substeps', 'integer', 6,
                   'physics steps per control period (physics step = T / substeps)', 1, 1000),
+        ParamSpec('physics_workers', 'integer', 0,
+                  'extra processes that each step a share of the robots in a copy of the '
+                  'world, in parallel with the plant (fewer than the robots); robots of '
+                  'different copies cannot touch: the plant warns when two come within '
+                  'reach. 0 = one world, every contact simulated', 0, 15),
         ParamSpec('mode', 'string', 'lockstep',
                   'lockstep: step when every command for t_k is in; realtime: wall clock',
                   choices=MODES),
@@ -354,7 +360,8 @@ def _settings(values, specs):
         duration=v['duration'], progress_period=v['progress_period'],
         marker_period=v['marker_period'], start_paused=v['start_paused'],
         pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'],
-        gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'])
+        gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'],
+        physics_workers=v['physics_workers'])
 
 
 def _bounds(values, params):

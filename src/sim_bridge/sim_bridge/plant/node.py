@@ -74,6 +74,7 @@ class PlantNode(FormationNode):
         self.robots = [spec.name for spec in self.config.robots]
         self._actuator = {spec.name: spec.actuator for spec in self.config.robots}
         self.plant = self._make_plant(plant_factory)
+        self._close_pairs = set()     # robot pairs of different physics worlds within reach
 
         self._period_ns = s.period_ns
         self._step_index = 0
@@ -201,12 +202,16 @@ class PlantNode(FormationNode):
             self._arm_wait_timer()
 
     def _make_plant(self, plant_factory):
-        if plant_factory is None:
+        extra = {}
+        if plant_factory is None and self.settings.physics_workers:
+            from sim_bridge.physics.split_plant import SplitPlantSim as plant_factory
+            extra['workers'] = self.settings.physics_workers
+        elif plant_factory is None:
             from sim_bridge.physics.plant_sim import PlantSim as plant_factory
         try:
             return plant_factory(self.config.world, self.config.robots,
                                  control_period=self.settings.control_period,
-                                 physics_substeps=self.settings.physics_substeps)
+                                 physics_substeps=self.settings.physics_substeps, **extra)
         except ValueError as err:
             raise plant_config.ConfigError('plant', f'plant refused the configuration: {err}') \
                 from None
@@ -542,11 +547,23 @@ class PlantNode(FormationNode):
             else:
                 self.plant.set_drive(robot, command.speed, command.steering_angle)
 
+    def _warn_of_close_pairs(self, pairs) -> None:
+        """Once per approach: robots simulated in different worlds (physics_workers) near
+        enough to touch pass through each other instead."""
+        for a, b in set(pairs) - self._close_pairs:
+            self.get_logger().warning(
+                f'{a} and {b} are within reach of each other at t = '
+                f'{self._step_index * self._period_ns * 1e-9:.3f} s, but physics_workers '
+                f'{self.settings.physics_workers} simulates them in different worlds: they '
+                f'cannot collide (set physics_workers to 0 to simulate every contact)')
+        self._close_pairs = set(pairs)
+
     def _step(self):
         """One control period of physics; finishes the run once `duration` is reached."""
         self.plant.step()
         self._step_index += 1
         self._stats.count_step()
+        self._warn_of_close_pairs(getattr(self.plant, 'close_pairs', ()))
         if self._duration_ns and self._step_index * self._period_ns >= self._duration_ns:
             self._publish_state()
             if self.settings.mode == 'lockstep':

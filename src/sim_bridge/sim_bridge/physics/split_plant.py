@@ -1,0 +1,345 @@
+"""The robots of one world stepped in several PyBullet worlds, one process each.
+
+Why: PyBullet holds Python's GIL while it steps, so one world runs on one core, and in
+lockstep every node waits while the plant steps: the other core sits idle for the
+physics, the longest part of a period. ``SplitPlantSim`` has the ``PlantSim`` API the
+plant node uses; it keeps the first group of robots in a ``PlantSim`` of its own
+process and gives each other group to a worker process with a ``PlantSim`` of the same
+world (the whole terrain, walls and patches) holding only that group's robots. A step
+sends the group's commands to every worker, steps its own world meanwhile, then takes
+the workers' states.
+
+What it changes: robots meet only through contacts, so a robot moves as it would with
+the others in one world, except that robots of different worlds cannot touch: they pass
+through each other. ``close_pairs`` names the pairs of robots in different worlds near
+enough to touch after the last step (the plant node warns about them). Not bit for bit
+the shared world either: PyBullet solves a world's contacts together, so the states
+agree exactly for a few hundred periods and then differ in the ninth decimal
+(docs/design.md, Rough ground's physics and physics workers).
+"""
+from __future__ import annotations
+
+import math
+import signal
+import socket
+import subprocess
+import sys
+from multiprocessing.connection import Connection
+from typing import Dict, List, Sequence, Tuple
+
+from .plant_sim import (PlantSim, RobotSpec, checked_plant_arguments, drive_command,
+                        effort_command)
+
+# How long the plant waits for a worker to build its world [s] (a heightfield and up to
+# ten robots take about a second on the 2-core machines of bench/).
+WORKER_START_TIMEOUT_S = 60.0
+
+
+def split_into_groups(names: Sequence[str], groups: int) -> List[List[str]]:
+    """``names`` in ``groups`` contiguous groups of nearly equal size, the larger first."""
+    if isinstance(groups, bool) or not isinstance(groups, int) or groups < 1:
+        raise ValueError(f'groups must be a positive integer, got {groups!r}')
+    names = list(names)
+    groups = min(groups, len(names))
+    size, extra = divmod(len(names), groups)
+    out, start = [], 0
+    for g in range(groups):
+        end = start + size + (1 if g < extra else 0)
+        out.append(names[start:end])
+        start = end
+    return out
+
+
+def reach_m(spec: RobotSpec) -> float:
+    """Farthest any part of the robot reaches from its rear-axle centre [m] in the plane:
+    the chassis box (its centre half a wheelbase ahead) or the wheels, whichever is wider."""
+    prm = spec.params
+    half_width = 0.5 * max(prm.chassis_width_m, prm.track_m + prm.wheel_width_m)
+    ahead = 0.5 * prm.wheelbase_m + 0.5 * prm.chassis_length_m
+    return math.hypot(ahead, half_width)
+
+
+def pairs_that_could_touch(positions: Dict[str, Tuple[float, float]], reaches: Dict[str, float],
+                           group_of: Dict[str, int]) -> List[Tuple[str, str]]:
+    """Pairs (a, b) of robots in different groups whose rear axles [m] are closer than
+    the sum of their reaches: only then could their bodies touch."""
+    names = list(positions)
+    pairs = []
+    for i, a in enumerate(names):
+        for b in names[i + 1:]:
+            if group_of[a] == group_of[b]:
+                continue
+            (xa, ya), (xb, yb) = positions[a], positions[b]
+            if math.hypot(xa - xb, ya - yb) < reaches[a] + reaches[b]:
+                pairs.append((a, b))
+    return pairs
+
+
+def _serve(conn) -> None:
+    """A worker: one PlantSim, stepped on request over ``conn``.
+
+    The first message is (world, specs, control_period, physics_substeps); the worker
+    answers ('ready', {name: (drive gains, state)}) once its world is built. Requests: ('step', [(method, name, args), ...]) applies the commands, steps and
+    answers ('states', {name: RobotState}); ('snapshot', name) answers ('snapshot',
+    pose_snapshot); ('close',) ends it, as does the plant's end of the pipe closing.
+    Every failure is answered ('error', text) and ends the worker."""
+    signal.signal(signal.SIGINT, signal.SIG_IGN)     # the plant decides when it stops
+    try:
+        world, specs, control_period, physics_substeps = conn.recv()
+        sim = PlantSim(world, specs, control_period=control_period,
+                       physics_substeps=physics_substeps)
+    except ValueError as err:                          # the configuration, as PlantSim's
+        conn.send(('refused', str(err)))
+        return
+    except Exception as err:                           # noqa: BLE001 - told to the plant
+        conn.send(('error', f'{type(err).__name__}: {err}'))
+        return
+    try:
+        conn.send(('ready', {n: (sim.drive_gains(n), sim.state(n)) for n in sim.robot_names}))
+        while True:
+            try:
+                request = conn.recv()
+            except (EOFError, OSError):
+                return                                # the plant is gone
+            kind = request[0]
+            if kind == 'step':
+                for method, name, args in request[1]:
+                    getattr(sim, method)(name, *args)
+                sim.step()
+                conn.send(('states', {n: sim.state(n) for n in sim.robot_names}))
+            elif kind == 'snapshot':
+                conn.send(('snapshot', sim.pose_snapshot(request[1])))
+            else:
+                return
+    except Exception as err:                           # noqa: BLE001 - told to the plant
+        try:
+            conn.send(('error', f'{type(err).__name__}: {err}'))
+        except OSError:
+            pass
+    finally:
+        sim.close()
+
+
+class _Worker:
+    """One worker process (``python -m sim_bridge.physics.split_plant``) and the plant's
+    end of the socket it is given: a fresh interpreter, not a fork of the plant's process
+    (its DDS threads) nor a re-import of the plant's main module."""
+
+    def __init__(self, world, specs, control_period, physics_substeps):
+        self.names = [s.name for s in specs]
+        ours, theirs = socket.socketpair()
+        self.process = subprocess.Popen(
+            [sys.executable, '-m', 'sim_bridge.physics.split_plant', str(theirs.fileno())],
+            pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
+        theirs.close()
+        self.conn = Connection(ours.detach())
+        self.conn.send((world, specs, control_period, physics_substeps))
+        self.pending: List[tuple] = []
+
+    def answer(self, expected: str, timeout_s: float = None):
+        """The worker's next answer of kind ``expected``; ValueError if its PlantSim refused
+        the configuration, RuntimeError if it failed or died."""
+        if timeout_s is not None and not self.conn.poll(timeout_s):
+            raise RuntimeError(f'the physics worker of {", ".join(self.names)} did not answer '
+                               f'within {timeout_s:g} s')
+        try:
+            kind, value = self.conn.recv()
+        except (EOFError, OSError):
+            try:
+                code = self.process.wait(1.0)
+            except subprocess.TimeoutExpired:
+                code = None
+            raise RuntimeError(f'the physics worker of {", ".join(self.names)} died '
+                               f'(exit code {code})') from None
+        if kind == 'refused':
+            raise ValueError(value)
+        if kind == 'error':
+            raise RuntimeError(f'the physics worker of {", ".join(self.names)} failed: {value}')
+        if kind != expected:
+            raise RuntimeError(f'the physics worker of {", ".join(self.names)} answered '
+                               f'{kind!r}, expected {expected!r}')
+        return value
+
+    def close(self) -> None:
+        try:
+            self.conn.send(('close',))
+        except OSError:
+            pass
+        self.conn.close()
+        try:
+            self.process.wait(5.0)
+        except subprocess.TimeoutExpired:
+            self.process.kill()
+            self.process.wait(1.0)
+
+
+class SplitPlantSim:
+    """``PlantSim``'s stepping API over ``workers`` + 1 worlds (module docstring)."""
+
+    def __init__(self, world, robots: list, control_period: float = 0.025,
+                 physics_substeps: int = 6, gui: bool = False, workers: int = 1):
+        if gui:
+            raise ValueError('physics workers cannot draw in PyBullet\'s window: the GUI '
+                             'plant steps one world (set physics_workers to 0)')
+        _, robots = checked_plant_arguments(world, robots, control_period, physics_substeps)
+        if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
+            raise ValueError(f'workers must be a positive integer, got {workers!r}')
+        if workers >= len(robots):
+            raise ValueError(f'{workers} physics worker(s) need more than {workers} robots '
+                             f'(got {len(robots)}): every world needs a robot')
+        self._specs = {s.name: s for s in robots}
+        groups = split_into_groups([s.name for s in robots], workers + 1)
+        self.robot_names = [s.name for s in robots]
+        self._group_of = {n: i for i, g in enumerate(groups) for n in g}
+        self._workers: List[_Worker] = []
+        self._local = None
+        try:
+            # The workers build their worlds while this process builds its own.
+            for g in groups[1:]:
+                self._workers.append(_Worker(world, [self._specs[n] for n in g],
+                                             control_period, physics_substeps))
+            local_names = set(groups[0])
+            self._local = PlantSim(world, [s for s in robots if s.name in local_names],
+                                   control_period=control_period,
+                                   physics_substeps=physics_substeps)
+            self._remote: Dict[str, _Worker] = {}
+            self._gains, self._states = {}, {}
+            for worker in self._workers:
+                for name, (gains, state) in worker.answer('ready', WORKER_START_TIMEOUT_S).items():
+                    self._remote[name] = worker
+                    self._gains[name], self._states[name] = gains, state
+        except BaseException:
+            self.close()
+            raise
+        self.world = world
+        self.control_period = self._local.control_period
+        self.physics_substeps = self._local.physics_substeps
+        self.physics_dt = self._local.physics_dt
+        self._reaches = {n: reach_m(s) for n, s in self._specs.items()}
+        self._read_local_states()
+        self.close_pairs: List[Tuple[str, str]] = self._pairs_that_could_touch()
+
+    @property
+    def worlds(self) -> int:
+        """How many PyBullet worlds (one per process) simulate the robots."""
+        return 1 + len(self._workers)
+
+    def _spec(self, name) -> RobotSpec:
+        spec = self._specs.get(name) if isinstance(name, str) else None
+        if spec is None:
+            raise ValueError(f'unknown robot {name!r}; robots are {self.robot_names}')
+        return spec
+
+    def _require_open(self) -> None:
+        if self._local is None:
+            raise ValueError('SplitPlantSim is closed')
+
+    # ---- commands: the local world's at once, a worker's sent with the next step -------
+    def set_effort(self, name: str, drive_torque: float, steering_torque: float) -> None:
+        self._require_open()
+        args = effort_command(self._spec(name), drive_torque, steering_torque)
+        self._command('set_effort', name, args)
+
+    def set_drive(self, name: str, speed: float, steering_angle: float) -> None:
+        self._require_open()
+        args = drive_command(self._spec(name), speed, steering_angle)
+        self._command('set_drive', name, args)
+
+    def brake(self, name: str) -> None:
+        self._require_open()
+        self._spec(name)
+        self._command('brake', name, ())
+
+    def _command(self, method: str, name: str, args: tuple) -> None:
+        worker = self._remote.get(name)
+        if worker is None:
+            getattr(self._local, method)(name, *args)
+        else:
+            worker.pending.append((method, name, args))
+
+    # ---- stepping --------------------------------------------------------------------
+    @property
+    def time(self) -> float:
+        """Simulation time [s] of the current state (every world's)."""
+        return self._local.time
+
+    def step(self) -> None:
+        """One control period in every world, the workers' in parallel with this one's."""
+        self._require_open()
+        for worker in self._workers:
+            try:
+                worker.conn.send(('step', worker.pending))
+            except OSError:
+                worker.answer('states')       # raises: the worker is gone
+            worker.pending = []
+        self._local.step()
+        for worker in self._workers:
+            self._states.update(worker.answer('states'))
+        self._read_local_states()
+        self.close_pairs = self._pairs_that_could_touch()
+
+    def _read_local_states(self) -> None:
+        for name in self._local.robot_names:
+            self._states[name] = self._local.state(name)
+
+    def _pairs_that_could_touch(self) -> List[Tuple[str, str]]:
+        positions = {n: (self._states[n].x, self._states[n].y) for n in self.robot_names}
+        return pairs_that_could_touch(positions, self._reaches, self._group_of)
+
+    # ---- queries ---------------------------------------------------------------------
+    def state(self, name: str):
+        """State of robot ``name`` at ``self.time``, read once per step from its world
+        (so a command given since shows in the next step's state, not in this one)."""
+        self._require_open()
+        self._spec(name)
+        return self._states[name]
+
+    def drive_gains(self, name: str):
+        self._spec(name)
+        return self._gains[name] if name in self._remote else self._local.drive_gains(name)
+
+    def pose_snapshot(self, name: str) -> tuple:
+        self._require_open()
+        self._spec(name)
+        worker = self._remote.get(name)
+        if worker is None:
+            return self._local.pose_snapshot(name)
+        worker.conn.send(('snapshot', name))
+        return worker.answer('snapshot')
+
+    def close(self) -> None:
+        """Stop the workers and close this world; idempotent."""
+        for worker in self._workers:
+            worker.close()
+        self._workers = []
+        if self._local is not None:
+            self._local.close()
+            self._local = None
+
+    def __enter__(self) -> 'SplitPlantSim':
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+def main(argv=None) -> int:
+    """A physics worker's process: ``python -m sim_bridge.physics.split_plant FD``, FD the
+    socket its SplitPlantSim gave it."""
+    argv = sys.argv[1:] if argv is None else argv
+    if len(argv) != 1 or not argv[0].isdigit():
+        print('usage: python -m sim_bridge.physics.split_plant FD (started by SplitPlantSim)',
+              file=sys.stderr)
+        return 2
+    _serve(Connection(int(argv[0])))
+    return 0
+
+
+if __name__ == '__main__':
+    sys.exit(main())

@@ -1,0 +1,139 @@
+"""SplitPlantSim: a world's robots stepped in several PyBullet worlds, one process each."""
+import math
+
+import pytest
+
+from sim_bridge.physics.plant_sim import PlantSim, RobotSpec
+from sim_bridge.physics.split_plant import (SplitPlantSim, pairs_that_could_touch, reach_m,
+                                            split_into_groups)
+from sim_bridge.physics.terrain import RoughTerrainConfig, WorldConfig
+from sim_bridge.plant import config as pc
+
+ROUGH = WorldConfig(terrain='rough', rough=RoughTerrainConfig(extent_m=60.0, seed=3))
+
+
+def _specs():
+    return [RobotSpec('r1', (0.0, 0.0, 0.0), 'drive'),
+            RobotSpec('r2', (-8.0, -6.0, 0.0), 'effort'),
+            RobotSpec('r3', (-8.0, 6.0, 0.0), 'drive')]
+
+
+def _drive(sim, k):
+    """Commands of period k: every robot turning and speeding up and down."""
+    sim.set_drive('r1', 2.0 + math.sin(0.05 * k), 0.2 * math.sin(0.02 * k))
+    sim.set_effort('r2', 3000.0 * (1.0 + math.sin(0.03 * k)), 20.0 * math.cos(0.02 * k))
+    if k % 50 < 10:
+        sim.brake('r3')
+    else:
+        sim.set_drive('r3', 1.5, -0.2 * math.sin(0.02 * k))
+
+
+def _states(sim, steps):
+    out = []
+    for k in range(steps):
+        _drive(sim, k)
+        sim.step()
+        out.append([sim.state(n) for n in sim.robot_names])
+    return out
+
+
+@pytest.mark.parametrize('workers', [1, 2])
+def test_robots_apart_move_exactly_as_in_one_world(workers):
+    with PlantSim(ROUGH, _specs()) as one:
+        expected = _states(one, 200)
+    with SplitPlantSim(ROUGH, _specs(), workers=workers) as split:
+        assert split.worlds == workers + 1
+        assert split.robot_names == ['r1', 'r2', 'r3']
+        assert split.drive_gains('r3') == one.drive_gains('r3')
+        got = _states(split, 200)
+        assert split.close_pairs == []
+        assert split.time == pytest.approx(200 * 0.025)
+    # bit for bit: floats compared with ==, every field of every state of every period
+    assert got == expected
+
+
+def test_robots_of_different_worlds_within_reach_are_named():
+    specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 4.0, 0.0), 'effort')]
+    with SplitPlantSim(WorldConfig(), specs, workers=1) as split:
+        assert split.close_pairs == [('a', 'b')]      # 4 m apart: their bodies could touch
+    far = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 12.0, 0.0), 'effort')]
+    with SplitPlantSim(WorldConfig(), far, workers=1) as split:
+        split.step()
+        assert split.close_pairs == []
+
+
+def test_pairs_within_reach_are_only_those_of_different_groups():
+    positions = {'a': (0.0, 0.0), 'b': (1.0, 0.0), 'c': (2.0, 0.0), 'd': (50.0, 0.0)}
+    reaches = dict.fromkeys(positions, 1.0)
+    groups = {'a': 0, 'b': 0, 'c': 1, 'd': 1}
+    assert pairs_that_could_touch(positions, reaches, groups) == [('b', 'c')]
+    assert pairs_that_could_touch(positions, dict.fromkeys(positions, 0.4), groups) == []
+
+
+def test_a_robot_reaches_past_its_chassis_corner_from_the_rear_axle():
+    spec = RobotSpec('r1', (0.0, 0.0, 0.0))
+    prm = spec.params
+    corner = math.hypot(0.5 * (prm.wheelbase_m + prm.chassis_length_m), 0.5 * prm.chassis_width_m)
+    assert reach_m(spec) >= corner
+
+
+def test_groups_are_contiguous_and_nearly_equal():
+    assert split_into_groups(['a', 'b', 'c'], 2) == [['a', 'b'], ['c']]
+    assert split_into_groups(list('abcdefghij'), 3) == [list('abcd'), list('efg'), list('hij')]
+    assert split_into_groups(['a'], 4) == [['a']]
+    with pytest.raises(ValueError, match='positive integer'):
+        split_into_groups(['a'], 0)
+
+
+@pytest.mark.parametrize('kwargs, text', [
+    ({'workers': 3}, 'need more than 3 robots'),
+    ({'workers': 0}, 'positive integer'),
+    ({'workers': True}, 'positive integer'),
+    ({'gui': True}, 'cannot draw'),
+    ({'control_period': 0.0}, 'control_period must be in'),
+])
+def test_bad_arguments_are_refused_before_any_worker_starts(kwargs, text):
+    with pytest.raises(ValueError, match=text):
+        SplitPlantSim(WorldConfig(), _specs(), **kwargs)
+
+
+def test_a_worker_world_refusing_its_robots_is_a_value_error():
+    # r3 and r4 overlap: only the worker's world holds both, and its PlantSim refuses them
+    specs = [RobotSpec('r1', (0.0, 0.0, 0.0)), RobotSpec('r2', (0.0, 10.0, 0.0)),
+             RobotSpec('r3', (20.0, 0.0, 0.0)), RobotSpec('r4', (20.5, 0.0, 0.0))]
+    with pytest.raises(ValueError, match="robots 'r3' and 'r4' overlap"):
+        SplitPlantSim(WorldConfig(), specs, workers=1)
+
+
+def test_bad_commands_are_refused_at_once_whichever_world_holds_the_robot():
+    with SplitPlantSim(WorldConfig(), _specs(), workers=1) as split:
+        with pytest.raises(ValueError, match='not finite|finite'):
+            split.set_drive('r3', math.nan, 0.0)          # r3 lives in the worker
+        with pytest.raises(ValueError, match="set_effort needs actuator 'effort'"):
+            split.set_effort('r3', 1.0, 0.0)
+        with pytest.raises(ValueError, match='unknown robot'):
+            split.brake('r9')
+        split.step()                                      # nothing bad was sent
+        assert split.state('r3').v == pytest.approx(0.0, abs=0.05)
+
+
+def test_a_dead_worker_is_a_clear_error_and_close_still_works():
+    split = SplitPlantSim(WorldConfig(), _specs(), workers=1)
+    try:
+        split._workers[0].process.kill()
+        split._workers[0].process.wait(5.0)
+        with pytest.raises(RuntimeError, match='physics worker of r3 died'):
+            split.step()
+    finally:
+        split.close()
+    split.close()                                         # idempotent
+    with pytest.raises(ValueError, match='closed'):
+        split.step()
+
+
+def test_the_plant_parameter_is_read_and_checked():
+    assert pc.build_config({'robots': ['r1', 'r2']}).settings.physics_workers == 0
+    assert pc.build_config({'robots': ['r1', 'r2'],
+                            'physics_workers': 1}).settings.physics_workers == 1
+    with pytest.raises(pc.ConfigError, match='physics_workers'):
+        pc.build_config({'robots': ['r1', 'r2'], 'physics_workers': -1})
