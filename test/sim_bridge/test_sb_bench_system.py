@@ -104,6 +104,7 @@ def test_wedge_scenarios_load_with_every_robot_at_its_place(tmp_path, count, ter
     cfg = bs.plant_config_for(sc)                 # the plant's own checks pass
     assert cfg.world.terrain == terrain and cfg.world.canyon is None
     assert all(r.actuator == 'effort' for r in cfg.robots)
+    assert cfg.settings.physics_workers == 0
     poses = {r.name: r.initial_pose for r in cfg.robots}
     x0, y0, _ = poses['r1']
     leader = PlanarState(x0, y0, 0.0, 0.0, 0.0)
@@ -134,16 +135,24 @@ def test_cases_cover_every_count_and_hosting_mode():
     args = bs.parse_args([])
     lockstep = [c for c in args.cases if not c.realtime]
     realtime = [c for c in args.cases if c.realtime]
-    assert len(lockstep) == 18 and len(realtime) == 6
+    # 6 worlds x 3 hostings with no physics worker, and with one where a robot is left
+    # to give it (not 1 robot): 18 + 15 lockstep rows; 2 x 3 x 2 in real time
+    assert len(lockstep) == 33 and len(realtime) == 12
     assert {(c.robots, c.terrain) for c in lockstep} == {
         (1, 'flat'), (2, 'flat'), (3, 'flat'), (5, 'flat'), (10, 'flat'), (3, 'rough')}
+    assert {(c.robots, c.workers) for c in lockstep if c.robots == 1} == {(1, 0)}
     assert {c.robots for c in realtime} == {2, 10}
     assert len({c.name for c in args.cases}) == len(args.cases)
     args = bs.parse_args(['--robots', '1', '--rough', '', '--compose', 'all',
                           '--skip-realtime'])
-    assert [c.name for c in args.cases] == ['1r-flat-all-lockstep']
-    with pytest.raises(SystemExit):
-        bs.parse_args(['--compose', 'nonsense'])
+    assert [c.name for c in args.cases] == ['1r-flat-all-w0-lockstep']
+    args = bs.parse_args(['--robots', '3', '--rough', '', '--compose', 'all',
+                          '--physics-workers', '2', '--skip-realtime'])
+    assert [c.name for c in args.cases] == ['3r-flat-all-w2-lockstep']
+    for bad in (['--compose', 'nonsense'], ['--physics-workers', '-1'],
+                ['--physics-workers', '']):
+        with pytest.raises(SystemExit):
+            bs.parse_args(bad)
 
 
 def test_report_rows_show_numbers_or_the_failure(tmp_path):
@@ -154,7 +163,7 @@ def test_report_rows_show_numbers_or_the_failure(tmp_path):
     out = tmp_path / 'system.md'
     bs.write_report(out, [ok, failed], '# header\n', done=False, total=5)
     text = out.read_text()
-    assert ('| 2 | flat | robot | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 400 | '
+    assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 400 | '
             '250 | 30.0 |') in text
     assert 'FAILED (exit 1): a / b' in text and 'Partial: 2 of 5 runs' in text
 
@@ -178,8 +187,8 @@ def test_bench_runs_one_robot_and_writes_a_row_with_numbers(repo_root, tmp_path)
     rows = [ln for ln in out.read_text().splitlines() if ln.startswith('| 1 | flat |')]
     assert len(rows) == 1, out.read_text()
     cells = [c.strip() for c in rows[0].strip('|').split('|')]
-    assert cells[3] == '4'                         # plant + the leader's three nodes
-    for cell in cells[4:]:
+    assert cells[3:5] == ['0', '4']                # no worker; plant + the leader's three nodes
+    for cell in cells[5:]:
         float(cell)                                # every figure is a number
     assert 'Partial' not in out.read_text()
 
@@ -192,5 +201,12 @@ def test_the_ceiling_is_physics_then_messaging_in_each_step():
                  timing={'rtf': 2.5, 'startup_s': 2.4}, physics={'rtf': 25 / 4},
                  messaging={'rtf': 25.0})
     cells = [c.strip() for c in bs.lockstep_line(row).strip('|').split('|')]
-    assert cells[4:10] == ['2.50', '6.25', '0.400', '25.00', '5.00', '0.500']
+    assert cells[5:11] == ['2.50', '6.25', '0.400', '25.00', '5.00', '0.500']
     assert len(cells) == bs.LOCKSTEP_HEAD.splitlines()[0].count('|') - 1
+
+
+def test_a_wedge_with_a_physics_worker_gives_the_plant_the_parameter(tmp_path):
+    path = bs.write_wedge_scenario(tmp_path / 'wedge', 3, 'flat', 20.0, root=REPO,
+                                   physics_workers=1)
+    cfg = bs.plant_config_for(load_scenario(path, REPO / 'config' / 'formations.yaml'))
+    assert cfg.settings.physics_workers == 1

@@ -4,8 +4,8 @@ import math
 import pytest
 
 from sim_bridge.physics.plant_sim import PlantSim, RobotSpec
-from sim_bridge.physics.split_plant import (SplitPlantSim, pairs_that_could_touch, reach_m,
-                                            split_into_groups)
+from sim_bridge.physics.split_plant import (SplitPlantSim, footprint_m, outline_corners,
+                                            pairs_that_could_touch, split_into_groups)
 from sim_bridge.physics.terrain import RoughTerrainConfig, WorldConfig
 from sim_bridge.plant import config as pc
 
@@ -53,28 +53,44 @@ def test_robots_apart_move_exactly_as_in_one_world(workers):
 
 
 def test_robots_of_different_worlds_within_reach_are_named():
-    specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 4.0, 0.0), 'effort')]
+    # side by side 2.2 m apart (axle to axle): 0.3 m between their outlines
+    specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 2.2, 0.0), 'effort')]
     with SplitPlantSim(WorldConfig(), specs, workers=1) as split:
-        assert split.close_pairs == [('a', 'b')]      # 4 m apart: their bodies could touch
-    far = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 12.0, 0.0), 'effort')]
+        assert split.close_pairs == [('a', 'b')]
+    far = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 5.0, 0.0), 'effort')]
     with SplitPlantSim(WorldConfig(), far, workers=1) as split:
         split.step()
         assert split.close_pairs == []
 
 
-def test_pairs_within_reach_are_only_those_of_different_groups():
-    positions = {'a': (0.0, 0.0), 'b': (1.0, 0.0), 'c': (2.0, 0.0), 'd': (50.0, 0.0)}
-    reaches = dict.fromkeys(positions, 1.0)
-    groups = {'a': 0, 'b': 0, 'c': 1, 'd': 1}
-    assert pairs_that_could_touch(positions, reaches, groups) == [('b', 'c')]
-    assert pairs_that_could_touch(positions, dict.fromkeys(positions, 0.4), groups) == []
+FOOT = footprint_m(RobotSpec('r', (0.0, 0.0, 0.0)))     # (rear, front, half width) [m]
 
 
-def test_a_robot_reaches_past_its_chassis_corner_from_the_rear_axle():
-    spec = RobotSpec('r1', (0.0, 0.0, 0.0))
-    prm = spec.params
-    corner = math.hypot(0.5 * (prm.wheelbase_m + prm.chassis_length_m), 0.5 * prm.chassis_width_m)
-    assert reach_m(spec) >= corner
+def test_a_footprint_covers_the_chassis_and_the_wheels():
+    prm = RobotSpec('r', (0.0, 0.0, 0.0)).params
+    rear, front, half = FOOT
+    assert rear <= 0.5 * (prm.wheelbase_m - prm.chassis_length_m) and rear <= -prm.wheel_radius_m
+    assert front >= 0.5 * (prm.wheelbase_m + prm.chassis_length_m)
+    assert front >= prm.wheelbase_m + prm.wheel_radius_m
+    assert half >= 0.5 * prm.chassis_width_m and half >= 0.5 * (prm.track_m + prm.wheel_width_m)
+    corners = outline_corners((1.0, 2.0, math.pi / 2), FOOT)   # heading +y
+    assert corners[0] == pytest.approx((1.0 + half, 2.0 + rear))
+
+
+@pytest.mark.parametrize('pose_b, close', [
+    ((0.0, 5.0, 0.0), False),              # side by side, 5 m: about 3 m between them
+    ((FOOT[1] - FOOT[0] + 0.4, 0.0, 0.0), True),   # nose to tail, 0.4 m gap
+    ((FOOT[1] - FOOT[0] + 0.6, 0.0, 0.0), False),  # 0.6 m gap: beyond the 0.5 m margin
+    ((-5.0, 0.0, 0.0), False),             # a column at rho 5 m (sim 1): 2 m gap
+    ((2.0, 1.8, math.pi / 2), True),       # crossing ahead, turned: 0.3 m gap
+    ((2.0, 2.0, math.pi / 4), True),       # turned 45 deg, its corner near a's side
+    ((2.0, 4.0, math.pi / 4), False),
+])
+def test_pairs_within_reach_are_judged_by_their_outlines(pose_b, close):
+    poses = {'a': (0.0, 0.0, 0.0), 'b': pose_b}
+    feet = {'a': FOOT, 'b': FOOT}
+    assert pairs_that_could_touch(poses, feet, {'a': 0, 'b': 1}) == ([('a', 'b')] if close else [])
+    assert pairs_that_could_touch(poses, feet, {'a': 0, 'b': 0}) == []   # one world: contacts
 
 
 def test_groups_are_contiguous_and_nearly_equal():

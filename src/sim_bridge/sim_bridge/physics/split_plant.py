@@ -11,8 +11,9 @@ the workers' states.
 
 What it changes: robots meet only through contacts, so a robot moves as it would with
 the others in one world, except that robots of different worlds cannot touch: they pass
-through each other. ``close_pairs`` names the pairs of robots in different worlds near
-enough to touch after the last step (the plant node warns about them). Not bit for bit
+through each other. ``close_pairs`` names the pairs of robots in different worlds whose
+outlines are within TOUCH_MARGIN_M of each other after the last step (the plant node
+warns about them). Not bit for bit
 the shared world either: PyBullet solves a world's contacts together, so the states
 agree exactly for a few hundred periods and then differ in the ninth decimal
 (docs/design.md, Rough ground's physics and physics workers).
@@ -50,27 +51,62 @@ def split_into_groups(names: Sequence[str], groups: int) -> List[List[str]]:
     return out
 
 
-def reach_m(spec: RobotSpec) -> float:
-    """Farthest any part of the robot reaches from its rear-axle centre [m] in the plane:
-    the chassis box (its centre half a wheelbase ahead) or the wheels, whichever is wider."""
+# Robots of different worlds closer than this [m] are named in close_pairs: a robot moves
+# a few centimetres a period, so a warning comes well before they could touch.
+TOUCH_MARGIN_M = 0.5
+
+
+def footprint_m(spec: RobotSpec) -> Tuple[float, float, float]:
+    """(rear end, front end, half width) [m] of the robot's outline seen from above, in its
+    body frame from the rear-axle centre: the chassis box (its centre half a wheelbase
+    ahead) and the wheels, whichever reaches further."""
     prm = spec.params
+    centre = 0.5 * prm.wheelbase_m
+    rear = min(centre - 0.5 * prm.chassis_length_m, -prm.wheel_radius_m)
+    front = max(centre + 0.5 * prm.chassis_length_m, prm.wheelbase_m + prm.wheel_radius_m)
     half_width = 0.5 * max(prm.chassis_width_m, prm.track_m + prm.wheel_width_m)
-    ahead = 0.5 * prm.wheelbase_m + 0.5 * prm.chassis_length_m
-    return math.hypot(ahead, half_width)
+    return rear, front, half_width
 
 
-def pairs_that_could_touch(positions: Dict[str, Tuple[float, float]], reaches: Dict[str, float],
-                           group_of: Dict[str, int]) -> List[Tuple[str, str]]:
-    """Pairs (a, b) of robots in different groups whose rear axles [m] are closer than
-    the sum of their reaches: only then could their bodies touch."""
-    names = list(positions)
+def outline_corners(pose: Tuple[float, float, float],
+                    footprint: Tuple[float, float, float]) -> List[Tuple[float, float]]:
+    """The four corners [m] of a footprint at pose (x [m], y [m], yaw [rad]) of its rear axle."""
+    x, y, yaw = pose
+    rear, front, half = footprint
+    c, s = math.cos(yaw), math.sin(yaw)
+    return [(x + c * fx - s * fy, y + s * fx + c * fy)
+            for fx, fy in ((rear, -half), (front, -half), (front, half), (rear, half))]
+
+
+def outlines_closer_than(a: List[Tuple[float, float]], b: List[Tuple[float, float]],
+                         margin_m: float) -> bool:
+    """False when an axis of either rectangle separates their projections by margin_m
+    or more (then they are at least that far apart); True otherwise."""
+    for corners in (a, b):
+        for i in range(2):
+            (x0, y0), (x1, y1) = corners[i], corners[i + 1]
+            length = math.hypot(x1 - x0, y1 - y0)
+            ux, uy = (x1 - x0) / length, (y1 - y0) / length
+            pa = [ux * x + uy * y for x, y in a]
+            pb = [ux * x + uy * y for x, y in b]
+            if min(pb) - max(pa) >= margin_m or min(pa) - max(pb) >= margin_m:
+                return False
+    return True
+
+
+def pairs_that_could_touch(poses: Dict[str, Tuple[float, float, float]],
+                           footprints: Dict[str, Tuple[float, float, float]],
+                           group_of: Dict[str, int],
+                           margin_m: float = TOUCH_MARGIN_M) -> List[Tuple[str, str]]:
+    """Pairs (a, b) of robots in different groups whose outlines, at their poses (x, y, yaw
+    of the rear axle), are not shown to be margin_m [m] or more apart."""
+    names = list(poses)
+    corners = {n: outline_corners(poses[n], footprints[n]) for n in names}
     pairs = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
-            if group_of[a] == group_of[b]:
-                continue
-            (xa, ya), (xb, yb) = positions[a], positions[b]
-            if math.hypot(xa - xb, ya - yb) < reaches[a] + reaches[b]:
+            if group_of[a] != group_of[b] and outlines_closer_than(corners[a], corners[b],
+                                                                   margin_m):
                 pairs.append((a, b))
     return pairs
 
@@ -215,7 +251,7 @@ class SplitPlantSim:
         self.control_period = self._local.control_period
         self.physics_substeps = self._local.physics_substeps
         self.physics_dt = self._local.physics_dt
-        self._reaches = {n: reach_m(s) for n, s in self._specs.items()}
+        self._footprints = {n: footprint_m(s) for n, s in self._specs.items()}
         self._read_local_states()
         self.close_pairs: List[Tuple[str, str]] = self._pairs_that_could_touch()
 
@@ -283,8 +319,9 @@ class SplitPlantSim:
             self._states[name] = self._local.state(name)
 
     def _pairs_that_could_touch(self) -> List[Tuple[str, str]]:
-        positions = {n: (self._states[n].x, self._states[n].y) for n in self.robot_names}
-        return pairs_that_could_touch(positions, self._reaches, self._group_of)
+        poses = {n: (self._states[n].x, self._states[n].y, self._states[n].yaw)
+                 for n in self.robot_names}
+        return pairs_that_could_touch(poses, self._footprints, self._group_of)
 
     # ---- queries ---------------------------------------------------------------------
     def state(self, name: str):

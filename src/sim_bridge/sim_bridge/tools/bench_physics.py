@@ -15,6 +15,7 @@ import time
 import pybullet as p
 
 from sim_bridge.physics.plant_sim import PlantSim, RobotSpec, RoughTerrainConfig, WorldConfig
+from sim_bridge.physics.split_plant import SplitPlantSim
 
 
 def _specs(count: int) -> list:
@@ -56,16 +57,20 @@ def _time_raw(sim: PlantSim, substeps: int) -> float:
 
 
 def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
-                  **plant_kwargs) -> dict:
+                  workers: int = 0, **plant_kwargs) -> dict:
     """Setup time [s], raw stepSimulation rate [sub-steps/s], PlantSim.step rate
     [periods/s] and real-time factor of one world, with a command and a state read per
     robot per period (what the plant node does). The two rates are timed in turn
     ``repeats`` times and the best of each kept (the machine is shared). plant_kwargs go
     to PlantSim (control_period, physics_substeps): the system benchmark times the
-    world of a scenario with the plant's own settings."""
+    world of a scenario with the plant's own settings. ``workers`` > 0: the robots shared
+    over that many worker processes besides this one (SplitPlantSim, the plant's
+    physics_workers); its raw rate is then not measured (NaN: no single world to step)."""
     actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
-    with PlantSim(world, specs, **plant_kwargs) as sim:
+    make = (PlantSim if not workers
+            else lambda *a, **kw: SplitPlantSim(*a, workers=workers, **kw))
+    with make(world, specs, **plant_kwargs) as sim:
         setup = time.perf_counter() - t0
         for _ in range(20):                       # warm up, get moving
             for name in sim.robot_names:
@@ -75,9 +80,10 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
         plant_s, raw_s = math.inf, math.inf
         for _ in range(repeats):
             plant_s = min(plant_s, _time_plant(sim, steps, actuators))
-            raw_s = min(raw_s, _time_raw(sim, raw_steps))
+            if not workers:
+                raw_s = min(raw_s, _time_raw(sim, raw_steps))
         period = sim.control_period
-    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_steps / raw_s,
+    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_steps / raw_s if not workers else math.nan,
             'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
 
 
