@@ -153,3 +153,9 @@ def test_the_plant_parameter_is_read_and_checked():
                             'physics_workers': 1}).settings.physics_workers == 1
     with pytest.raises(pc.ConfigError, match='physics_workers'):
         pc.build_config({'robots': ['r1', 'r2'], 'physics_workers': -1})
+
+
+def test_physics_alone_can_be_timed_with_workers():
+    from sim_bridge.tools import bench_physics
+    row = bench_physics.measure_world(WorldConfig(), _specs(), steps=5, repeats=1, workers=1)
+    assert row['robots'] == 3 and row['rtf'] > 0.0 and math.isnan(row['raw_hz'])
