@@ -210,3 +210,23 @@ def test_a_wedge_with_a_physics_worker_gives_the_plant_the_parameter(tmp_path):
                                    physics_workers=1)
     cfg = bs.plant_config_for(load_scenario(path, REPO / 'config' / 'formations.yaml'))
     assert cfg.settings.physics_workers == 1
+
+
+def test_a_launchs_processes_include_their_children():
+    import subprocess
+    import sys
+    parent = subprocess.Popen([sys.executable, '-c', 'import subprocess, sys, time; '
+                               'c = subprocess.Popen([sys.executable, "-c", '
+                               '"import time; time.sleep(30)"]); print(c.pid, flush=True); '
+                               'time.sleep(30)'], stdout=subprocess.PIPE, text=True)
+    import os
+    import signal
+    child = None
+    try:
+        child = int(parent.stdout.readline())
+        assert bs.with_descendants([parent.pid]) == sorted([parent.pid, child])
+    finally:
+        if child is not None:
+            os.kill(child, signal.SIGKILL)
+        parent.kill()
+        parent.wait()

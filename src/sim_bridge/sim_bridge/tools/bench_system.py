@@ -240,6 +240,27 @@ def processes_with(marker: str) -> List[int]:
     return pids
 
 
+def with_descendants(pids: List[int]) -> List[int]:
+    """``pids`` and every process below them (a plant's physics workers, whose command
+    lines do not name the run)."""
+    parent_of = {}
+    for entry in os.listdir('/proc'):
+        if entry.isdigit():
+            try:
+                stat = Path(f'/proc/{entry}/stat').read_text()
+                parent_of[int(entry)] = int(stat[stat.rindex(')') + 2:].split()[1])
+            except (OSError, ValueError, IndexError):
+                pass
+    found, todo = set(pids), list(pids)
+    while todo:
+        parent = todo.pop()
+        for pid, ppid in parent_of.items():
+            if ppid == parent and pid not in found:
+                found.add(pid)
+                todo.append(pid)
+    return sorted(found)
+
+
 def _proc_kib(path: str, key: str) -> int:
     try:
         for line in Path(path).read_text().splitlines():
@@ -270,7 +291,7 @@ class MemorySampler:
         self._thread.start()
 
     def sample(self) -> None:
-        pids = processes_with(self.marker)
+        pids = with_descendants(processes_with(self.marker))
         nodes = [p for p in pids if p != self.launcher_pid]
         if nodes and len(nodes) >= self.processes:
             self.processes = len(nodes)
