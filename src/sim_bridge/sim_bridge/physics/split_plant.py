@@ -101,12 +101,20 @@ def pairs_that_could_touch(poses: Dict[str, Tuple[float, float, float]],
     """Pairs (a, b) of robots in different groups whose outlines, at their poses (x, y, yaw
     of the rear axle), are not shown to be margin_m [m] or more apart."""
     names = list(poses)
-    corners = {n: outline_corners(poses[n], footprints[n]) for n in names}
+    # No outline reaches further from its rear axle than this [m]: pairs farther apart
+    # than the two reaches and the margin need no closer look (ten robots: 45 pairs).
+    reach = {n: max(math.hypot(end, footprints[n][2]) for end in footprints[n][:2])
+             for n in names}
     pairs = []
     for i, a in enumerate(names):
         for b in names[i + 1:]:
-            if group_of[a] != group_of[b] and outlines_closer_than(corners[a], corners[b],
-                                                                   margin_m):
+            if group_of[a] == group_of[b]:
+                continue
+            (xa, ya, _), (xb, yb, _) = poses[a], poses[b]
+            if math.hypot(xa - xb, ya - yb) >= reach[a] + reach[b] + margin_m:
+                continue
+            if outlines_closer_than(outline_corners(poses[a], footprints[a]),
+                                    outline_corners(poses[b], footprints[b]), margin_m):
                 pairs.append((a, b))
     return pairs
 
