@@ -186,7 +186,27 @@ class _Robot:
         self.normal_force_n = [0.0] * 4
 
 
-class PlantSim:
+class ClosedOnExit:
+    """``with`` closes it, and so does garbage collection: a plant holds a physics client
+    (and SplitPlantSim worker processes) that must not outlive it."""
+
+    def close(self) -> None:
+        raise NotImplementedError
+
+    def __enter__(self):
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
+
+    def __del__(self):
+        try:
+            self.close()
+        except Exception:
+            pass
+
+
+class PlantSim(ClosedOnExit):
     """Robots in a PyBullet world, stepped one control period at a time."""
 
     def __init__(self, world: WorldConfig, robots: list, control_period: float = 0.025,
@@ -564,15 +584,3 @@ class PlantSim:
         if self._tmpdir is not None:
             self._tmpdir.cleanup()
             self._tmpdir = None
-
-    def __enter__(self) -> 'PlantSim':
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass

@@ -28,8 +28,8 @@ import sys
 from multiprocessing.connection import Connection
 from typing import Dict, List, Sequence, Tuple
 
-from .plant_sim import (PlantSim, RobotSpec, checked_plant_arguments, drive_command,
-                        effort_command)
+from .plant_sim import (ClosedOnExit, PlantSim, RobotSpec, checked_plant_arguments,
+                        drive_command, effort_command)
 
 # How long the plant waits for a worker to build its world [s] (a heightfield and up to
 # ten robots take about a second on the 2-core machines of bench/).
@@ -217,7 +217,7 @@ class _Worker:
             self.process.wait(1.0)
 
 
-class SplitPlantSim:
+class SplitPlantSim(ClosedOnExit):
     """``PlantSim``'s stepping API over ``workers`` + 1 worlds (module docstring)."""
 
     def __init__(self, world, robots: list, control_period: float = 0.025,
@@ -360,18 +360,6 @@ class SplitPlantSim:
         if self._local is not None:
             self._local.close()
             self._local = None
-
-    def __enter__(self) -> 'SplitPlantSim':
-        return self
-
-    def __exit__(self, *exc) -> None:
-        self.close()
-
-    def __del__(self):
-        try:
-            self.close()
-        except Exception:
-            pass
 
 
 def main(argv=None) -> int:
