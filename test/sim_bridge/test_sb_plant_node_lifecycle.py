@@ -43,10 +43,10 @@ def test_duration_reached_logs_a_summary_and_exits_zero(tmp_path):
     assert 'use_sim_time:=true ignored' in log
 
 
-def _scripted_run(tmp_path):
+def _scripted_run(tmp_path, **extra):
     """A 3 s scripted drive (effort r1, drive r2) in lockstep; every odom number."""
     robots = {'r1': 'effort', 'r2': 'drive'}
-    params = dict(QUIET, robots=list(robots), lockstep_timeout=10.0, duration=3.0,
+    params = dict(QUIET, robots=list(robots), lockstep_timeout=10.0, duration=3.0, **extra,
                   r1={'actuator': 'effort', 'initial_pose': [0.0, 0.0, 0.0],
                       'load': {'schedule': 'ramp', 'initial': 2000.0, 'rate': -100.0}},
                   r2={'actuator': 'drive', 'initial_pose': [-6.0, -6.0, 0.3]})
@@ -65,6 +65,7 @@ def _scripted_run(tmp_path):
             assert client.spin_until(lambda: client.last_stamp('r2') == 120 * T_NS, 30.0), \
                 plant.log()
             assert plant.wait(10.0) == 0, plant.log()
+            assert 'cannot collide' not in plant.log()
         return {r: [odom_record(m) for m in client.odom[r]] for r in robots}
     finally:
         client.close()
@@ -85,6 +86,31 @@ def test_same_commands_give_bit_identical_odometry(tmp_path):
         start, end = first[robot][0], first[robot][-1]
         assert abs(end[1] - start[1]) + abs(end[2] - start[2]) > 1.0
         assert abs(end[6] - start[6]) > 0.01
+
+
+def test_a_physics_worker_gives_the_same_odometry_bit_for_bit(tmp_path):
+    # r2 in a second world (SplitPlantSim): the robots stay apart, so nothing changes
+    runs = []
+    for name, workers in (('one_world', 0), ('two_worlds', 1)):
+        (tmp_path / name).mkdir()
+        runs.append(_scripted_run(tmp_path / name, physics_workers=workers))
+    for robot in ('r1', 'r2'):
+        bits = [[struct.pack('<q13d', *rec) for rec in run[robot]] for run in runs]
+        assert len(bits[0]) == 121 and bits[0] == bits[1]
+
+
+def test_robots_of_different_physics_worlds_close_together_are_warned_about(tmp_path):
+    params = dict(QUIET, robots=['r1', 'r2'], physics_workers=1, startup_timeout=0.2,
+                  lockstep_timeout=0.01, missing_command_policy='hold', duration=0.1,
+                  r1={'initial_pose': [0.0, 0.0, 0.0]}, r2={'initial_pose': [0.0, 2.2, 0.0]})
+    code, log = run_plant_to_exit(tmp_path, params, timeout=30.0)
+    assert code == 0, log
+    assert log.count('r1 and r2 are within reach of each other at t = 0.025 s, but '
+                     'physics_workers 1 simulates them in different worlds: they cannot '
+                     'collide') == 1, log
+    params['physics_workers'] = 2
+    code, log = run_plant_to_exit(tmp_path, params, timeout=30.0)
+    assert code != 0 and 'need more than 2 robots' in log, log
 
 
 def test_the_progress_line_is_written_once_per_period_however_often_its_timer_fires():
