@@ -13,10 +13,11 @@ What it changes: robots meet only through contacts, so a robot moves as it would
 the others in one world, except that robots of different worlds cannot touch: they pass
 through each other. ``close_pairs`` names the pairs of robots in different worlds whose
 outlines are within TOUCH_MARGIN_M of each other after the last step (the plant node
-warns about them). Not bit for bit
-the shared world either: PyBullet solves a world's contacts together, so the states
-agree exactly for a few hundred periods and then differ in the ninth decimal
-(docs/design.md, Rough ground's physics and physics workers).
+warns about them). Robots that stay apart moved bit for bit as in the shared world in
+every run we compared (sim 2's world, r3 apart: 2000 periods; six robots: 600), but that
+is not guaranteed: with each robot alone in a world of its own, one differed in the ninth
+decimal after 398 periods (a world solves its bodies' contacts together) (docs/design.md,
+Physics workers).
 """
 from __future__ import annotations
 
@@ -123,10 +124,12 @@ def _serve(conn) -> None:
     """A worker: one PlantSim, stepped on request over ``conn``.
 
     The first message is (world, specs, control_period, physics_substeps); the worker
-    answers ('ready', {name: (drive gains, state)}) once its world is built. Requests: ('step', [(method, name, args), ...]) applies the commands, steps and
-    answers ('states', {name: RobotState}); ('snapshot', name) answers ('snapshot',
-    pose_snapshot); ('close',) ends it, as does the plant's end of the pipe closing.
-    Every failure is answered ('error', text) and ends the worker."""
+    answers ('ready', {name: (drive gains, state)}) once its world is built, or
+    ('refused', text) if PlantSim refused it. Requests: ('step', [(method, name, args),
+    ...]) applies the commands, steps and answers ('states', {name: RobotState});
+    ('snapshot', name) answers ('snapshot', pose_snapshot); ('close',) ends it, as does
+    the plant's end of the socket closing. Any other failure is answered ('error', text)
+    and ends the worker."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the plant decides when it stops
     try:
         world, specs, control_period, physics_substeps = conn.recv()
