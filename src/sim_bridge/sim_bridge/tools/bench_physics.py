@@ -68,9 +68,9 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
     physics_workers); its raw rate is then not measured (NaN: no single world to step)."""
     actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
-    make = (PlantSim if not workers
-            else lambda *a, **kw: SplitPlantSim(*a, workers=workers, **kw))
-    with make(world, specs, **plant_kwargs) as sim:
+    sim = (SplitPlantSim(world, specs, workers=workers, **plant_kwargs) if workers
+           else PlantSim(world, specs, **plant_kwargs))
+    with sim:
         setup = time.perf_counter() - t0
         for _ in range(20):                       # warm up, get moving
             for name in sim.robot_names:
@@ -83,7 +83,8 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
             if not workers:
                 raw_s = min(raw_s, _time_raw(sim, raw_steps))
         period = sim.control_period
-    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_steps / raw_s if not workers else math.nan,
+    raw_hz = math.nan if workers else raw_steps / raw_s
+    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_hz,
             'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
 
 
