@@ -1,5 +1,8 @@
 """SplitPlantSim: a world's robots stepped in several PyBullet worlds, one process each."""
 import math
+import os
+import signal
+import time
 
 import pytest
 
@@ -145,6 +148,27 @@ def test_a_dead_worker_is_a_clear_error_and_close_still_works():
     split.close()                                         # idempotent
     with pytest.raises(ValueError, match='closed'):
         split.step()
+
+
+def test_a_hung_worker_is_stopped_and_named_instead_of_waited_for():
+    split = SplitPlantSim(WorldConfig(), _specs(), workers=1, answer_timeout_s=0.5)
+    try:
+        worker = split._workers[0].process
+        os.kill(worker.pid, signal.SIGSTOP)                # alive, never answering
+        started = time.monotonic()
+        with pytest.raises(RuntimeError, match=r'physics worker of r3 \(pid \d+\) did not '
+                                               r'answer within 0.5 s; it was stopped'):
+            split.step()
+        assert time.monotonic() - started < 5.0
+        assert worker.poll() is not None                   # killed, not left behind
+    finally:
+        split.close()
+
+
+@pytest.mark.parametrize('timeout', [0, -1.0, math.inf, math.nan, True, '30'])
+def test_the_answer_timeout_must_be_a_positive_number(timeout):
+    with pytest.raises(ValueError, match='answer_timeout_s must be a positive number'):
+        SplitPlantSim(WorldConfig(), _specs(), workers=1, answer_timeout_s=timeout)
 
 
 def test_the_plant_parameter_is_read_and_checked():

@@ -35,6 +35,10 @@ from .plant_sim import (ClosedOnExit, PlantSim, RobotSpec, checked_plant_argumen
 # How long the plant waits for a worker to build its world [s] (a heightfield and up to
 # ten robots take about a second on the 2-core machines of bench/).
 WORKER_START_TIMEOUT_S = 60.0
+# How long the plant waits for a worker's answer to a step or a query [s]: a step takes
+# milliseconds, so a worker silent this long hangs (stopped, deadlocked); it is ended and
+# the plant's step fails instead of waiting for ever. As the lockstep's stall_timeout.
+WORKER_ANSWER_TIMEOUT_S = 30.0
 
 
 def split_into_groups(names: Sequence[str], groups: int) -> List[List[str]]:
@@ -183,12 +187,16 @@ class _Worker:
         self.conn.send((world, specs, control_period, physics_substeps))
         self.pending: List[tuple] = []
 
-    def answer(self, expected: str, timeout_s: float = None):
+    def answer(self, expected: str, timeout_s: float):
         """The worker's next answer of kind ``expected``; ValueError if its PlantSim refused
-        the configuration, RuntimeError if it failed or died."""
-        if timeout_s is not None and not self.conn.poll(timeout_s):
-            raise RuntimeError(f'the physics worker of {", ".join(self.names)} did not answer '
-                               f'within {timeout_s:g} s')
+        the configuration, RuntimeError if it failed, died or gave no answer within
+        ``timeout_s`` (then it is killed: a hung worker must not outlive the plant)."""
+        if not self.conn.poll(timeout_s):
+            self.process.kill()
+            self.process.wait(5.0)
+            raise RuntimeError(f'the physics worker of {", ".join(self.names)} (pid '
+                               f'{self.process.pid}) did not answer within {timeout_s:g} s; '
+                               f'it was stopped')
         try:
             kind, value = self.conn.recv()
         except (EOFError, OSError):
@@ -224,13 +232,19 @@ class SplitPlantSim(ClosedOnExit):
     """``PlantSim``'s stepping API over ``workers`` + 1 worlds (module docstring)."""
 
     def __init__(self, world, robots: list, control_period: float = 0.025,
-                 physics_substeps: int = 6, gui: bool = False, workers: int = 1):
+                 physics_substeps: int = 6, gui: bool = False, workers: int = 1,
+                 answer_timeout_s: float = WORKER_ANSWER_TIMEOUT_S):
         if gui:
             raise ValueError('physics workers cannot draw in PyBullet\'s window: the GUI '
                              'plant steps one world (set physics_workers to 0)')
         _, robots = checked_plant_arguments(world, robots, control_period, physics_substeps)
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f'workers must be a positive integer, got {workers!r}')
+        if (isinstance(answer_timeout_s, bool) or not isinstance(answer_timeout_s, (int, float))
+                or not (0 < answer_timeout_s < math.inf)):
+            raise ValueError(f'answer_timeout_s must be a positive number of seconds, '
+                             f'got {answer_timeout_s!r}')
+        self._answer_timeout_s = float(answer_timeout_s)
         if workers >= len(robots):
             raise ValueError(f'{workers} physics worker(s) need more than {workers} robots '
                              f'(got {len(robots)}): every world needs a robot')
@@ -317,11 +331,11 @@ class SplitPlantSim(ClosedOnExit):
             try:
                 worker.conn.send(('step', worker.pending))
             except OSError:
-                worker.answer('states')       # raises: the worker is gone
+                worker.answer('states', 1.0)  # raises: the worker is gone
             worker.pending = []
         self._local.step()
         for worker in self._workers:
-            self._states.update(worker.answer('states'))
+            self._states.update(worker.answer('states', self._answer_timeout_s))
         self._read_local_states()
         self.close_pairs = self._pairs_that_could_touch()
 
@@ -353,7 +367,7 @@ class SplitPlantSim(ClosedOnExit):
         if worker is None:
             return self._local.pose_snapshot(name)
         worker.conn.send(('snapshot', name))
-        return worker.answer('snapshot')
+        return worker.answer('snapshot', self._answer_timeout_s)
 
     def close(self) -> None:
         """Stop the workers and close this world; idempotent."""

@@ -560,7 +560,13 @@ class PlantNode(FormationNode):
 
     def _step(self):
         """One control period of physics; finishes the run once `duration` is reached."""
-        self.plant.step()
+        try:
+            self.plant.step()
+        except RuntimeError as err:       # a physics worker died or hung: the run cannot go on
+            self.get_logger().error(
+                f'the physics failed stepping from t = '
+                f'{self._step_index * self._period_ns * 1e-9:.3f} s: {err}; ending the run')
+            raise
         self._step_index += 1
         self._stats.count_step()
         self._warn_of_close_pairs(getattr(self.plant, 'close_pairs', ()))
