@@ -9,7 +9,7 @@ import math
 
 import numpy as np
 
-from formation_base.checks import finite_array, finite_float, positive_float
+from formation_base.checks import clamp, finite_array, finite_float, positive_float
 
 
 def _check_max_steering_angle(value) -> float:
@@ -38,6 +38,13 @@ def steering_angle_from_yaw_rate(v, omega, wheelbase, max_steering_angle, min_sp
     wheelbase = positive_float('wheelbase', wheelbase)
     max_steering_angle = _check_max_steering_angle(max_steering_angle)
     min_speed = positive_float('min_speed', min_speed)
+    if isinstance(v, float) and isinstance(omega, float):
+        # The inner loop's call every period: the same operations in plain floats (numpy
+        # on scalars cost 30 us a call, ten times this)
+        direction = 1.0 if v >= 0.0 else -1.0
+        speed = max(abs(v), min_speed)
+        return clamp(math.atan(wheelbase * omega / (direction * speed)),
+                     -max_steering_angle, max_steering_angle)
     direction = np.where(np.asarray(v) >= 0.0, 1.0, -1.0)
     speed = np.maximum(np.abs(v), min_speed)
     phi = np.clip(np.arctan(wheelbase * np.asarray(omega) / (direction * speed)),

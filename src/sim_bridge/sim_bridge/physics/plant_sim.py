@@ -206,6 +206,14 @@ class ClosedOnExit:
             pass
 
 
+def _cross(a, b) -> np.ndarray:
+    """a x b of two 3-vectors: np.cross's own products and differences in its order (so
+    the same bits), without its axis handling: 2.6 us a call instead of 47 (2026-12-23)."""
+    return np.array((a[1] * b[2] - a[2] * b[1],
+                     a[2] * b[0] - a[0] * b[2],
+                     a[0] * b[1] - a[1] * b[0]))
+
+
 class PlantSim(ClosedOnExit):
     """Robots in a PyBullet world, stepped one control period at a time."""
 
@@ -507,7 +515,7 @@ class PlantSim(ClosedOnExit):
         rot = np.array(p.getMatrixFromQuaternion(orn)).reshape(3, 3)
         offset = rot @ np.array(prm.rear_axle_in_chassis())
         axle = np.array(pos) + offset
-        axle_vel = np.array(lin) + np.cross(np.array(ang), offset)
+        axle_vel = np.array(lin) + _cross(ang, offset)
         body_vel = rot.T @ axle_vel
         body_ang = rot.T @ np.array(ang)
         roll, pitch, yaw = p.getEulerFromQuaternion(orn)
