@@ -28,7 +28,7 @@ from typing import List, Optional
 
 from formation_base.checks import finite_float, positive_float
 from formation_base.planar import PlanarState, wrap_angle
-from formation_kinematics.transition import SmoothTransition
+from formation_kinematics.transition import FormationTransition
 
 CHAIN_REFERENCES = ('odom', 'reference', 'path', 'odom_path', 'smooth_path')
 # What each option reads from the leader: its odometry or its reference (virtual_odom).
@@ -218,10 +218,8 @@ class PathFollowingVirtualRobot:
         if self._smoothing < 0.0:
             raise ValueError(f'smoothing_m must be >= 0, got {smoothing_m!r}')
         phi = wrap_angle(finite_float('phi', phi))
-        self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
-        self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
+        self._formation = FormationTransition(rho, phi, max_rho_rate, max_phi_rate)
         self._path = LeaderPath(history_m)
-        self._pending: Optional[tuple] = None
         self._last_t: Optional[float] = None
         self._last_output: Optional[PlanarState] = None
         self._delta: Optional[float] = None
@@ -231,35 +229,30 @@ class PathFollowingVirtualRobot:
 
     @property
     def rho(self) -> float:
-        return self._rho_path.state(self._now())[0]
+        return self._formation.rho(self._now())
 
     @property
     def phi(self) -> float:
-        return wrap_angle(self._phi_path.state(self._now())[0])
+        return self._formation.phi(self._now())
 
     @property
     def target_rho(self) -> float:
-        return self._pending[0] if self._pending else self._rho_path.target
+        return self._formation.target[0]
 
     @property
     def target_phi(self) -> float:
-        return self._pending[1] if self._pending else wrap_angle(self._phi_path.target)
+        return self._formation.target[1]
 
     @property
     def in_transition(self) -> bool:
-        t = self._now()
-        return (self._pending is not None or self._rho_path.active(t)
-                or self._phi_path.active(t))
+        return self._formation.in_transition(self._now())
 
     def set_formation(self, rho: float, phi: float) -> None:
-        self._pending = (positive_float('rho', rho), wrap_angle(finite_float('phi', phi)))
+        self._formation.switch_to(positive_float('rho', rho), wrap_angle(finite_float('phi', phi)))
 
     def reset(self) -> None:
         """Forget the path and the time history; a switch completes at once."""
-        rho, phi = self.target_rho, self.target_phi
-        self._rho_path.reset(rho)
-        self._phi_path.reset(phi)
-        self._pending = None
+        self._formation.complete()
         self._path.clear()
         self._last_t, self._last_output, self._delta = None, None, None
 
@@ -272,19 +265,9 @@ class PathFollowingVirtualRobot:
                 raise ValueError(f't must not decrease: got t={t!r} after t={self._last_t!r}')
             if t == self._last_t and self._last_output is not None:
                 return self._last_output
-        if self._pending is not None:
-            rho, phi = self._pending
-            if self._last_t is None:
-                self._rho_path.reset(rho)
-                self._phi_path.reset(phi)
-            else:
-                phi_now = self._phi_path.state(t)[0]
-                self._rho_path.retarget(rho, t)
-                self._phi_path.retarget(phi_now + wrap_angle(phi - phi_now), t)
-            self._pending = None
+        self._formation.start(t, first=self._last_t is None)
         self._path.add(leader)
-        rho, rho_rate, _ = self._rho_path.state(t)
-        phi, phi_rate, _ = self._phi_path.state(t)
+        (rho, rho_rate, _), (phi, phi_rate, _) = self._formation.state(t)
         dt = t - self._last_t if self._last_t is not None else 0.0
         out, self._delta = path_following_virtual_robot(
             self._path, leader.v, rho, phi, rho_rate, phi_rate, self._delta, dt,

@@ -1,4 +1,4 @@
-"""Smooth, rate-limited transition of one formation parameter (rho or phi).
+"""Smooth, rate-limited transitions of a formation's parameters (rho and phi).
 
 A formation switch applied as a step makes the virtual robot jump; differentiating the
 offset point (exact virtual robot) then needs bounded first and second derivatives of
@@ -13,6 +13,7 @@ from typing import Optional, Tuple
 import numpy as np
 
 from formation_base.checks import finite_float, positive_float
+from formation_base.planar import wrap_angle
 
 # peak rate of the rest-to-rest quintic 10s^3 - 15s^4 + 6s^5 is 15/8 of the mean rate
 _REST_TO_REST_PEAK = 15.0 / 8.0
@@ -99,3 +100,67 @@ class SmoothTransition:
         self._duration = duration
         self._coeffs = _quintic_coefficients(p0, v0, a0, target, duration)
         self._target = target
+
+
+class FormationTransition:
+    """A follower's formation (rho [m], phi [rad]) that switches smoothly.
+
+    The part the smooth virtual robots share (``ExactVirtualRobot``, the chain's
+    ``PathFollowingVirtualRobot``): ``switch_to`` holds a new formation until the next
+    ``start`` at time t, which glides rho and phi (the short way round) from where they
+    are along SmoothTransition's quintics; before the first update the switch is a jump,
+    as nothing has moved yet. Callers check the values they pass.
+    """
+
+    def __init__(self, rho: float, phi: float, max_rho_rate: float, max_phi_rate: float):
+        self._rho = SmoothTransition(rho, max_rho_rate, 'rho')
+        self._phi = SmoothTransition(phi, max_phi_rate, 'phi')
+        self._pending: Optional[Tuple[float, float]] = None
+
+    def rho(self, t: float) -> float:
+        """rho [m] at time t [s] (a pending switch has not begun)."""
+        return self._rho.state(t)[0]
+
+    def phi(self, t: float) -> float:
+        """phi [rad] at time t [s], in (-pi, pi]."""
+        return wrap_angle(self._phi.state(t)[0])
+
+    @property
+    def target(self) -> Tuple[float, float]:
+        """(rho, phi) the formation is switching or will switch to."""
+        if self._pending is not None:
+            return self._pending
+        return self._rho.target, wrap_angle(self._phi.target)
+
+    def in_transition(self, t: float) -> bool:
+        """True while a switch is pending or under way at time t [s]."""
+        return self._pending is not None or self._rho.active(t) or self._phi.active(t)
+
+    def switch_to(self, rho: float, phi: float) -> None:
+        """Switch to (rho, phi) from the next ``start`` on."""
+        self._pending = (rho, phi)
+
+    def complete(self) -> None:
+        """End any pending or running switch at its target at once."""
+        rho, phi = self.target
+        self._rho.reset(rho)
+        self._phi.reset(phi)
+        self._pending = None
+
+    def start(self, t: float, first: bool) -> None:
+        """Begin a pending switch at time t [s]; ``first``: no update has been made yet."""
+        if self._pending is None:
+            return
+        rho, phi = self._pending
+        if first:
+            self._rho.reset(rho)
+            self._phi.reset(phi)
+        else:
+            phi_now = self._phi.state(t)[0]
+            self._rho.retarget(rho, t)
+            self._phi.retarget(phi_now + wrap_angle(phi - phi_now), t)
+        self._pending = None
+
+    def state(self, t: float) -> Tuple[Tuple[float, float, float], Tuple[float, float, float]]:
+        """((rho, rho', rho''), (phi, phi', phi'')) at time t [s]."""
+        return self._rho.state(t), self._phi.state(t)

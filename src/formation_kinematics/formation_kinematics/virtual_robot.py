@@ -25,7 +25,7 @@ import numpy as np
 from formation_base.checks import finite_float, positive_float
 from formation_base.planar import PlanarState, wrap_angle
 from formation_kinematics.steady_state import paper_virtual_robot_steady_error  # noqa: F401
-from formation_kinematics.transition import SmoothTransition
+from formation_kinematics.transition import FormationTransition
 
 VARIANTS = ('paper', 'exact')
 
@@ -219,8 +219,7 @@ class ExactVirtualRobot(_VirtualRobotBase):
         rho, phi = _check_formation(rho, phi)
         self._rest_speed = positive_float('rest_speed', rest_speed)
         self._rest_noise_factor = positive_float('rest_noise_factor', rest_noise_factor)
-        self._rho_path = SmoothTransition(rho, max_rho_rate, 'rho')
-        self._phi_path = SmoothTransition(phi, max_phi_rate, 'phi')
+        self._formation = FormationTransition(rho, phi, max_rho_rate, max_phi_rate)
         if not isinstance(estimate_leader_rates, bool):
             raise TypeError('estimate_leader_rates must be a bool, got '
                             f'{type(estimate_leader_rates).__name__}')
@@ -229,34 +228,31 @@ class ExactVirtualRobot(_VirtualRobotBase):
         self._max_accel = positive_float('max_leader_accel', max_leader_accel)
         self._max_yaw_accel = positive_float('max_leader_yaw_accel', max_leader_yaw_accel)
         self._min_point_speed = positive_float('min_point_speed', min_point_speed)
-        self._pending: Optional[tuple] = None
         self._clear_history()
 
     # -- formation ---------------------------------------------------------------------
     @property
     def rho(self) -> float:
         """Distance to the leader [m] in effect at the last update."""
-        return self._rho_path.state(self._now())[0]
+        return self._formation.rho(self._now())
 
     @property
     def phi(self) -> float:
         """Bearing from the leader [rad] in effect at the last update, in (-pi, pi]."""
-        return wrap_angle(self._phi_path.state(self._now())[0])
+        return self._formation.phi(self._now())
 
     @property
     def target_rho(self) -> float:
-        return self._pending[0] if self._pending else self._rho_path.target
+        return self._formation.target[0]
 
     @property
     def target_phi(self) -> float:
-        return self._pending[1] if self._pending else wrap_angle(self._phi_path.target)
+        return self._formation.target[1]
 
     @property
     def in_transition(self) -> bool:
         """True while a formation switch is pending or under way."""
-        t = self._now()
-        return (self._pending is not None or self._rho_path.active(t)
-                or self._phi_path.active(t))
+        return self._formation.in_transition(self._now())
 
     @property
     def leader_rate_estimates(self):
@@ -265,14 +261,11 @@ class ExactVirtualRobot(_VirtualRobotBase):
 
     def set_formation(self, rho: float, phi: float) -> None:
         """Move to a new formation smoothly, starting at the next update."""
-        self._pending = _check_formation(rho, phi)
+        self._formation.switch_to(*_check_formation(rho, phi))
 
     def reset(self) -> None:
         """Forget the time history; a pending or running switch completes at once."""
-        rho, phi = self.target_rho, self.target_phi
-        self._rho_path.reset(rho)
-        self._phi_path.reset(phi)
-        self._pending = None
+        self._formation.complete()
         self._clear_history()
 
     def _clear_history(self) -> None:
@@ -304,18 +297,8 @@ class ExactVirtualRobot(_VirtualRobotBase):
             return self._last_output
 
         self._estimate_leader_rates(leader, t)
-        if self._pending is not None:
-            rho, phi = self._pending
-            if self._last_t is None:  # nothing has moved yet: no need to glide
-                self._rho_path.reset(rho)
-                self._phi_path.reset(phi)
-            else:
-                phi_now = self._phi_path.state(t)[0]
-                self._rho_path.retarget(rho, t)
-                self._phi_path.retarget(phi_now + wrap_angle(phi - phi_now), t)
-            self._pending = None
-        rho, rho_rate, rho_accel = self._rho_path.state(t)
-        phi, phi_rate, phi_accel = self._phi_path.state(t)
+        self._formation.start(t, first=self._last_t is None)
+        (rho, rho_rate, rho_accel), (phi, phi_rate, phi_accel) = self._formation.state(t)
         rest_speed = self.rest_speed_now(rho)
         out = exact_virtual_robot(
             leader, rho, phi, rho_rate, phi_rate, rho_accel, phi_accel,
