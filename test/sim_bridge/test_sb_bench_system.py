@@ -94,6 +94,22 @@ def test_the_bench_reads_the_plants_own_answer_timing_from_its_log():
     assert bs.answer_figures('[INFO] [1.0] [plant]: progress: sim time 1 s\n') == {}
 
 
+def test_a_run_left_in_the_run_root_is_not_read_as_the_next_one(tmp_path, monkeypatch):
+    # A --run-root used again: the earlier launch's plant log says every robot answered.
+    # A launch that then fails at once must be a failed row, not a start-up read from the
+    # old log (it was: a start-up of -34 s and a window that began before the launch).
+    log, _ = plant_log_of_a_real_time_run()
+    run_dir = tmp_path / '02-2r-flat-all-w0-realtime'
+    (run_dir / 'logs').mkdir(parents=True)
+    (run_dir / 'logs' / 'plant.log').write_text(log)
+    monkeypatch.setattr(bs, '_launch_argv', lambda *args: ['sh', '-c', 'echo launch failed'])
+    scenario = SimpleNamespace(path=tmp_path / 'scenario')
+    row = bs.run_realtime(bs.Case(2, 'flat', 'all', True), scenario, 1.0, run_dir)
+    assert 'startup_s' not in row.timing and not row.chains
+    assert row.note == 'launch failed'
+    assert not (run_dir / 'logs' / 'plant.log').exists()
+
+
 @pytest.mark.parametrize('count,terrain', [(1, 'flat'), (2, 'flat'), (5, 'flat'),
                                            (10, 'flat'), (3, 'rough')])
 def test_wedge_scenarios_load_with_every_robot_at_its_place(tmp_path, count, terrain):

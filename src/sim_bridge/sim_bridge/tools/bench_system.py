@@ -27,6 +27,7 @@ import math
 import os
 import platform
 import re
+import shutil
 import signal
 import subprocess
 import sys
@@ -381,7 +382,10 @@ def _launch_argv(scenario_path: Path, case: Case, duration_s: float, run_dir: Pa
     return argv + (['--realtime'] if case.realtime else [])
 
 
-def _start(argv: list, out_path: Path) -> subprocess.Popen:
+def _start(argv: list, out_path: Path, run_dir: Path) -> subprocess.Popen:
+    """The launch, its output to out_path, in a run directory of its own: what a run
+    before it left there (a --run-root used again) would be read as this run's."""
+    shutil.rmtree(run_dir, ignore_errors=True)
     with open(out_path, 'w') as out:
         return subprocess.Popen(argv, stdout=out, stderr=subprocess.STDOUT,
                                 stdin=subprocess.DEVNULL, cwd=repo_root())
@@ -400,7 +404,7 @@ def run_lockstep(case: Case, scenario_path: Path, duration_s: float, run_dir: Pa
     row = Row(case)
     out = run_dir.parent / f'{run_dir.name}.out'
     start = time.monotonic()
-    proc = _start(_launch_argv(scenario_path, case, duration_s, run_dir), out)
+    proc = _start(_launch_argv(scenario_path, case, duration_s, run_dir), out, run_dir)
     sampler = MemorySampler(str(run_dir), proc.pid)
     try:
         row.exit_code = proc.wait()
@@ -434,7 +438,7 @@ def run_realtime(case: Case, scenario: Scenario, window_s: float, run_dir: Path)
     out = run_dir.parent / f'{run_dir.name}.out'
     start, start_epoch = time.monotonic(), time.time()
     proc = _start(_launch_argv(scenario.path, case, window_s + RT_EXTRA_DURATION_S, run_dir),
-                  out)
+                  out, run_dir)
     sampler = MemorySampler(str(run_dir), proc.pid)
     answered_at = None
     try:
