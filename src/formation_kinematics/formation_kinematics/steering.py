@@ -39,8 +39,8 @@ def steering_angle_from_yaw_rate(v, omega, wheelbase, max_steering_angle, min_sp
     max_steering_angle = _check_max_steering_angle(max_steering_angle)
     min_speed = positive_float('min_speed', min_speed)
     if isinstance(v, float) and isinstance(omega, float):
-        # The inner loop's call every period: the same operations in plain floats (numpy
-        # on scalars cost 30 us a call, ten times this)
+        # The inner loop's call every period: the same operations in plain floats (with
+        # numpy on scalars the call took 30 us, now 7)
         direction = 1.0 if v >= 0.0 else -1.0
         speed = max(abs(v), min_speed)
         return clamp(math.atan(wheelbase * omega / (direction * speed)),
