@@ -65,7 +65,26 @@ def test_late_ticks_and_the_real_time_factor_of_a_plant_that_falls_behind():
         timing.answer_received('r1', k * T_NS, wall + MS)
     f = timing.figures()
     assert f["ticks"] == 19 and f["late_ticks"] == 4     # k = 4, 9, 14, 19
+    assert f["missed_periods"] == 4                       # 19 steps in 23 periods
     assert f["real_time_factor"] == pytest.approx(19 / 23)    # 19 periods in 23
+
+
+def test_periods_missed_without_a_late_tick_are_counted():
+    # The plant's timer is an absolute grid that skips a period once a step runs a whole
+    # period behind it: steps 1.2-1.4 periods apart (never late by the 1.5-period rule)
+    # lose a period every three steps, as a loaded real-time plant can.
+    timing = AnswerTiming(['r1'], T_NS)
+    timing.answer_received('r1', 0, 10**12)
+    wall = 10**12
+    for k in range(31):
+        if k:
+            wall += (6 * T_NS) // 5 if k % 3 == 0 else (7 * T_NS) // 5   # 4 T a 3 steps
+        timing.states_sent(k * T_NS, {'r1': wall})
+    f = timing.figures()
+    assert f['late_ticks'] == 0 and f['ticks'] == 30
+    assert f['missed_periods'] == 10                      # 30 steps in 40 periods
+    assert f['real_time_factor'] == pytest.approx(30 / 40)
+    assert '0 late ticks of 30; 10 periods missed; real-time factor 0.750' in timing.format()
 
 
 def test_percentiles_follow_the_latency_distribution():

@@ -85,6 +85,7 @@ def test_the_bench_reads_the_plants_own_answer_timing_from_its_log():
     assert f['states'] == truth['states'] == 2 * 399    # from state 1: 0 made them heard
     assert f['commands_late'] == truth['late_answers'] == 1
     assert f['plant_late_ticks'] == truth['late_ticks'] == 1
+    assert f['missed_periods'] == truth['missed_periods'] == 1     # the late tick's
     assert f['ticks'] == truth['ticks'] == 398
     assert f['latency_median_ms'] == pytest.approx(truth['latency_median_ms'], abs=0.01)
     assert f['latency_p99_ms'] == pytest.approx(truth['latency_p99_ms'], abs=0.01)
@@ -176,12 +177,21 @@ def test_report_rows_show_numbers_or_the_failure(tmp_path):
                 rss_mib=400.0, pss_mib=250.0, timing={'rtf': 0.5, 'startup_s': 8.0},
                 physics={'rtf': 5.0}, messaging={'rtf': 5.0})
     failed = bs.Row(bs.Case(10, 'flat', 'none', True), exit_code=1, note='a | b')
+    live = bs.Row(bs.Case(10, 'flat', 'all', True), exit_code=0, processes=1, rss_mib=276.0,
+                  pss_mib=211.0, timing={'startup_s': 2.3},
+                  chains={'window_s': 60.1, 'rtf': 0.996, 'plant_late_ticks': 0,
+                          'missed_periods': 9, 'commands_late': 0, 'states': 23950,
+                          'latency_median_ms': 7.28, 'latency_p99_ms': 12.93,
+                          'latency_max_ms': 20.8})
     out = tmp_path / 'system.md'
-    bs.write_report(out, [ok, failed], '# header\n', done=False, total=5)
+    bs.write_report(out, [ok, failed, live], '# header\n', done=False, total=5)
     text = out.read_text()
+    assert ('| 10 | all | 0 | 1 | 60.1 | 0.996 | 0 | 9 | 0 | 23950 | 7.28 | 12.93 | 20.8 | '
+            '2.3 | 276 | 211 |') in text
+    assert '| late ticks | missed periods | commands late |' in text
     assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 400 | '
             '250 | 30.0 |') in text
-    assert 'FAILED (exit 1): a / b' in text and 'Partial: 2 of 5 runs' in text
+    assert 'FAILED (exit 1): a / b' in text and 'Partial: 3 of 5 runs' in text
 
 
 @pytest.mark.integration

@@ -7,7 +7,10 @@ robot's chain answers with a command stamped like that state; the *latency* is t
 time from the plant handing the state over to the plant's command callback running with
 the answer. An answer is *late* when it did not come before the robot's next state went
 out (that state's step used the robot's previous command). A *late tick* is a step more
-than LATE_TICK_PERIODS control periods after the one before (the plant overran).
+than LATE_TICK_PERIODS control periods after the one before (the plant overran). *Missed
+periods* are the whole control periods of the window in which the plant made no step
+(the wall time covers more periods than there were steps): delays that build up over
+several steps make the timer skip a period although no gap reaches LATE_TICK_PERIODS.
 
 The figures count from the first state sent after every robot has answered once: the
 start-up (nodes starting, discovery) is left out. Pure: wall times are given in [ns].
@@ -106,15 +109,17 @@ class AnswerTiming:
 
     def figures(self) -> dict:
         """Everything counted so far ({} before counting began): window_s [s wall],
-        real_time_factor, ticks, late_ticks, states, answers, late_answers,
+        real_time_factor, ticks, late_ticks, missed_periods, states, answers, late_answers,
         latency_median_ms, latency_p99_ms, latency_max_ms."""
         if self._first is None:
             return {}
-        wall_s = (self._last[1] - self._first[1]) * 1e-9
+        wall_ns = self._last[1] - self._first[1]
+        wall_s = wall_ns * 1e-9
         sim_s = (self._last[0] - self._first[0]) * 1e-9
         return {'window_s': wall_s,
                 'real_time_factor': sim_s / wall_s if wall_s > 0 else float('nan'),
                 'ticks': self.ticks, 'late_ticks': self.late_ticks,
+                'missed_periods': max(0, wall_ns // self._period_ns - self.ticks),
                 'states': self.states, 'answers': self.answers,
                 'late_answers': self.late_answers,
                 'latency_median_ms': self.latency_percentile_ms(50.0),
@@ -130,4 +135,5 @@ class AnswerTiming:
                 f"odom->command median {f['latency_median_ms']:.2f} ms, p99 "
                 f"{f['latency_p99_ms']:.2f} ms, max {f['latency_max_ms']:.1f} ms; "
                 f"{f['late_answers']} of {f['states']} late; {f['late_ticks']} late ticks "
-                f"of {f['ticks']}; real-time factor {f['real_time_factor']:.3f}")
+                f"of {f['ticks']}; {f['missed_periods']} periods missed; real-time factor "
+                f"{f['real_time_factor']:.3f}")

@@ -735,6 +735,8 @@ def timing_line(report, plant_end_wall) -> List[str]:
                  f"odom->command median {timing['answers.latency_median_ms']:.2f} ms, p99 "
                  f"{timing['answers.latency_p99_ms']:.2f} ms, "
                  f"{timing['answers.late_answers']:.0f} of {timing['answers.states']:.0f} late")
+        if 'answers.missed_periods' in timing:
+            line += f", {timing['answers.missed_periods']:.0f} periods missed"
     return [line]
 
 

@@ -315,7 +315,7 @@ _PLANT_LINE = re.compile(r'\[(\d+\.\d+)\] \[plant\]: (.*)')
 _ANSWERS = re.compile(
     r'answers over ([\d.]+) s since every robot answered: odom->command median '
     r'([\d.]+|nan) ms, p99 ([\d.]+|nan) ms, max ([\d.]+) ms; (\d+) of (\d+) late; '
-    r'(\d+) late ticks of (\d+); real-time factor ([\d.]+|nan)')
+    r'(\d+) late ticks of (\d+); (\d+) periods missed; real-time factor ([\d.]+|nan)')
 
 
 def answers_started_at(log_text: str) -> Optional[float]:
@@ -336,7 +336,8 @@ def answer_figures(log_text: str) -> dict:
     return {'window_s': float(g[0]), 'latency_median_ms': float(g[1]),
             'latency_p99_ms': float(g[2]), 'latency_max_ms': float(g[3]),
             'commands_late': int(g[4]), 'states': int(g[5]),
-            'plant_late_ticks': int(g[6]), 'ticks': int(g[7]), 'rtf': float(g[8])}
+            'plant_late_ticks': int(g[6]), 'ticks': int(g[7]), 'missed_periods': int(g[8]),
+            'rtf': float(g[9])}
 
 
 # ---- runs -----------------------------------------------------------------------------
@@ -486,10 +487,10 @@ LOCKSTEP_HEAD = ('| robots | terrain | hosting | physics workers | processes | l
                  'system / ceiling | start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
                  '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 REALTIME_HEAD = ('| robots | hosting | physics workers | processes | window [s] | RTF in window | '
-                 'late ticks | commands late | states | '
+                 'late ticks | missed periods | commands late | states | '
                  'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
                  'RSS [MiB] | PSS [MiB] |\n'
-                 '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+                 '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 
 
 def _failed(row: Row, columns: int) -> str:
@@ -516,10 +517,10 @@ def lockstep_line(row: Row) -> str:
 def realtime_line(row: Row) -> str:
     c, ch = row.case, row.chains
     if row.exit_code != 0 or not ch:
-        return _failed(row, 15)
+        return _failed(row, 16)
     return (f"| {c.robots} | {c.compose} | {c.workers} | {row.processes} | "
             f"{_f(ch['window_s'], 1)} | "
-            f"{_f(ch['rtf'], 3)} | {ch['plant_late_ticks']} | "
+            f"{_f(ch['rtf'], 3)} | {ch['plant_late_ticks']} | {ch['missed_periods']} | "
             f"{ch['commands_late']} | {ch['states']} | {_f(ch['latency_median_ms'], 2)} | "
             f"{_f(ch['latency_p99_ms'], 2)} | {_f(ch['latency_max_ms'], 1)} | "
             f"{_f(row.timing.get('startup_s'), 1)} | {_f(row.rss_mib, 0)} | "
@@ -549,6 +550,9 @@ HOW_TO_READ = (
     'chains, which would send a composed process\'s messages through DDS), over a window '
     'that opens when every robot has answered once and closes at Ctrl-C: *late ticks* are '
     'steps more than 1.5 periods after the previous one (the plant overran a period); '
+    '*missed periods* are the whole periods of the window in which the plant made no step '
+    '(delays that build up over several steps make its timer skip a period with no gap '
+    'reaching 1.5 periods: a period missed shows here, and as an RTF below 1); '
     '*commands late* are states whose command was not in before the robot\'s next state '
     'went out (that step used its previous command); *states* are states sent, summed '
     'over the robots; the latency runs from the plant handing a robot its state to the '
@@ -642,6 +646,7 @@ def summary_line(row: Row) -> str:
         return (f"RTF {_f(ch.get('rtf'), 3)}, latency median {_f(ch.get('latency_median_ms'))} "
                 f"ms, p99 {_f(ch.get('latency_p99_ms'))} ms, {ch.get('commands_late')} late "
                 f"commands, {ch.get('plant_late_ticks')} late ticks, "
+                f"{ch.get('missed_periods')} periods missed, "
                 f"{row.processes} processes, RSS {_f(row.rss_mib, 0)} MiB")
     t, ph, msg = row.timing, row.physics, row.messaging
     return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}, messaging floor "
