@@ -47,10 +47,11 @@ def test_the_summary_line_carries_the_plants_answer_timing_in_real_time():
     timing = {'wall_s': 60.0, 'sim_time_s': 60.0, 'real_time_factor': 1.0,
               'late_ticks': 0.0, 'max_tick_gap_s': 0.03, 'answers.window_s': 58.2,
               'answers.latency_median_ms': 3.475, 'answers.latency_p99_ms': 5.225,
-              'answers.late_answers': 2.0, 'answers.states': 4656.0}
+              'answers.late_answers': 2.0, 'answers.states': 4656.0,
+              'answers.missed_periods': 3.0}
     line = timing_line(SimpleNamespace(timing=timing), plant_end_wall=62.0)[0]
     assert ('answers since every robot answered (58.2 s): odom->command median 3.48 ms, '
-            'p99 5.22 ms, 2 of 4656 late') in line
+            'p99 5.22 ms, 2 of 4656 late, 3 periods missed') in line
     assert bs.parse_timing(line)['late_ticks'] == 0
 
 
