@@ -13,10 +13,11 @@ Every row runs with each count of physics workers (the plant parameter physics_w
 a share of the robots stepped in a copy of the world in another process; the wedge's
 robots never come within reach of each other). A lockstep step cannot take less than its
 physics plus its messaging, so together they give the row's ceiling; the ratios to them
-do not depend much on how fast the machine is. Real-time rows: the launch in real time; once the plant has had every robot's first
-command, a window of --realtime-duration wall seconds, then the bench stops the launch
-(Ctrl-C, as a user would) and reads the plant's own figures of that window from its log
-(latency from a state to its command, late commands, late ticks: plant.answer_timing).
+do not depend much on how fast the machine is. Real-time rows: the launch in real time;
+once the plant has had every robot's first command, a window of --realtime-duration wall
+seconds, then the bench stops the launch (Ctrl-C, as a user would) and reads the plant's
+own figures of that window from its log (latency from a state to its command, late
+commands, late ticks, periods missed: plant.answer_timing).
 """
 from __future__ import annotations
 
