@@ -65,5 +65,12 @@ def test_watchdog_brakes_a_robot_whose_commands_stop(tmp_path):
             window_s, median_ms, late, states = timed[-1]
             assert float(window_s) > 0.5 and float(median_ms) > 0.0
             assert 0.3 / 0.025 <= int(late) <= int(states)
+            # Python's garbage collector was off from then on (realtime_hold_gc) and ran
+            # once at the stop; stepping made no cycle for it to find.
+            assert f'{EVERY_ROBOT_ANSWERED}; answer timing counts from the next state; ' \
+                'garbage collector off while stepping' in log, log[-3000:]
+            held = re.findall(r'garbage collector held off for ([\d.]+) s of stepping; the '
+                              r'full collection after it found (\d+) unreachable', log)
+            assert held and float(held[-1][0]) > 0.5, log[-3000:]
     finally:
         client.close()

@@ -72,6 +72,7 @@ class NodeSettings:
     gui_follow: str = 'centroid'  # the window's camera follows: centroid or leader
     gui_leader: str = ''         # the robot the camera follows in 'leader' ('' = the first)
     physics_workers: int = 0     # processes stepping a share of the robots (SplitPlantSim)
+    hold_gc: bool = True         # real time: Python's cyclic collector off while stepping
 
 
 @dataclass(frozen=True)
@@ -165,6 +166,10 @@ def global_param_specs():
                   '(smaller ones are saturated by the plant)', 1.0, 1e6),
         ParamSpec('command_max_speed', 'double', 50.0,
                   'cmd_drive speeds beyond this [m/s] are refused', 0.1, 1e4),
+        ParamSpec('realtime_hold_gc', 'bool', True,
+                  'realtime: Python\'s cyclic garbage collector is off while the plant '
+                  'steps and runs once at the end (its collections took 8-15 ms inside a '
+                  '25 ms step with 10 robots in one process); false: Python\'s default'),
         ParamSpec('start_paused', 'bool', False,
                   'lockstep: hold the state of t = 0 until /plant/resume is called '
                   '(lets recorders and monitors connect first)'),
@@ -361,7 +366,7 @@ def _settings(values, specs):
         marker_period=v['marker_period'], start_paused=v['start_paused'],
         pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'],
         gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'],
-        physics_workers=v['physics_workers'])
+        physics_workers=v['physics_workers'], hold_gc=v['realtime_hold_gc'])
 
 
 def _bounds(values, params):

@@ -18,6 +18,7 @@ import time
 from rclpy.clock import Clock, ClockType
 from formation_base.in_process import FormationNode, start_direct_delivery
 from sim_bridge.plant.answer_timing import EVERY_ROBOT_ANSWERED, AnswerTiming
+from sim_bridge.plant.gc_hold import CollectorHold
 from rclpy.parameter import Parameter
 from rcl_interfaces.msg import SetParametersResult
 
@@ -86,6 +87,7 @@ class PlantNode(FormationNode):
         self._watchdog = lockstep.CommandWatchdog(self.robots, s.command_timeout)
         self._held = {name: None for name in self.robots}     # real-time mode
         self._answers = AnswerTiming(self.robots, self._period_ns)   # real time: latency
+        self._gc_hold = CollectorHold()   # real time: no collection inside a step (gc_hold)
         self._refused = {name: 0 for name in self.robots}   # commands refused
         self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
         self._warned_at = {}
@@ -511,8 +513,12 @@ class PlantNode(FormationNode):
             # Once (this step's states start the counting): hosted with the chains, they
             # are all connected now (formation_base.in_process)
             start_direct_delivery(chains_first=True)
-            self.get_logger().info(f'{EVERY_ROBOT_ANSWERED}; answer timing counts from the '
-                                   'next state')
+            if self.settings.hold_gc:
+                self._gc_hold.hold()
+            self.get_logger().info(
+                f'{EVERY_ROBOT_ANSWERED}; answer timing counts from the next state'
+                + ('; garbage collector off while stepping (realtime_hold_gc)'
+                   if self._gc_hold.held else ''))
         for robot in self._watchdog.check(self._now_s()):
             self.get_logger().warn(
                 f'watchdog: no command from {robot} for {self._watchdog.timeout_s} s: braking')
@@ -782,6 +788,12 @@ class PlantNode(FormationNode):
         self._phase.finish('completed')
         self._end(0)
         self.get_logger().info(f'duration {self.settings.duration} s reached: {self.summary()}')
+        self._release_gc()
+
+    def _release_gc(self):
+        line = self._gc_hold.release()
+        if line is not None:
+            self.get_logger().info(line)
 
     @property
     def finished(self):
@@ -797,10 +809,15 @@ class PlantNode(FormationNode):
                 self._phase.finish('interrupted')
                 self.publish_run_report()
             self.get_logger().info(f'{reason}: shutting down; {self.summary()}')
+        self._release_gc()
         self.wait_for_report_delivery()
 
     def close(self):
-        """Release the physics and the window (idempotent)."""
+        """Release the physics and the window, the garbage collector as it was
+        (idempotent)."""
+        hold = getattr(self, '_gc_hold', None)
+        if hold is not None:
+            hold.release()
         plant, self.plant = getattr(self, 'plant', None), None
         if plant is not None:
             plant.close()
