@@ -100,6 +100,38 @@ def test_g1_ratio_bound_keeps_model_zero_inside_unit_circle():
     assert projected.g1 == pytest.approx(0.009)
 
 
+@pytest.mark.parametrize('values', [(1.9, -0.5, 0.02, -0.3, 0.4), (3.0, 0.2, -5.0, 2.0, -7.0),
+                                    (np.float64(1.2), -1.5, np.float64(2e-4), 0.0, 0.0)])
+def test_project_values_clips_each_coefficient_then_g1_to_its_ratio_of_g0(values):
+    bounds = CharacteristicModelBounds(g0=(1e-3, 1.0), g1=(-1.0, 1.0), g1_over_g0_max=0.9)
+    f1, f2, g0, g1, d = (float(np.clip(v, *getattr(bounds, n))) for v, n in
+                         zip(values, ('f1', 'f2', 'g0', 'g1', 'd')))
+    g1 = float(np.clip(g1, -0.9 * abs(g0), 0.9 * abs(g0)))
+    projected = bounds.project_values(*values)
+    assert projected == CharacteristicModelEstimate(f1, f2, g0, g1, d)
+    assert projected == bounds.project(CharacteristicModelEstimate(*values))
+    assert all(type(getattr(projected, n)) is float for n in ('f1', 'f2', 'g0', 'g1', 'd'))
+
+
+@pytest.mark.parametrize('bad', [math.inf, -math.inf, math.nan])
+@pytest.mark.parametrize('index, name', [(0, 'f1'), (2, 'g0'), (4, 'd')])
+def test_project_values_refuses_a_value_that_is_not_finite_instead_of_clipping_it(
+        bad, index, name):
+    bounds = CharacteristicModelBounds(g0=(1e-3, 1.0))
+    values = [1.6, -0.7, 0.01, 0.0, 0.0]
+    values[index] = bad
+    with pytest.raises(ValueError, match=f'estimate.{name} must be a finite number'):
+        bounds.project_values(*values)
+
+
+def test_prediction_without_bias_is_the_prediction_with_d_zero():
+    estimate = CharacteristicModelEstimate(1.6, -0.65, 2e-4, 1e-4, d=0.3)
+    for sample in [(1.0, 0.9, 100.0, 50.0), (-0.0, -0.0, -0.0, -0.0), (3e5, -2e5, 1e3, -1e3)]:
+        expected = CharacteristicModelEstimate(1.6, -0.65, 2e-4, 1e-4, d=0.0).predict(*sample)
+        got = estimate.predict_without_bias(*sample)
+        assert got == expected and math.copysign(1.0, got) == math.copysign(1.0, expected)
+
+
 def test_dead_zone_skips_uninformative_samples_and_trace_stays_bounded():
     """At a steady point with a correct model nothing is learned and P does not wind up."""
     estimate = CharacteristicModelEstimate(1.6, -0.65, 2e-4)

@@ -40,6 +40,7 @@ with the same coefficients (the filter commutes with the shift), while the noise
 the cutoff, where the loop's excitation is not, is gone. alpha = 1 - exp(-2 pi f_c T) for
 a cutoff f_c [Hz] per stage; 1 turns the filter off (the paper's plain RLS).
 """
+import math
 from dataclasses import dataclass, replace
 
 import numpy as np
@@ -70,6 +71,10 @@ class CharacteristicModelEstimate:
     def predict(self, x, x_prev, u, u_prev=0.0):
         """One-step prediction x(k+1) of eq. 12 (plus bias)."""
         return (self.f1 * x + self.f2 * x_prev + self.g0 * u + self.g1 * u_prev + self.d)
+
+    def predict_without_bias(self, x, x_prev, u, u_prev=0.0):
+        """The prediction of eq. 12 with d = 0 (the same operations as ``predict``)."""
+        return (self.f1 * x + self.f2 * x_prev + self.g0 * u + self.g1 * u_prev + 0.0)
 
 
 @dataclass(frozen=True)
@@ -105,11 +110,24 @@ class CharacteristicModelBounds:
         The ratio bound keeps the model's zero -g1/g0 inside the unit circle, so that
         inverting eq. 12 for u(k) (which feeds back -g1/g0 u(k-1)) stays stable.
         """
-        clipped = {name: float(checks.clamp(getattr(estimate, name), *getattr(self, name)))
-                   for name in _COEFFICIENTS}
-        g1_max = self.g1_over_g0_max * abs(clipped['g0'])
-        clipped['g1'] = float(checks.clamp(clipped['g1'], -g1_max, g1_max))
-        return replace(estimate, **clipped)
+        return self.project_values(estimate.f1, estimate.f2, estimate.g0, estimate.g1,
+                                   estimate.d)
+
+    def project_values(self, f1, f2, g0, g1, d):
+        """``project`` of the estimate with these coefficients: built once, as every
+        period's update needs. A value that is not finite raises the ValueError that
+        naming it in an estimate would (none is clipped into the bounds)."""
+        isfinite = math.isfinite
+        if not (isfinite(f1) and isfinite(f2) and isfinite(g0) and isfinite(g1)
+                and isfinite(d)):
+            CharacteristicModelEstimate(f1=f1, f2=f2, g0=g0, g1=g1, d=d)   # raises
+        clamp = checks.clamp
+        g0 = float(clamp(g0, *self.g0))
+        g1_max = self.g1_over_g0_max * abs(g0)
+        g1 = float(clamp(float(clamp(g1, *self.g1)), -g1_max, g1_max))
+        return CharacteristicModelEstimate(
+            f1=float(clamp(f1, *self.f1)), f2=float(clamp(f2, *self.f2)), g0=g0, g1=g1,
+            d=float(clamp(d, *self.d)))
 
     def check_contains(self, estimate, name='initial_estimate'):
         """Raise ValueError if ``estimate`` lies outside the bounds."""
@@ -230,12 +248,12 @@ class CharacteristicModelIdentifier:
             theta.append(est.g1 * s)
         return np.array(theta)
 
-    def _from_theta(self, theta):
+    def _projected_from_theta(self, theta):
+        """The estimate of theta (physical units), projected into the bounds."""
         s = self._input_scale
-        values = {'f1': theta[0], 'f2': theta[1], 'g0': theta[2] / s}
-        if self._order == 12:
-            values['g1'] = theta[3] / s
-        return replace(self._estimate, **values)
+        g1 = theta[3] / s if self._order == 12 else self._estimate.g1
+        return self._bounds.project_values(theta[0], theta[1], theta[2] / s, g1,
+                                           self._estimate.d)
 
     def update(self, x_next, x, x_prev, u, u_prev=0.0):
         """One step with the measured x(k+1) and the regressor of time k.
@@ -255,9 +273,10 @@ class CharacteristicModelIdentifier:
                 self._rls_step(*(self._increment_scale * (now - before)
                                  for now, before in zip(sample, previous)))
             estimate = self._estimate
-            residual = sample[0] - replace(estimate, d=0.0).predict(*sample[1:])
+            residual = sample[0] - estimate.predict_without_bias(*sample[1:])
             d = estimate.d + self._bias_gain * (residual - estimate.d)
-            self._estimate = self._bounds.project(replace(estimate, d=d))
+            self._estimate = self._bounds.project_values(estimate.f1, estimate.f2,
+                                                         estimate.g0, estimate.g1, d)
         else:
             self._rls_step(*sample)
         return self._estimate
@@ -304,5 +323,5 @@ class CharacteristicModelIdentifier:
             covariance = self._p0 * np.eye(self._size())
             self.n_covariance_resets += 1
         self._covariance = covariance
-        self._estimate = self._bounds.project(self._from_theta(theta + gain * error))
+        self._estimate = self._projected_from_theta(theta + gain * error)
         self.n_updates += 1
