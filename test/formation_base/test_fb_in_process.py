@@ -239,6 +239,44 @@ def test_chains_first_runs_each_chain_to_its_end_before_the_next_message(bus, ch
                        + [('a2', i) for i in range(3)])
 
 
+@pytest.mark.parametrize('chains_first', [False, True])
+def test_after_chains_runs_its_job_once_every_chain_is_through_in_real_time(bus, chains_first):
+    """What a chain builds for bags only (after_chains) waits, chains first, until every
+    queued chain has run to its end, then runs in order, its own messages delivered at
+    once; delivered by rounds (lockstep) it runs in the callback, as without a bus."""
+    source, hop, sink = bus.make('source'), bus.make('hop'), bus.make('sink')
+    log = []
+    pub_a = source.create_publisher(Float64, '/a', OUTPUT_QOS)
+    pub_a2 = hop.create_publisher(Float64, '/a2', OUTPUT_QOS)
+    pub_c = hop.create_publisher(Float64, '/c', OUTPUT_QOS)
+
+    def later(value):
+        log.append(('later', value))
+        pub_c.publish(Float64(data=value))
+
+    def on_a(msg):
+        log.append(('a', msg.data))
+        pub_a2.publish(Float64(data=msg.data))
+        in_process.after_chains(lambda: later(msg.data))
+    hop.create_subscription(Float64, '/a', on_a, DEEP)
+    sink.create_subscription(Float64, '/a2', lambda m: log.append(('a2', m.data)), DEEP)
+    sink.create_subscription(Float64, '/c', lambda m: log.append(('c', m.data)), DEEP)
+    for pub in (pub_a, pub_a2, pub_c):
+        _wait_matched(bus, pub, 1)
+    in_process.start_direct_delivery(chains_first=chains_first)
+    for i in range(3):
+        pub_a.publish(Float64(data=float(i)))
+    assert bus.spin_until(lambda: len(log) == 12)
+    if chains_first:
+        assert log == ([e for i in range(3) for e in (('a', i), ('a2', i))]
+                       + [e for i in range(3) for e in (('later', i), ('c', i))])
+    else:
+        assert log == ([e for i in range(3) for e in (('a', i), ('later', i))]
+                       + [e for i in range(3) for e in (('a2', i), ('c', i))])
+    in_process.after_chains(lambda: log.append('now'))   # no delivery under way: at once
+    assert log[-1] == 'now'
+
+
 def test_chains_first_sends_what_goes_to_other_processes_after_the_chains(bus):
     """A message for a subscriber of another process only, published inside a chain,
     goes by DDS once the local deliveries are through, in the order published, once."""

@@ -54,3 +54,15 @@ def test_a_message_published_also_is_part_of_the_answer_sent_again():
     assert answer.resend(20)
     assert cmd.sent == ['cmd10', 'cmd20', 'cmd20'] and diag.sent == ['diag10', 'diag20',
                                                                        'diag20']
+
+
+def test_a_message_built_for_an_earlier_answer_is_published_but_not_sent_again():
+    cmd, diag = _Publisher(), _Publisher()
+    answer = LastAnswer()
+    answer.publish(10, (cmd, 'cmd10'))
+    answer.publish_also(diag, 'diag10', stamp_ns=10)     # its own answer: kept
+    answer.publish(20, (cmd, 'cmd20'))
+    answer.publish_also(diag, 'late10', stamp_ns=10)     # built after 20 went out
+    assert diag.sent == ['diag10', 'late10']
+    assert answer.resend(20)
+    assert cmd.sent == ['cmd10', 'cmd20', 'cmd20'] and diag.sent == ['diag10', 'late10']

@@ -25,7 +25,7 @@ from typing import Dict, Optional
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped
 from nav_msgs.msg import Odometry
-from formation_base.in_process import FormationNode
+from formation_base.in_process import FormationNode, after_chains
 from sensor_msgs.msg import JointState
 
 from cm_dynamics.axis_controller import default_axis_config, make_axis_controller
@@ -229,8 +229,9 @@ class InnerLoopNode(FormationNode):
             limit = p['max_steering_angle']
             out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
         self._answer.publish(stamp_ns, (self.cmd_pub, out))    # the command first
-        self._answer.publish_also(self.state_pub,
-                                  self._diagnostics(stamp, references, measurements, u))
+        # cm_state is for bags and tools: in real time, built once the chains are through
+        after_chains(lambda: self._answer.publish_also(
+            self.state_pub, self._diagnostics(stamp, references, measurements, u), stamp_ns))
 
     def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:
         array = DiagnosticArray()

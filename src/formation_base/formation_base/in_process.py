@@ -90,6 +90,16 @@ def flush() -> None:
         _bus.flush_outbound()
 
 
+def after_chains(job: Callable[[], None]) -> None:
+    """Run ``job`` (it builds and publishes what only bags and tools read) once the
+    deliveries in progress are through, when this process delivers chains first (real
+    time): the commands it would delay go first. At once otherwise (no bus, lockstep)."""
+    if _bus is None:
+        job()
+    else:
+        _bus.defer(job)
+
+
 def start_on_clock() -> None:
     """This process has no plant: start direct delivery at the first /clock after t = 0
     (no-op without a bus)."""
@@ -172,6 +182,7 @@ class InProcessBus:
         self.chains_first = False   # True: depth-first delivery, outbound messages after
         self._outbound: Deque[Tuple[_Route, Any]] = deque()   # chains first: held back
         self._published: Optional[List[_LocalSubscription]] = None  # during a delivery
+        self._after_chains: Deque[Callable[[], None]] = deque()     # after_chains' jobs
         self._drain_pending = False
         self.delivered = 0          # messages handed to a local callback
         self.published_dds = 0      # messages that went by DDS instead
@@ -293,6 +304,13 @@ class InProcessBus:
             self._executor_node.executor.create_task(self._drain)
         self._ready.append(sub)
 
+    def defer(self, job: Callable[[], None]) -> None:
+        """after_chains: inside a chains-first delivery, after what is queued; else now."""
+        if self._published is None:
+            job()
+        else:
+            self._after_chains.append(job)
+
     def _drain(self) -> None:
         """Deliver what is queued: by rounds (what the callbacks publish waits for the
         next round, so timers, services and DDS messages get their turn) or, chains
@@ -304,7 +322,7 @@ class InProcessBus:
                 for _ in range(len(self._ready)):
                     self._deliver(self._ready.popleft())
         finally:
-            self._drain_pending = bool(self._ready)
+            self._drain_pending = bool(self._ready or self._after_chains)
             if self._drain_pending:
                 self._executor_node.executor.create_task(self._drain)
             else:
@@ -312,11 +330,18 @@ class InProcessBus:
 
     def _drain_depth_first(self) -> None:
         for _ in range(CHAIN_FIRST_BUDGET):
-            if not self._ready:
+            if self._ready:
+                sub, job = self._ready.popleft(), None
+            elif self._after_chains:        # the chains are through: after_chains' jobs
+                sub, job = None, self._after_chains.popleft()
+            else:
                 return
             self._published = []
             try:
-                self._deliver(self._ready.popleft())
+                if job is None:
+                    self._deliver(sub)
+                else:
+                    job()
             finally:   # first published, first delivered; before what was queued
                 self._ready.extendleft(reversed(self._published))
                 self._published = None

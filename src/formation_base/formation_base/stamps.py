@@ -95,10 +95,13 @@ class LastAnswer:
         for publisher, message in sent:
             publisher.publish(message)
 
-    def publish_also(self, publisher, message) -> None:
+    def publish_also(self, publisher, message, stamp_ns: Optional[int] = None) -> None:
         """Publish one more message as part of the last answer: what only bags and tools
-        read, built after the chain's own output is on its way."""
-        self._sent += ((publisher, message),)
+        read, built after the chain's own output is on its way. With ``stamp_ns`` (the
+        answer it belongs to), a message built after a later answer went out is published
+        but not sent again with that later answer."""
+        if stamp_ns is None or stamp_ns == self.stamp_ns:
+            self._sent += ((publisher, message),)
         publisher.publish(message)
 
     def resend(self, stamp_ns: int) -> bool:
