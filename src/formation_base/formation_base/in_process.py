@@ -35,7 +35,8 @@ In lockstep delivery goes by rounds (what a round's callbacks publish waits for 
 round). In real time the plant's process delivers chains first (``start_direct_delivery``'s
 ``chains_first``): depth first, each state's chain through to its command before the
 next message, and what goes only to other processes after the chains (``flush`` at the
-way out sends what is still held).
+way out sends what is still held); ``after_chains`` runs a node's job for bags and tools
+once the chains are through.
 """
 from __future__ import annotations
 
