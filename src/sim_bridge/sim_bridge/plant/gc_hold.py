@@ -1,6 +1,6 @@
 """Real time: Python's cyclic garbage collector held off while the plant steps.
 
-Why (measured, docs/design.md "Real time and Python's garbage collector"): hosted
+Why (measured; docs/design.md, Real time): hosted
 together, the in-process bus keeps the last messages of every transient-local topic for
 late joiners (formation_base.in_process). Each step then allocates new messages and frees
 the oldest, which left the young generation long before, so CPython's trigger (the count
@@ -9,11 +9,11 @@ robots all in one held about 40 000 young objects when a collection finally came
 5.5 s, and it took 8-15 ms inside a 25 ms period, the longest step of each stretch.
 
 While the plant steps in real time the collector is off, after one full collection and
-``gc.freeze()`` (what start-up built is never looked at again). Reference counting still frees every object
-that is not in a reference cycle, and stepping makes none that outlive a step (measured:
-0 found in 1200 collections over 30 s of 10 robots all in one). When the run ends the
-collector is on again and one full collection runs; the plant logs what it found, so a
-change that starts leaking cycles shows in every real-time run's log.
+``gc.freeze()`` (what start-up built is never looked at again). Reference counting still
+frees every object that is not in a reference cycle, and stepping makes none that outlive
+a step (measured: 0 found in 1200 collections over 30 s of 10 robots all in one). When
+the run ends the collector is on again and one full collection runs; the plant logs what
+it found, so a change that starts leaking cycles shows in every real-time run's log.
 """
 from __future__ import annotations
 
