@@ -67,3 +67,12 @@ def test_a_collector_that_was_off_stays_off():
     finally:
         gc.unfreeze()
         (gc.enable if was else gc.disable)()
+
+
+def test_the_plant_parameter_is_read_and_checked():
+    from sim_bridge.plant import config as pc
+    assert pc.build_config({'robots': ['r1']}).settings.hold_gc is True
+    assert pc.build_config({'robots': ['r1'],
+                            'realtime_hold_gc': False}).settings.hold_gc is False
+    with pytest.raises(pc.ConfigError, match='realtime_hold_gc'):
+        pc.build_config({'robots': ['r1'], 'realtime_hold_gc': 'yes'})
