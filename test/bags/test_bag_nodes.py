@@ -135,6 +135,8 @@ def test_player_clock_and_no_double_clock(procs, tmp_path):
     ns = [c.sec * 1_000_000_000 + c.nanosec for c in clocks]
     assert 30 <= len(ns) <= 70                 # ~1 s at 50 Hz
     assert ns == sorted(ns) and 7e9 <= ns[0] and ns[-1] <= 8e9
+    # wait_for_subscribers counts the /clock it generates: the recorder heard it from the start
+    assert ns[0] < 7e9 + 100_000_000, ns[:3]
     play2 = procs('player2', player_argv(tmp_path / 'out', 'wait_for_subscribers:=1',
                                          'clock:=true'))
     assert play2.wait(timeout=30) == 0, log_text(play2)

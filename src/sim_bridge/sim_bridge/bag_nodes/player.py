@@ -62,7 +62,8 @@ SPECS = (
     ParameterSpec('clock_frequency', 100.0, 'rate of the generated /clock [Hz]',
                   range=(1.0, 10000.0), read_only=True),
     ParameterSpec('wait_for_subscribers', 0, 'before playing, wait until each topic has '
-                  'this many subscribers', range=(0, 1000), read_only=True),
+                  'this many subscribers (the generated /clock too)', range=(0, 1000),
+                  read_only=True),
     ParameterSpec('wait_timeout', 10.0, 'longest wait for subscribers [s]',
                   range=(0.0, 3600.0), read_only=True),
     ParameterSpec('start_delay', 0.0, 'wall-clock delay before the first message [s]',
@@ -121,8 +122,11 @@ class PlayerNode(Node):
         if self._wait_subscribers == 0:
             return
         deadline = time.monotonic() + self._wait_timeout
+        publishers = dict(self.publishers_by_topic)
+        if self.clock_pub is not None:      # a listener of the clock we generate counts too
+            publishers['/clock'] = self.clock_pub
         while not self._stop.is_set():
-            short = [t for t, pub in self.publishers_by_topic.items()
+            short = [t for t, pub in publishers.items()
                      if pub.get_subscription_count() < self._wait_subscribers]
             if not short:
                 return
