@@ -204,9 +204,10 @@ def test_incompatible_qos_or_type_is_not_delivered_as_dds_would_not(bus):
         pub.publish(String(data='wrong type'))
 
 
-def _two_chains(bus):
-    """A source node publishing /a then /b; node 'hop' answers /a on /a2; the log records
-    who got what, in delivery order. (source pub /a, pub /b, log)"""
+def _two_chains(bus, after_a=None):
+    """A source node publishing /a then /b; node 'hop' answers /a on /a2 (then calls
+    after_a(value, log) if given); the log records who got what, in delivery order.
+    (source pub /a, pub /b, log)"""
     source, hop, sink = bus.make('source'), bus.make('hop'), bus.make('sink')
     log = []
     pub_a = source.create_publisher(Float64, '/a', OUTPUT_QOS)
@@ -216,6 +217,8 @@ def _two_chains(bus):
     def on_a(msg):
         log.append(('a', msg.data))
         pub_a2.publish(Float64(data=msg.data))
+        if after_a is not None:
+            after_a(msg.data, log)
     hop.create_subscription(Float64, '/a', on_a, DEEP)
     sink.create_subscription(Float64, '/a2', lambda m: log.append(('a2', m.data)), DEEP)
     sink.create_subscription(Float64, '/b', lambda m: log.append(('b', m.data)), DEEP)
@@ -244,25 +247,16 @@ def test_after_chains_runs_its_job_once_every_chain_is_through_in_real_time(bus,
     """What a chain builds for bags only (after_chains) waits, chains first, until every
     queued chain has run to its end, then runs in order, its own messages delivered at
     once; delivered by rounds (lockstep) it runs in the callback, as without a bus."""
-    source, hop, sink = bus.make('source'), bus.make('hop'), bus.make('sink')
-    log = []
-    pub_a = source.create_publisher(Float64, '/a', OUTPUT_QOS)
-    pub_a2 = hop.create_publisher(Float64, '/a2', OUTPUT_QOS)
-    pub_c = hop.create_publisher(Float64, '/c', OUTPUT_QOS)
+    reporter = bus.make('reporter')       # (every node before the first spin)
+    pub_c = reporter.create_publisher(Float64, '/c', OUTPUT_QOS)
 
-    def later(value):
+    def later(value, log):
         log.append(('later', value))
         pub_c.publish(Float64(data=value))
-
-    def on_a(msg):
-        log.append(('a', msg.data))
-        pub_a2.publish(Float64(data=msg.data))
-        in_process.after_chains(lambda: later(msg.data))
-    hop.create_subscription(Float64, '/a', on_a, DEEP)
-    sink.create_subscription(Float64, '/a2', lambda m: log.append(('a2', m.data)), DEEP)
-    sink.create_subscription(Float64, '/c', lambda m: log.append(('c', m.data)), DEEP)
-    for pub in (pub_a, pub_a2, pub_c):
-        _wait_matched(bus, pub, 1)
+    pub_a, _, log = _two_chains(bus, after_a=lambda value, log: in_process.after_chains(
+        lambda: later(value, log)))
+    reporter.create_subscription(Float64, '/c', lambda m: log.append(('c', m.data)), DEEP)
+    _wait_matched(bus, pub_c, 1)
     in_process.start_direct_delivery(chains_first=chains_first)
     for i in range(3):
         pub_a.publish(Float64(data=float(i)))

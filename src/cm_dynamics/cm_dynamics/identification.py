@@ -68,13 +68,17 @@ class CharacteristicModelEstimate:
         for name, label in zip(_COEFFICIENTS, _ESTIMATE_LABELS):
             object.__setattr__(self, name, checks.finite_float(label, getattr(self, name)))
 
+    def _model_terms(self, x, x_prev, u, u_prev):
+        """f1 x(k) + f2 x(k-1) + g0 u(k) + g1 u(k-1): eq. 12 without the bias."""
+        return self.f1 * x + self.f2 * x_prev + self.g0 * u + self.g1 * u_prev
+
     def predict(self, x, x_prev, u, u_prev=0.0):
         """One-step prediction x(k+1) of eq. 12 (plus bias)."""
-        return (self.f1 * x + self.f2 * x_prev + self.g0 * u + self.g1 * u_prev + self.d)
+        return self._model_terms(x, x_prev, u, u_prev) + self.d
 
     def predict_without_bias(self, x, x_prev, u, u_prev=0.0):
         """The prediction of eq. 12 with d = 0 (the same operations as ``predict``)."""
-        return (self.f1 * x + self.f2 * x_prev + self.g0 * u + self.g1 * u_prev + 0.0)
+        return self._model_terms(x, x_prev, u, u_prev) + 0.0
 
 
 @dataclass(frozen=True)
