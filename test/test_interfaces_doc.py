@@ -351,6 +351,7 @@ def _one_cm_state(node):
     from geometry_msgs.msg import TwistStamped
     sent = []
     node.state_pub.publish = sent.append
+    node.state_pub.get_subscription_count = lambda: 1    # someone listens: it is built
     cmd = TwistStamped()
     cmd.twist.linear.x, cmd.twist.angular.z = 2.0, 0.1
     node._step(cmd, Time(sec=0), 0, 1.5, 0.02)

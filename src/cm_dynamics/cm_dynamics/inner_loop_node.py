@@ -37,7 +37,8 @@ from formation_base.interfaces import (ACTUATOR_FOR_MODE, AXES, CM_LAWS, CM_STAT
                                        PASSTHROUGH_STATE_KEYS, WORLD_FRAME, base_frame)
 from formation_base.node_main import run_node
 from formation_base.parameters import ConfigError, ParameterSpec
-from formation_base.qos import OUTPUT_QOS, STATE_QOS
+from formation_base.lazy_output import LazyOutput
+from formation_base.qos import OUTPUT_DEPTH, OUTPUT_QOS, STATE_QOS
 from formation_base.ros_parameters import DeclaredParameters
 from formation_base.stamps import LastAnswer, StampPairer, period_to_ns, stamp_to_ns
 from formation_kinematics.steering import steering_angle_from_yaw_rate
@@ -124,6 +125,8 @@ class InnerLoopNode(FormationNode):
         else:
             self.cmd_pub = self.create_publisher(TwistStamped, 'cmd_drive', OUTPUT_QOS)
         self.state_pub = self.create_publisher(DiagnosticArray, 'cm_state', OUTPUT_QOS)
+        # built only once someone listens (a bag, a tool): formation_base.lazy_output
+        self.state_out = LazyOutput(self.state_pub, self._diagnostics, OUTPUT_DEPTH)
         self.create_subscription(TwistStamped, 'cmd_vel', self._on_cmd_vel, STATE_QOS)
         self.create_subscription(JointState, 'joint_states', self._on_joint_states, STATE_QOS)
         if self._use_odom:
@@ -229,18 +232,22 @@ class InnerLoopNode(FormationNode):
             limit = p['max_steering_angle']
             out.twist.angular.z = float(min(max(phi_ref + u['steering'], -limit), limit))
         self._answer.publish(stamp_ns, (self.cmd_pub, out))    # the command first
-        # cm_state is for bags and tools: in real time, built once the chains are through
-        after_chains(lambda: self._answer.publish_also(
-            self.state_pub, self._diagnostics(stamp, references, measurements, u), stamp_ns))
+        # cm_state is for bags and tools: in real time, built once the chains are through;
+        # built at all only when someone listens (the axes' states are immutable)
+        snapshot = (stamp, references, measurements,
+                    {axis: controller.state for axis, controller in self.axes.items()}, u)
+        after_chains(lambda: self._answer.publish_also(self.state_out, snapshot, stamp_ns))
 
-    def _diagnostics(self, stamp, references, measurements, u) -> DiagnosticArray:
+    def _diagnostics(self, snapshot) -> DiagnosticArray:
+        """cm_state from one period's (stamp, references, measurements, axis states, u)."""
+        stamp, references, measurements, states, u = snapshot
         array = DiagnosticArray()
         array.header.stamp = stamp
         for axis in AXES:
             status = DiagnosticStatus(name=f'{self.robot}/{axis}', hardware_id=self.robot)
             # The keys and their order are formation_base.interfaces' (docs/interfaces.md).
-            if axis in self.axes:
-                s = self.axes[axis].state
+            if axis in states:
+                s = states[axis]
                 fields = {k: getattr(s, k) for k in CM_STATE_KEYS}
             else:
                 passthrough = {'mode': 'passthrough', 'reference': references[axis],

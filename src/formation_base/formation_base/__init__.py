@@ -7,7 +7,8 @@ package exchanges), ``stamps`` (exact integer-nanosecond stamps, pairing by stam
 
 rclpy modules: ``ros_parameters`` (declaring and guarding parameters), ``qos`` (the QoS
 profiles), ``messages`` (conversions to and from ROS messages), ``node_main`` (the
-``main()`` of every node), ``container`` (several nodes in one process) and
+``main()`` of every node), ``container`` (several nodes in one process),
 ``in_process`` (their direct delivery to each other in lockstep; ``FormationNode``, the
-Node every node of the stack derives from).
+Node every node of the stack derives from) and ``lazy_output`` (a topic only bags and
+tools read, built once someone listens).
 """

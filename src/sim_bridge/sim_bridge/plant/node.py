@@ -35,8 +35,9 @@ from formation_base.input_checks import Refusal
 from formation_base.node_main import run_node
 from formation_base.messages import yaw_from_quaternion
 from formation_base.interfaces import DIAGNOSTICS, plant_startup_links
-from formation_base.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, MARKER_QOS, OUTPUT_QOS,
-                                STATE_QOS)
+from formation_base.lazy_output import LazyOutput
+from formation_base.qos import (CLOCK_QOS, DIAGNOSTICS_QOS, LATCHED_QOS, MARKER_QOS,
+                                OUTPUT_DEPTH, OUTPUT_QOS, STATE_QOS)
 from formation_base.ros_parameters import DeclaredParameters
 from sim_bridge.plant import lockstep
 from sim_bridge.plant import config as plant_config
@@ -55,6 +56,12 @@ REPORT_ACK_TIMEOUT_S = 5.0  # at exit: for the readers of /plant/run_report to h
 # is not known; not reproduced in 17 runs since).
 EXIT_LIMIT_S = REPORT_ACK_TIMEOUT_S + 3.0
 GUI_EVERY = 2               # --gui: redraw the camera and markers every this many steps
+
+
+def _load_mass_message(load_mass: float) -> Float64:
+    """/<robot>/load_mass: the ground-truth load [kg]."""
+    return Float64(data=load_mass)
+
 
 class PlantNode(FormationNode):
     """Steps the PlantSim once per control period; publishes /clock and every robot's state."""
@@ -132,11 +139,14 @@ class PlantNode(FormationNode):
             self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
             self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
                                                           OUTPUT_QOS)
-            self._load_pub[name] = self.create_publisher(Float64, f'/{name}/load_mass',
-                                                         OUTPUT_QOS)
+            # what only bags and tools read is built once someone listens (lazy_output)
+            self._load_pub[name] = LazyOutput(
+                self.create_publisher(Float64, f'/{name}/load_mass', OUTPUT_QOS),
+                _load_mass_message, OUTPUT_DEPTH)
             if self._truth_every:
-                self._truth_pub[name] = self.create_publisher(
-                    DiagnosticArray, f'/{name}/model_truth', OUTPUT_QOS)
+                self._truth_pub[name] = LazyOutput(
+                    self.create_publisher(DiagnosticArray, f'/{name}/model_truth', OUTPUT_QOS),
+                    self._model_truth, OUTPUT_DEPTH)
             self._state_pubs[f'/{name}/odom'] = self._odom_pub[name]
             self._state_pubs[f'/{name}/joint_states'] = self._joint_pub[name]
             self.create_subscription(JointState, f'/{name}/cmd_effort',
@@ -642,19 +652,22 @@ class PlantNode(FormationNode):
         if realtime:
             self._answers.states_sent(stamp_ns, sent_ns)
         for robot, state in states.items():             # then what bags and tools read
-            self._load_pub[robot].publish(Float64(data=float(state.load_mass)))
+            load_mass = float(state.load_mass)
+            self._load_pub[robot].publish(load_mass)
             if self._truth_every and self._step_index % self._truth_every == 0:
-                self._truth_pub[robot].publish(self._model_truth(robot, state, stamp))
+                self._truth_pub[robot].publish((robot, load_mass, stamp))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
         if self._gui is not None and self._step_index % GUI_EVERY == 0:
             self._gui.update(self.plant, states, self._virtual)
 
-    def _model_truth(self, robot, state, stamp):
-        """/<robot>/model_truth: the true eq. 12 coefficients of both axes at the current
-        load (physics.model_truth), one status per axis as the inner loop's cm_state."""
+    def _model_truth(self, snapshot):
+        """/<robot>/model_truth from (robot, load [kg], stamp): the true eq. 12 coefficients
+        of both axes at that load (physics.model_truth), one status per axis as the inner
+        loop's cm_state."""
+        robot, load_mass, stamp = snapshot
         models = model_truth.axis_models(
-            self.config.robot_params, state.load_mass, self._actuator[robot],
+            self.config.robot_params, load_mass, self._actuator[robot],
             self.settings.control_period, self.settings.physics_substeps,
             self.plant.drive_gains(robot))
         msg = DiagnosticArray()
@@ -665,7 +678,7 @@ class PlantNode(FormationNode):
                 hardware_id=robot, message=f'{self._actuator[robot]} input',
                 values=[KeyValue(key=k, value=repr(float(v)))
                         for k, v in model.as_dict().items()]
-                + [KeyValue(key='load_kg', value=repr(float(state.load_mass)))]))
+                + [KeyValue(key='load_kg', value=repr(load_mass))]))
         return msg
 
     def _markers(self, states, stamp):
