@@ -257,3 +257,24 @@ def test_a_launchs_processes_include_their_children():
             os.kill(child, signal.SIGKILL)
         parent.kill()
         parent.wait()
+
+
+def test_memory_sampler_keeps_the_fullest_sample_of_the_most_processes(monkeypatch):
+    # a process on its way out has given its memory back: that last sample is not kept
+    samples = iter([([10, 11], (100.0, 50.0)), ([10, 11, 12], (250.0, 120.0)),
+                    ([10, 11, 12], (300.0, 150.0)), ([10, 11, 12], (80.0, 40.0)),
+                    ([10, 11], (400.0, 200.0))])
+    current = {}
+
+    def pids(_marker):
+        current['pids'], current['memory'] = next(samples)
+        return current['pids']
+    monkeypatch.setattr(bs, 'processes_with', pids)
+    monkeypatch.setattr(bs, 'with_descendants', lambda p: p)
+    monkeypatch.setattr(bs, 'memory_mib', lambda _pids: current['memory'])
+    monkeypatch.setattr(bs, 'SAMPLE_PERIOD_S', 3600.0)
+    sampler = bs.MemorySampler('marker', launcher_pid=10)
+    sampler.stop()
+    for _ in range(5):
+        sampler.sample()
+    assert (sampler.processes, sampler.rss_mib, sampler.pss_mib) == (2, 300.0, 150.0)

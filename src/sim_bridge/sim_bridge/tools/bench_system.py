@@ -282,8 +282,10 @@ def memory_mib(pids: List[int]) -> Tuple[float, float]:
 
 
 class MemorySampler:
-    """Samples the launch's processes every SAMPLE_PERIOD_S in a thread; keeps the last
-    sample with the most node processes (= near the end, before they are stopped)."""
+    """Samples the launch's processes every SAMPLE_PERIOD_S in a thread; keeps, of the
+    samples with the most node processes, the one with the most resident memory (near
+    the end, before they are stopped: a process on its way out has already given most
+    of its memory back, which made one-process rows read 73-87 MiB instead of 230-280)."""
 
     def __init__(self, marker: str, launcher_pid: int):
         self.marker, self.launcher_pid = marker, launcher_pid
@@ -295,9 +297,12 @@ class MemorySampler:
     def sample(self) -> None:
         pids = with_descendants(processes_with(self.marker))
         nodes = [p for p in pids if p != self.launcher_pid]
-        if nodes and len(nodes) >= self.processes:
+        if not nodes or len(nodes) < self.processes:
+            return
+        rss, pss = memory_mib(pids)
+        if len(nodes) > self.processes or math.isnan(self.rss_mib) or rss >= self.rss_mib:
             self.processes = len(nodes)
-            self.rss_mib, self.pss_mib = memory_mib(pids)
+            self.rss_mib, self.pss_mib = rss, pss
 
     def _run(self) -> None:
         while not self._stop.wait(SAMPLE_PERIOD_S):
