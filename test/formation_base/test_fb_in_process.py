@@ -300,3 +300,27 @@ def test_chains_first_sends_what_goes_to_other_processes_after_the_chains(bus):
     assert log[-1] == ('out', 4.0)
     bus.spin_until(lambda: False, timeout=0.3)
     assert [m.data for m in outside] == [1.0, 2.0, 3.0, 4.0]
+
+
+def test_a_lazy_output_builds_nothing_unheard_then_hands_its_history_to_a_local_joiner(bus):
+    # formation_base.lazy_output on a real publisher: the matched count it reads counts a
+    # subscription of this very process, and the joiner gets the kept history, once each
+    from formation_base.lazy_output import LazyOutput
+    talker, listener = bus.make('talker'), bus.make('listener')
+    built = []
+
+    def build(value):
+        built.append(value)
+        return Float64(data=value)
+    pub = talker.create_publisher(Float64, '/lazy', OUTPUT_QOS)
+    out = LazyOutput(pub, build, depth=3)
+    in_process.start_direct_delivery()
+    for k in range(5):
+        out.publish(float(k))
+    assert built == [] and out.pending == 3
+    got = []
+    listener.create_subscription(Float64, '/lazy', lambda m: got.append(m.data), DEEP)
+    _wait_matched(bus, pub, 1)
+    out.publish(5.0)
+    assert bus.spin_until(lambda: len(got) == 4)
+    assert got == [2.0, 3.0, 4.0, 5.0] and built == [2.0, 3.0, 4.0, 5.0]
