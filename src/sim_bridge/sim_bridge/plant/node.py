@@ -133,18 +133,18 @@ class PlantNode(FormationNode):
         """State publishers per robot, both command subscriptions per robot (the wrong
         actuator's topic is heard only to refuse it with a clear warning), /clock, markers."""
         self._clock_pub = self.create_publisher(ClockMsg, '/clock', CLOCK_QOS)
-        self._odom_pub, self._joint_pub, self._load_pub, self._truth_pub = {}, {}, {}, {}
+        self._odom_pub, self._joint_pub, self._load_out, self._truth_out = {}, {}, {}, {}
         self._state_pubs = {}     # absolute topic -> its publisher (start-up matching)
         for name in self.robots:
             self._odom_pub[name] = self.create_publisher(Odometry, f'/{name}/odom', OUTPUT_QOS)
             self._joint_pub[name] = self.create_publisher(JointState, f'/{name}/joint_states',
                                                           OUTPUT_QOS)
             # what only bags and tools read is built once someone listens (lazy_output)
-            self._load_pub[name] = LazyOutput(
+            self._load_out[name] = LazyOutput(
                 self.create_publisher(Float64, f'/{name}/load_mass', OUTPUT_QOS),
                 _load_mass_message, OUTPUT_DEPTH)
             if self._truth_every:
-                self._truth_pub[name] = LazyOutput(
+                self._truth_out[name] = LazyOutput(
                     self.create_publisher(DiagnosticArray, f'/{name}/model_truth', OUTPUT_QOS),
                     self._model_truth, OUTPUT_DEPTH)
             self._state_pubs[f'/{name}/odom'] = self._odom_pub[name]
@@ -653,9 +653,9 @@ class PlantNode(FormationNode):
             self._answers.states_sent(stamp_ns, sent_ns)
         for robot, state in states.items():             # then what bags and tools read
             load_mass = float(state.load_mass)
-            self._load_pub[robot].publish(load_mass)
+            self._load_out[robot].publish(load_mass)
             if self._truth_every and self._step_index % self._truth_every == 0:
-                self._truth_pub[robot].publish((robot, load_mass, stamp))
+                self._truth_out[robot].publish((robot, load_mass, stamp))
         if self._marker_every and self._step_index % self._marker_every == 0:
             self._marker_pub.publish(self._markers(states, stamp))
         if self._gui is not None and self._step_index % GUI_EVERY == 0:
