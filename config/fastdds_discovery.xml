@@ -4,22 +4,26 @@
   FASTRTPS_DEFAULT_PROFILES_FILE here unless you set it, or FASTDDS_DEFAULT_PROFILES_FILE,
   yourself). Only rmw_fastrtps reads it; other middlewares ignore it.
 
-  Why: a launch starts its processes within a second or two. With Fast DDS' defaults
+  Why: a launch starts its processes over a second or more. With Fast DDS' defaults
   (5 initial announcements 100 ms apart, then one every 3 s) a participant that missed
   the others' first announcements waited for the next periodic one: in about one launch
   in three the launcher saw the plant 1.5-2.5 s late (the quick scenario, composed: start-up
-  4.2-4.5 s instead of 1.7-2.8 s). Ten initial announcements over one second and one
-  every 0.2 s afterwards removed that mode (docs/design.md, "Start-up"). The traffic is
-  one small message per participant every 0.2 s.
+  4.2-4.5 s instead of 1.7-2.8 s). Each participant here announces itself 30 times 100 ms
+  apart, so for the first 3 s of its life, which covers the launch; after that the periodic
+  announcement stays Fast DDS' default, every 3 s (docs/design.md, "Start-up").
+
+  Not faster periodic announcements: every participant reads every other one's, so their
+  cost grows with the square of the processes. At one every 0.2 s (this file until
+  2026-12-24) 31 idle processes (10 robots, one process per node) used 0.31-0.37 s of CPU
+  a second doing nothing else, against 0.05 s now.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
   <participant profile_name="formation_discovery" is_default_profile="true">
     <rtps>
       <builtin>
         <discovery_config>
-          <leaseAnnouncement><sec>0</sec><nanosec>200000000</nanosec></leaseAnnouncement>
           <initialAnnouncements>
-            <count>10</count>
+            <count>30</count>
             <period><sec>0</sec><nanosec>100000000</nanosec></period>
           </initialAnnouncements>
         </discovery_config>

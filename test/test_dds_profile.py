@@ -31,14 +31,34 @@ def _seconds(duration):
         float(duration.findtext('f:nanosec', '0', NS)) * 1e-9
 
 
-def test_profile_is_the_default_participant_with_fast_announcements():
+def test_profile_is_the_default_participant_with_fast_first_announcements():
     root = ET.parse(PROFILE).getroot()
     participants = root.findall('f:participant', NS)
     assert len(participants) == 1 and participants[0].get('is_default_profile') == 'true'
     config = participants[0].find('f:rtps/f:builtin/f:discovery_config', NS)
-    assert _seconds(config.find('f:leaseAnnouncement', NS)) == 0.2
     initial = config.find('f:initialAnnouncements', NS)
-    assert int(initial.findtext('f:count', namespaces=NS)) == 10
+    assert int(initial.findtext('f:count', namespaces=NS)) == 30     # 3 s of a launch
     assert _seconds(initial.find('f:period', NS)) == 0.1
-    # nothing else: the transports, QoS and lease duration stay Fast DDS' defaults
-    assert [c.tag.split('}')[1] for c in config] == ['leaseAnnouncement', 'initialAnnouncements']
+    # nothing else: the periodic announcement (its cost grows with the square of the
+    # processes), transports, QoS and lease duration stay Fast DDS' defaults
+    assert [c.tag.split('}')[1] for c in config] == ['initialAnnouncements']
+
+
+def _participant_output(profile: Path) -> str:
+    """What Fast DDS prints (its log goes to stdout) while a node is made with
+    ``profile`` as its default."""
+    env = {**os.environ, 'FASTRTPS_DEFAULT_PROFILES_FILE': str(profile)}
+    env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
+    code = "import rclpy; rclpy.init(); rclpy.create_node('profile_check').destroy_node(); " \
+           "rclpy.shutdown()"
+    result = subprocess.run(['python', '-c', code], env=env, capture_output=True,
+                            text=True, timeout=60)
+    assert result.returncode == 0, result.stderr
+    return result.stdout + result.stderr
+
+
+def test_fast_dds_reads_the_profile_without_complaint(tmp_path):
+    assert 'XMLPARSER' not in _participant_output(PROFILE)
+    broken = tmp_path / 'broken.xml'     # the check can fail: a misspelt element
+    broken.write_text(PROFILE.read_text().replace('initialAnnouncements', 'initialAnnouncement'))
+    assert 'XMLPARSER' in _participant_output(broken)
