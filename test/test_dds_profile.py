@@ -31,17 +31,19 @@ def _seconds(duration):
         float(duration.findtext('f:nanosec', '0', NS)) * 1e-9
 
 
-def test_profile_is_the_default_participant_with_fast_first_announcements():
+def test_profile_is_the_default_participant_with_its_announcements():
     root = ET.parse(PROFILE).getroot()
     participants = root.findall('f:participant', NS)
     assert len(participants) == 1 and participants[0].get('is_default_profile') == 'true'
     config = participants[0].find('f:rtps/f:builtin/f:discovery_config', NS)
+    # once a second: their cost grows with the square of the processes, a restarted
+    # node waits for the next one
+    assert _seconds(config.find('f:leaseAnnouncement', NS)) == 1.0
     initial = config.find('f:initialAnnouncements', NS)
     assert int(initial.findtext('f:count', namespaces=NS)) == 30     # 3 s of a launch
     assert _seconds(initial.find('f:period', NS)) == 0.1
-    # nothing else: the periodic announcement (its cost grows with the square of the
-    # processes), transports, QoS and lease duration stay Fast DDS' defaults
-    assert [c.tag.split('}')[1] for c in config] == ['initialAnnouncements']
+    # nothing else: the transports, QoS and lease duration stay Fast DDS' defaults
+    assert [c.tag.split('}')[1] for c in config] == ['leaseAnnouncement', 'initialAnnouncements']
 
 
 def _participant_output(profile: Path) -> str:
