@@ -62,7 +62,10 @@ def _scripted_run(tmp_path, **extra):
     try:
         with PlantProcess(tmp_path, params) as plant:
             assert client.wait_for_plant(), plant.log()
-            assert client.spin_until(lambda: client.last_stamp('r2') == 120 * T_NS, 30.0), \
+            # every robot's last state taken and answered (not only r2's: the client's
+            # executor may take r2's first, and the plant ends only with both commands)
+            assert client.spin_until(
+                lambda: all(client.last_stamp(r) == 120 * T_NS for r in robots), 30.0), \
                 plant.log()
             assert plant.wait(10.0) == 0, plant.log()
             assert 'cannot collide' not in plant.log()
