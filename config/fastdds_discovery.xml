@@ -16,8 +16,8 @@
   cost grows with the square of the processes. At one every 0.2 s (this file until
   2026-12-24) 31 idle processes (10 robots, one process per node) used 0.31-0.37 s of CPU
   a second doing nothing else; once a second 0.08 s, every 3 s 0.05 s. But a process that
-  joins a running launch (a node restarted after a crash, a tool) waits for the others'
-  next periodic announcement: a restarted node rejoined its chain 1.55 s after its death
+  joins a running launch (a node restarted after a crash) waits for the others' next
+  periodic announcement: a restarted node rejoined its chain 1.55 s after its death
   at 0.2 s, 2.35-2.58 s at 1 s and 4.3-4.5 s at 3 s.
 -->
 <profiles xmlns="http://www.eprosima.com/XMLSchemas/fastRTPS_Profiles">
