@@ -2,6 +2,7 @@
 profile of their own, and it holds the discovery timings docs/design.md gives."""
 import os
 import subprocess
+import sys
 import xml.etree.ElementTree as ET
 from pathlib import Path
 
@@ -53,7 +54,7 @@ def _participant_output(profile: Path) -> str:
     env.pop('FASTDDS_DEFAULT_PROFILES_FILE', None)
     code = "import rclpy; rclpy.init(); rclpy.create_node('profile_check').destroy_node(); " \
            "rclpy.shutdown()"
-    result = subprocess.run(['python', '-c', code], env=env, capture_output=True,
+    result = subprocess.run([sys.executable, '-c', code], env=env, capture_output=True,
                             text=True, timeout=60)
     assert result.returncode == 0, result.stderr
     return result.stdout + result.stderr
