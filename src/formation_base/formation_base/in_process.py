@@ -41,14 +41,18 @@ once the chains are through.
 from __future__ import annotations
 
 import inspect
+import os
 import time
 from collections import deque
 from typing import Any, Callable, Deque, Dict, List, Optional, Set, Tuple
 
 from rclpy.node import Node
 from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSCompatibility, qos_check_compatible
-from rclpy.serialization import serialize_message
+from rclpy.serialization import deserialize_message, serialize_message
 
+from formation_base import cdr
+
+FAST_CDR_ENV = 'FORMATION_FAST_CDR'   # '0': rclpy converts every message (A/B, escape hatch)
 RECOUNT_PERIOD_S = 0.2   # [s wall] how often a route whose counts disagree is counted again
 CHAIN_FIRST_BUDGET = 200  # chains first: deliveries a task makes before others get a turn
 
@@ -362,17 +366,25 @@ class InProcessBus:
 
 class FormationNode(Node):
     """An rclpy Node whose publishers and subscriptions join the bus when it is on
-    (several nodes hosted in one lockstep process); otherwise exactly a Node."""
+    (several nodes hosted in one lockstep process); otherwise exactly a Node.
+
+    Messages of the types formation_base.cdr reads and writes (odometry, twists, the
+    formation error) go to and come from DDS as CDR bytes converted by that codec, not by
+    rclpy: the callbacks get the same message objects, subscribers elsewhere the same
+    bytes (padding zeroed), at a fraction of the cost."""
 
     def __init__(self, *args, **kwargs):
         bus = current()
         self._bus = bus
+        self._fast_cdr = os.environ.get(FAST_CDR_ENV, '1') != '0'
         super().__init__(*args, **kwargs)
         if bus is not None:
             bus.add_node(self)
 
     def create_publisher(self, msg_type, topic, qos_profile, **kwargs):
         publisher = super().create_publisher(msg_type, topic, qos_profile, **kwargs)
+        if getattr(self, '_fast_cdr', False) and cdr.has_codec(msg_type):
+            publisher.publish = _encoding_publish(publisher.publish, msg_type)
         if getattr(self, '_bus', None) is not None:
             self._bus.add_publisher(self, publisher)
         return publisher
@@ -380,10 +392,16 @@ class FormationNode(Node):
     def create_subscription(self, msg_type, topic, callback, qos_profile, **kwargs):
         if getattr(self, '_bus', None) is not None and topic == '/clock':
             callback = self._bus.watch_clock(callback)   # the TimeSource's, from Node.__init__
-        subscription = super().create_subscription(msg_type, topic, callback, qos_profile,
+        raw = bool(kwargs.get('raw', False))
+        dds_callback = callback
+        if (getattr(self, '_fast_cdr', False) and not raw and cdr.has_codec(msg_type)
+                and not _takes_message_info(callback)):   # (msg, info): left to rclpy
+            dds_callback = _decoding_callback(callback, msg_type)
+            kwargs['raw'] = True
+        subscription = super().create_subscription(msg_type, topic, dds_callback, qos_profile,
                                                    **kwargs)
         if getattr(self, '_bus', None) is not None:   # set before Node.__init__ (its /clock)
-            self._bus.add_subscription(subscription, callback, bool(kwargs.get('raw', False)))
+            self._bus.add_subscription(subscription, callback, raw)
         return subscription
 
     def destroy_publisher(self, publisher) -> bool:
@@ -395,3 +413,20 @@ class FormationNode(Node):
         if getattr(self, '_bus', None) is not None:
             self._bus.remove_subscription(subscription)
         return super().destroy_subscription(subscription)
+
+
+def _encoding_publish(publish: Callable[[Any], None], msg_type) -> Callable[[Any], None]:
+    """Publisher.publish that hands DDS formation_base.cdr's bytes of a ``msg_type``
+    message; anything else (bytes, a wrong type) goes to rclpy as it is."""
+    def encoded(msg) -> None:
+        publish(cdr.encode(msg) if type(msg) is msg_type else msg)
+    return encoded
+
+
+def _decoding_callback(callback: Callable, msg_type) -> Callable:
+    """The callback of a raw subscription: formation_base.cdr's message of the bytes, or
+    rclpy's where the codec does not read them (rclpy then reads or refuses them)."""
+    def on_bytes(data) -> None:
+        msg = cdr.decode(data, msg_type)
+        callback(msg if msg is not None else deserialize_message(data, msg_type))
+    return on_bytes

@@ -20,7 +20,6 @@ from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from sensor_msgs.msg import JointState
-from rclpy.node import Node
 from rclpy.parameter import parameter_value_to_python
 from rcl_interfaces.msg import ParameterEvent
 from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
@@ -32,6 +31,7 @@ from std_srvs.srv import Trigger
 from formation_kinematics.formation_cli import FormationClient
 from formation_kinematics.metrics import string_stability, string_stability_table
 from formation_kinematics.metrics import summarize_formation_errors, to_markdown_table
+from formation_base.in_process import FormationNode
 from formation_base.interfaces import DIAGNOSTICS, chain_links, required_readers
 from formation_base.node_main import make_executor
 from formation_base.qos import DIAGNOSTICS_QOS, OUTPUT_DEPTH
@@ -135,7 +135,7 @@ def spin_pending(node, timeout: float) -> None:
             return
 
 
-class LaunchMonitor(Node):
+class LaunchMonitor(FormationNode):
     """Collects every robot's formation_error (for the summary) and the simulation time.
 
     The simulation time is the newest stamp of the formation errors (each state's
