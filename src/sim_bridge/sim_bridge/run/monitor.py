@@ -141,7 +141,8 @@ class LaunchMonitor(FormationNode):
     The simulation time is the newest stamp of the formation errors (each state's
     errors carry its stamp), not /clock: a subscriber from outside would make every node
     of a composed process take /clock through DDS at every step
-    (formation_base.in_process)."""
+    (formation_base.in_process). A FormationNode (the launcher enables no bus) for the
+    codec that reads the formation errors (formation_base.cdr)."""
 
     def __init__(self, robots: List[str]):
         super().__init__('launch_monitor')
