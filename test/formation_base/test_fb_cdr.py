@@ -16,40 +16,46 @@ ANY_FLOAT = st.floats(allow_nan=True, allow_infinity=True, width=64)
 FRAME = st.text(st.characters(blacklist_categories=('Cs',)), max_size=40)   # NUL too
 
 
-def _stamp(msg, sec, nanosec):
-    msg.header.stamp.sec, msg.header.stamp.nanosec = sec, nanosec
+def _header(draw, msg):
+    """A random std_msgs/Header into ``msg``: any int32 / uint32 stamp, any frame id."""
+    stamp = msg.header.stamp
+    stamp.sec = draw(st.integers(-2**31, 2**31 - 1))
+    stamp.nanosec = draw(st.integers(0, 2**32 - 1))
+    msg.header.frame_id = draw(FRAME)
+
+
+def _values(draw, value, count):
+    return draw(st.lists(value, min_size=count, max_size=count))
 
 
 @st.composite
 def odometries(draw, value=FINITE):
     msg = Odometry()
-    _stamp(msg, draw(st.integers(-2**31, 2**31 - 1)), draw(st.integers(0, 2**32 - 1)))
-    msg.header.frame_id, msg.child_frame_id = draw(FRAME), draw(FRAME)
+    _header(draw, msg)
+    msg.child_frame_id = draw(FRAME)
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
-    p.x, p.y, p.z, q.x, q.y, q.z, q.w = draw(st.lists(value, min_size=7, max_size=7))
-    msg.pose.covariance = draw(st.lists(value, min_size=36, max_size=36))
+    p.x, p.y, p.z, q.x, q.y, q.z, q.w = _values(draw, value, 7)
+    msg.pose.covariance = _values(draw, value, 36)
     v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    v.x, v.y, v.z, w.x, w.y, w.z = draw(st.lists(value, min_size=6, max_size=6))
-    msg.twist.covariance = draw(st.lists(value, min_size=36, max_size=36))
+    v.x, v.y, v.z, w.x, w.y, w.z = _values(draw, value, 6)
+    msg.twist.covariance = _values(draw, value, 36)
     return msg
 
 
 @st.composite
 def twists(draw, value=FINITE):
     msg = TwistStamped()
-    _stamp(msg, draw(st.integers(-2**31, 2**31 - 1)), draw(st.integers(0, 2**32 - 1)))
-    msg.header.frame_id = draw(FRAME)
+    _header(draw, msg)
     v, w = msg.twist.linear, msg.twist.angular
-    v.x, v.y, v.z, w.x, w.y, w.z = draw(st.lists(value, min_size=6, max_size=6))
+    v.x, v.y, v.z, w.x, w.y, w.z = _values(draw, value, 6)
     return msg
 
 
 @st.composite
 def vectors(draw, value=FINITE):
     msg = Vector3Stamped()
-    _stamp(msg, draw(st.integers(-2**31, 2**31 - 1)), draw(st.integers(0, 2**32 - 1)))
-    msg.header.frame_id = draw(FRAME)
-    msg.vector.x, msg.vector.y, msg.vector.z = draw(st.lists(value, min_size=3, max_size=3))
+    _header(draw, msg)
+    msg.vector.x, msg.vector.y, msg.vector.z = _values(draw, value, 3)
     return msg
 
 
