@@ -1,13 +1,14 @@
 """A fast CDR codec for the messages every control period carries.
 
 rclpy converts a message between its Python object and CDR bytes field by field, through
-C and back into the generated classes, and for a ``nav_msgs/Odometry`` that costs more
-than the control code it feeds: measured here 80-108 us to deserialize one and 15 us to
-serialize it, against 35 and 12 us here (docs/design.md, Hosting). This module reads and
-writes the CDR bytes of ``Odometry``, ``TwistStamped`` and ``Vector3Stamped`` with
-``struct`` directly, and builds the same message objects rclpy would (``decode(encode(m)) == m``,
-``encode(m)`` byte for byte ``serialize_message(m)`` with the alignment padding, which
-rclpy leaves uninitialised, zeroed).
+C and back into the generated classes, and for a ``nav_msgs/Odometry`` that is a cost of
+its own in every node that takes one: measured here 80-108 us to deserialize one and 15
+us to serialize it, against 35 and 12 us with this module (docs/design.md, A codec of
+its own). It reads and writes the CDR bytes of ``Odometry``, ``TwistStamped`` and
+``Vector3Stamped`` with ``struct`` and builds the same message objects rclpy would:
+``decode(serialize_message(m))`` equals ``deserialize_message`` of the same bytes, and
+``encode(m)`` is ``serialize_message(m)`` byte for byte, except that the alignment
+padding, which rclpy leaves uninitialised, is zero.
 
 The layout is little-endian plain CDR (encapsulation ``CDR_LE``, what rmw_fastrtps_cpp
 writes): each primitive aligned to its own size, counted from the end of the 4-byte
