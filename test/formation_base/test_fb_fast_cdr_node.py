@@ -116,6 +116,15 @@ def test_bytes_the_codec_does_not_read_are_left_to_rclpy(graph):
     assert got == [_odometry(2.0)]
 
 
+def test_bytes_nobody_reads_are_dropped_and_the_node_goes_on(graph):
+    pub = graph.make('talker', plain=True).create_publisher(Odometry, '/x', OUTPUT_QOS)
+    got = []
+    graph.make('listener').create_subscription(Odometry, '/x', got.append, STATE_QOS)
+    good = serialize_message(_odometry(4.0))
+    _send(graph, pub, [good[:100], good], got, 1)   # spin_until raises if a callback does
+    assert got == [_odometry(4.0)]
+
+
 def test_it_can_be_switched_off(graph, monkeypatch):
     monkeypatch.setenv(FAST_CDR_ENV, '0')
     talker, listener = graph.make('talker'), graph.make('listener')

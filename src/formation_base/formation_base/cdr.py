@@ -16,8 +16,9 @@ encapsulation header; a string is its length with the terminating NUL (uint32), 
 UTF-8 bytes and the NUL.
 
 ``decode`` returns None for bytes it does not read exactly (another encapsulation, a
-wrong length, bad UTF-8, a missing NUL): the caller then hands them to rclpy, which
-reads or refuses them as it always did. No rclpy import: only the message classes.
+wrong length, bad UTF-8, a missing NUL): the caller then hands them to rclpy
+(formation_base.in_process.FormationNode does, and drops what rclpy cannot read either).
+No rclpy import: only the message classes.
 """
 from __future__ import annotations
 

@@ -396,7 +396,8 @@ class FormationNode(Node):
         dds_callback = callback
         if (getattr(self, '_fast_cdr', False) and not raw and cdr.has_codec(msg_type)
                 and not _takes_message_info(callback)):   # (msg, info): left to rclpy
-            dds_callback = _decoding_callback(callback, msg_type)
+            dds_callback = _decoding_callback(self, self.resolve_topic_name(topic),
+                                              callback, msg_type)
             kwargs['raw'] = True
         subscription = super().create_subscription(msg_type, topic, dds_callback, qos_profile,
                                                    **kwargs)
@@ -423,10 +424,19 @@ def _encoding_publish(publish: Callable[[Any], None], msg_type) -> Callable[[Any
     return encoded
 
 
-def _decoding_callback(callback: Callable, msg_type) -> Callable:
+def _decoding_callback(node: Node, topic: str, callback: Callable, msg_type) -> Callable:
     """The callback of a raw subscription: formation_base.cdr's message of the bytes, or
-    rclpy's where the codec does not read them (rclpy then reads or refuses them)."""
+    rclpy's where the codec does not read them; bytes neither reads are dropped with a
+    warning (a typed subscription's take drops them without one)."""
     def on_bytes(data) -> None:
         msg = cdr.decode(data, msg_type)
-        callback(msg if msg is not None else deserialize_message(data, msg_type))
+        if msg is None:
+            try:
+                msg = deserialize_message(data, msg_type)
+            except Exception as error:   # rclpy's RMWError: not a message of this type
+                node.get_logger().warning(
+                    f'dropped a message on {topic}: {len(data)} bytes that do not read as '
+                    f'{msg_type.__name__} ({str(error)[:80]})', throttle_duration_sec=5.0)
+                return
+        callback(msg)
     return on_bytes
