@@ -70,12 +70,9 @@ class _Reader:
         return text
 
     def doubles(self, count: int) -> np.ndarray:
-        self._align(8)
-        end = self.pos + 8 * count
-        if end > len(self.data):
-            raise ValueError('short array')
+        self._align(8)      # numpy raises ValueError for a buffer too short
         values = np.frombuffer(self.data, '<f8', count, self.pos).astype(np.float64)
-        self.pos = end
+        self.pos += 8 * count
         return values
 
     def end(self) -> None:
@@ -120,6 +117,17 @@ def _write_header(writer: _Writer, header) -> None:
     writer.string(header.frame_id)
 
 
+def _read_twist(reader: _Reader, twist) -> None:
+    """geometry_msgs/Twist into ``twist`` (a message's own)."""
+    v, w = twist.linear, twist.angular
+    v.x, v.y, v.z, w.x, w.y, w.z = reader.unpack(_TWIST, 8)
+
+
+def _write_twist(writer: _Writer, twist) -> None:
+    v, w = twist.linear, twist.angular
+    writer.pack(_TWIST, 8, v.x, v.y, v.z, w.x, w.y, w.z)
+
+
 def _decode_odometry(reader: _Reader) -> Odometry:
     msg = Odometry()
     _read_header(reader, msg.header)
@@ -128,9 +136,7 @@ def _decode_odometry(reader: _Reader) -> Odometry:
     (pose.position.x, pose.position.y, pose.position.z, pose.orientation.x,
      pose.orientation.y, pose.orientation.z, pose.orientation.w) = reader.unpack(_POSE, 8)
     msg.pose.covariance = reader.doubles(COVARIANCE_SIZE)
-    twist = msg.twist.twist
-    (twist.linear.x, twist.linear.y, twist.linear.z,
-     twist.angular.x, twist.angular.y, twist.angular.z) = reader.unpack(_TWIST, 8)
+    _read_twist(reader, msg.twist.twist)
     msg.twist.covariance = reader.doubles(COVARIANCE_SIZE)
     return msg
 
@@ -141,23 +147,20 @@ def _encode_odometry(writer: _Writer, msg: Odometry) -> None:
     p, q = msg.pose.pose.position, msg.pose.pose.orientation
     writer.pack(_POSE, 8, p.x, p.y, p.z, q.x, q.y, q.z, q.w)
     writer.doubles(msg.pose.covariance)
-    v, w = msg.twist.twist.linear, msg.twist.twist.angular
-    writer.pack(_TWIST, 8, v.x, v.y, v.z, w.x, w.y, w.z)
+    _write_twist(writer, msg.twist.twist)
     writer.doubles(msg.twist.covariance)
 
 
 def _decode_twist_stamped(reader: _Reader) -> TwistStamped:
     msg = TwistStamped()
     _read_header(reader, msg.header)
-    v, w = msg.twist.linear, msg.twist.angular
-    v.x, v.y, v.z, w.x, w.y, w.z = reader.unpack(_TWIST, 8)
+    _read_twist(reader, msg.twist)
     return msg
 
 
 def _encode_twist_stamped(writer: _Writer, msg: TwistStamped) -> None:
     _write_header(writer, msg.header)
-    v, w = msg.twist.linear, msg.twist.angular
-    writer.pack(_TWIST, 8, v.x, v.y, v.z, w.x, w.y, w.z)
+    _write_twist(writer, msg.twist)
 
 
 def _decode_vector3_stamped(reader: _Reader) -> Vector3Stamped:
