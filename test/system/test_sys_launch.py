@@ -68,15 +68,20 @@ def test_quick_scenario_converges(repo_root, tmp_path, mode):
 
 
 def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp_path):
-    """Twice one process per node, then one process per robot, then everything in one
+    """Twice one process per node (under the batch scheduling policy, lockstep's default,
+    and under the normal one), then one process per robot, then everything in one
     process: the same formation errors to the last bit."""
     streams = {}
     for i, compose in enumerate(('none', 'none', 'robot', 'all')):
         run_dir = tmp_path / f'run{i}-{compose}'
+        sched = ['--sched', 'normal'] if i == 1 else []
         result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record',
-                         '--compose', compose)
+                         '--compose', compose, *sched)
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
-        assert 'outcome: completed' in (run_dir / 'summary.md').read_text()
+        summary = (run_dir / 'summary.md').read_text()
+        assert 'outcome: completed' in summary
+        policy = 'normal' if i == 1 else 'batch'
+        assert f'- CPU scheduling policy of the launch: {policy}\n' in summary, summary
         logs = sorted(p.name for p in (run_dir / 'logs').glob('*.log'))
         assert logs == {'none': ['plant.log'] + [f'r{r}_{n}.log' for r in (1, 2) for n in (
                             ('inner_loop', 'kinematic_controller',
@@ -106,6 +111,7 @@ def test_real_time_composed_runs_deliver_in_process_and_the_plant_times_the_answ
     plant = (run_dir / 'logs' / 'plant.log').read_text()
     assert 'real time: every robot has answered' in plant, plant[-3000:]
     summary = (run_dir / 'summary.md').read_text()
+    assert '- CPU scheduling policy of the launch: normal\n' in summary, summary
     found = re.search(r'answers since every robot answered \(([\d.]+) s\): odom->command '
                       r'median ([\d.]+) ms, p99 ([\d.]+) ms, (\d+) of (\d+) late', summary)
     assert found, summary

@@ -8,6 +8,7 @@
                                 [--part all|plant|robots] [--robots R1,R2,...]
                                 [--gui] [--gui-follow centroid|leader]
                                 [--foxglove [PORT]] [--foxglove-address ADDR]
+                                [--sched batch|normal]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -38,6 +39,10 @@ says so and exits 2 before starting anything); ``--foxglove [PORT]`` adds one su
 process, ``sim_bridge.foxglove.node``, serving every topic over the Foxglove WebSocket
 protocol on 127.0.0.1:PORT (8765; ``--foxglove-address`` for another address). Neither
 costs anything when not asked for.
+
+``--sched`` is the Linux CPU scheduling policy of every process of the launch: ``batch``
+(the default in lockstep: a woken node does not preempt the process that woke it) or
+``normal`` (the default in real time); run/scheduling.py says why.
 """
 from __future__ import annotations
 
@@ -60,6 +65,7 @@ from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MO
                                        chain_nodes, command_topic, robot_topic)
 from formation_kinematics.chain import CHAIN_REFERENCES
 from sim_bridge.plant.lockstep import check_stall_timeout
+from sim_bridge.run import scheduling
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
 from sim_bridge.run.supervision import (DEFAULT_RESPAWN_DELAY_S, DEFAULT_RESPAWN_LIMIT,
@@ -116,6 +122,7 @@ class RunOptions:
     foxglove_port: Optional[int] = None   # None: no Foxglove bridge
     foxglove_address: str = FOXGLOVE_DEFAULT_ADDRESS
     chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
+    sched: str = 'batch'          # CPU scheduling policy of the launch's processes
 
     @property
     def compose_label(self) -> str:
@@ -523,6 +530,11 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='what a follower of a follower builds its reference from '
                         '(the virtual robots\' chain_reference; default: the params file\'s, '
                         'else path)')
+    parser.add_argument('--sched', choices=scheduling.POLICIES,
+                        help='Linux CPU scheduling policy of every process of the launch: '
+                        'batch (the default in lockstep: a woken node does not preempt the '
+                        'process that woke it; the results are the same) or normal (the '
+                        'default in real time)')
     return parser.parse_args(argv)
 
 
@@ -599,7 +611,8 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       gui_follow=args.gui_follow, foxglove_port=args.foxglove,
                       foxglove_address=address,
                       extra_params=tuple(check_params_file(p) for p in args.params),
-                      chain_reference=args.chain_reference)
+                      chain_reference=args.chain_reference,
+                      sched=args.sched or scheduling.default_policy(args.realtime))
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
@@ -630,6 +643,9 @@ def main(argv: Optional[List[str]] = None) -> int:
         if problem:
             print(f'launch_formation: {problem}', file=sys.stderr)
             return 2
+    problem = scheduling.apply_policy(opts.sched)   # before anything starts: all inherit it
+    if problem:
+        print(f'launch_formation: {problem}', file=sys.stderr)
     opts.run_dir.mkdir(parents=True, exist_ok=True)
     overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
     specs = part_specs(opts, build_process_specs(opts))

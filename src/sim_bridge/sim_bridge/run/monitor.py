@@ -750,6 +750,7 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
              f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
              f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
              f"{'real time' if opts.realtime else 'lockstep'}, {opts.compose_label})"]
+    lines.append(f'- CPU scheduling policy of the launch: {opts.sched}')
     lines += timing_line(report, plant_end_wall)
     lines += lockstep_lines(opts, report)
     lines += list(extra)

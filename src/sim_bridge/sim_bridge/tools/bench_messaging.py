@@ -3,6 +3,7 @@ one process per node.
 
     python -m sim_bridge.tools.bench_messaging [--robots 2,10] [--seconds 10]
                                                [--hosting all,bus,robot,node]
+                                               [--sched batch|normal]
 
 The same node graph, topics, message types, QoS, fan-out and executor as a composed run
 (``--compose all``), with every computation taken out: a stand-in plant publishes /clock
@@ -17,7 +18,9 @@ Hostings: ``all`` every node in this process, through DDS; ``bus`` the same with
 in-process bus of a composed lockstep run (formation_base.in_process, what ``--compose
 all`` uses); ``robot`` each robot's three relays in a process of their own, with the bus
 (``--compose robot``); ``node`` every relay in a process of its own (the default ``--compose none``).
-This process hosts the stand-in plant in each.
+This process hosts the stand-in plant in each. Every process runs under the CPU
+scheduling policy of a lockstep launch (``batch``, run/scheduling.py) unless ``--sched
+normal``.
 """
 from __future__ import annotations
 
@@ -36,6 +39,7 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from formation_base import in_process
 from formation_base.in_process import FormationNode
+from sim_bridge.run import scheduling
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -280,16 +284,22 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0, help='[s wall] per count')
     parser.add_argument('--hosting', default='all',
                         help='comma-separated: all, bus, robot, node (module docstring)')
+    parser.add_argument('--sched', choices=scheduling.POLICIES, default='batch',
+                        help='CPU scheduling policy of every process (default batch, as a '
+                        'lockstep launch)')
     parser.add_argument('--serve', nargs=2, metavar=('KIND', 'ROBOT'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.serve:
         return serve_relays(*args.serve)
+    problem = scheduling.apply_policy(args.sched)     # the relays' processes inherit it
+    if problem:
+        print(problem, file=sys.stderr)
     hostings = args.hosting.split(',')
     if any(h not in HOSTINGS for h in hostings):
         parser.error(f'--hosting: comma-separated names of {", ".join(HOSTINGS)}, '
                      f'got {args.hosting!r}')
     print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
-          f'executor {executor_kind()}')
+          f'executor {executor_kind()}, scheduling {args.sched}')
     print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step |')
     print('|---:|---|---:|---:|---:|---:|')
     for n in (int(x) for x in args.robots.split(',')):

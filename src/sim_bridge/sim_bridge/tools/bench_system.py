@@ -177,9 +177,11 @@ MESSAGING_HOSTING = {'none': 'node', 'robot': 'robot', 'all': 'bus'}
 
 
 def messaging_floor(robots: int, compose: str, seconds: float) -> dict:
-    """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be; in a
-    child process, so that its rclpy context and its bus leave this one untouched."""
+    """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be
+    (under the scheduling policy of a lockstep launch, batch); in a child process, so
+    that its rclpy context, its bus and its policy leave this one untouched."""
     code = ('import json, sys; from sim_bridge.tools import bench_messaging as b; '
+            'from sim_bridge.run import scheduling; scheduling.apply_policy("batch"); '
             'print(json.dumps(b.measure(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])))')
     out = subprocess.run([sys.executable, '-c', code, str(robots), repr(seconds),
                           MESSAGING_HOSTING[compose]], capture_output=True, text=True,
@@ -593,6 +595,8 @@ def make_header(args, load_start, load_end, started: datetime.datetime) -> str:
             f'start {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, at the end '
             f'{end} (the machine may be shared: absolute rates vary with other load). '
             f'Executor of every node process: {executor_kind()} (FORMATION_EXECUTOR); '
+            f'CPU scheduling policy: the launcher\'s defaults, batch in lockstep (the '
+            f'messaging floor too), normal in real time (--sched); '
             f'RMW {os.environ.get("RMW_IMPLEMENTATION", "default")}.\n\n'
             f'Scenarios: generated wedges (leader r1 straight along +x at {SPEED_M_S:g} m/s, '
             f'follower of rank k at rho = {RANK_RHO_M:g} k m, phi = ±30° alternating, starting '

@@ -1,0 +1,60 @@
+"""The Linux CPU scheduling policy of a launch's processes (``--sched``).
+
+A lockstep run is a throughput job: the plant steps, then every robot's chain passes one
+message after another to the next process, and nothing waits on a person. Under Linux'
+default policy (``SCHED_OTHER``) a process woken by a message may preempt the one that
+sent it: the plant loses its core in the middle of publishing the states, a node in the
+middle of its answer, and each comes back to cold caches. ``SCHED_BATCH`` (sched(7):
+"for batch style execution ... without interactivity causing extra preemptions between
+the workload's tasks") lets the running process finish its turn; the woken one takes a
+free core or the next turn. It needs no privileges and changes nothing a run computes:
+lockstep results are the same to the last bit (docs/design.md, Scheduling policy).
+
+Real time keeps ``SCHED_OTHER``: there a state must be answered within its period, and a
+woken node should run at once.
+
+The policy is set on the launcher's own thread before it starts anything; the threads it
+starts and the processes it forks inherit it.
+"""
+import os
+from typing import Optional
+
+POLICIES = ('batch', 'normal')
+
+
+def default_policy(realtime: bool) -> str:
+    """batch in lockstep, normal in real time."""
+    return 'normal' if realtime else 'batch'
+
+
+def policy_number(policy: str) -> int:
+    """The os.SCHED_* constant of a policy name; ValueError naming the choices."""
+    if policy not in POLICIES:
+        raise ValueError(f'scheduling policy {policy!r}: expected one of {", ".join(POLICIES)}')
+    return os.SCHED_BATCH if policy == 'batch' else os.SCHED_OTHER
+
+
+def apply_policy(policy: str) -> Optional[str]:
+    """Set the calling thread's policy (inherited by what it starts afterwards).
+
+    Returns None, or why the policy could not be set (not Linux, refused): the run then
+    goes on under the policy it had, which changes its speed, not its results.
+    """
+    number = policy_number(policy)
+    if not hasattr(os, 'sched_setscheduler'):
+        return f'--sched {policy}: this system has no Linux scheduling policies; left as it is'
+    try:
+        os.sched_setscheduler(0, number, os.sched_param(0))
+    except OSError as exc:
+        return f'--sched {policy}: the system refused it ({exc.strerror}); left as it is'
+    return None
+
+
+def current_policy(pid: int = 0) -> Optional[str]:
+    """The policy name of process ``pid`` (0: this thread), None if it is neither of ours
+    or cannot be read."""
+    try:
+        number = os.sched_getscheduler(pid)
+    except (AttributeError, OSError):
+        return None
+    return {os.SCHED_BATCH: 'batch', os.SCHED_OTHER: 'normal'}.get(number)
