@@ -1,5 +1,5 @@
-"""sim_bridge.run.scheduling: lockstep launches run under SCHED_BATCH, real time under
-SCHED_OTHER, and what the launcher sets is what its children get."""
+"""sim_bridge.run.scheduling: lockstep launches run under SCHED_BATCH, real time as they
+were started, and what the launcher sets is what its children get."""
 import os
 import subprocess
 import sys
@@ -12,14 +12,23 @@ linux_only = pytest.mark.skipif(not hasattr(os, 'sched_setscheduler'),
                                 reason='Linux scheduling policies')
 
 
-def test_lockstep_is_batch_and_real_time_normal():
-    assert scheduling.default_policy(realtime=False) == 'batch'
-    assert scheduling.default_policy(realtime=True) == 'normal'
+def test_lockstep_is_batch_and_real_time_as_started(monkeypatch):
+    monkeypatch.setattr(scheduling, 'current_policy', lambda pid=0: 'normal')
+    assert scheduling.launch_policy(None, realtime=False) == 'batch'
+    assert scheduling.launch_policy(None, realtime=True) is None
+    assert scheduling.launch_policy('normal', realtime=False) == 'normal'
+    assert scheduling.launch_policy('batch', realtime=True) == 'batch'
+
+
+def test_a_launch_started_under_another_policy_keeps_it(monkeypatch):
+    monkeypatch.setattr(scheduling, 'current_policy', lambda pid=0: 'fifo')   # chrt -f
+    assert scheduling.launch_policy(None, realtime=False) is None
+    assert scheduling.launch_policy('batch', realtime=False) == 'batch'   # unless asked
 
 
 def test_an_unknown_policy_is_refused_naming_the_choices():
     with pytest.raises(ValueError, match='batch, normal'):
-        scheduling.policy_number('fifo')
+        scheduling.launch_policy('fifo', realtime=False)
     with pytest.raises(ValueError):
         scheduling.apply_policy('idle')
 

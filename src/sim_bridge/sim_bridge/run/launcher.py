@@ -40,9 +40,10 @@ process, ``sim_bridge.foxglove.node``, serving every topic over the Foxglove Web
 protocol on 127.0.0.1:PORT (8765; ``--foxglove-address`` for another address). Neither
 costs anything when not asked for.
 
-``--sched`` is the Linux CPU scheduling policy of every process of the launch: ``batch``
+``--sched`` sets the Linux CPU scheduling policy of every process of the launch: ``batch``
 (the default in lockstep: a woken node does not preempt the process that woke it) or
-``normal`` (the default in real time); run/scheduling.py says why.
+``normal``; without it a real-time launch keeps the policy it was started with
+(run/scheduling.py says why).
 """
 from __future__ import annotations
 
@@ -122,7 +123,7 @@ class RunOptions:
     foxglove_port: Optional[int] = None   # None: no Foxglove bridge
     foxglove_address: str = FOXGLOVE_DEFAULT_ADDRESS
     chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
-    sched: str = 'batch'          # CPU scheduling policy of the launch's processes
+    sched: Optional[str] = None   # --sched, else None: scheduling.launch_policy decides
 
     @property
     def compose_label(self) -> str:
@@ -534,7 +535,7 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         help='Linux CPU scheduling policy of every process of the launch: '
                         'batch (the default in lockstep: a woken node does not preempt the '
                         'process that woke it; the results are the same) or normal (the '
-                        'default in real time)')
+                        'usual one); default in real time: as the launch was started')
     return parser.parse_args(argv)
 
 
@@ -612,7 +613,7 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       foxglove_address=address,
                       extra_params=tuple(check_params_file(p) for p in args.params),
                       chain_reference=args.chain_reference,
-                      sched=args.sched or scheduling.default_policy(args.realtime))
+                      sched=args.sched)
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
@@ -643,7 +644,8 @@ def main(argv: Optional[List[str]] = None) -> int:
         if problem:
             print(f'launch_formation: {problem}', file=sys.stderr)
             return 2
-    problem = scheduling.apply_policy(opts.sched)   # before anything starts: all inherit it
+    policy = scheduling.launch_policy(opts.sched, opts.realtime)
+    problem = policy and scheduling.apply_policy(policy)   # before anything starts: all inherit it
     if problem:
         print(f'launch_formation: {problem}', file=sys.stderr)
     opts.run_dir.mkdir(parents=True, exist_ok=True)

@@ -37,6 +37,7 @@ from formation_base.node_main import make_executor
 from formation_base.qos import DIAGNOSTICS_QOS, OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
+from sim_bridge.run import scheduling
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
                                      containers_use_the_bus, header_stamp_ns_from_cdr,
                                      silent_link)
@@ -750,7 +751,7 @@ def write_summary(opts, errors, event_log, outcome, wall, sim_t, report=None,
              f"- simulated {sim_t:.2f} s in {wall:.1f} s wall "
              f"(real-time factor {sim_t / wall if wall > 0 else float('nan'):.2f}, "
              f"{'real time' if opts.realtime else 'lockstep'}, {opts.compose_label})"]
-    lines.append(f'- CPU scheduling policy of the launch: {opts.sched}')
+    lines.append(f'- CPU scheduling policy of the launch: {scheduling.current_policy()}')
     lines += timing_line(report, plant_end_wall)
     lines += lockstep_lines(opts, report)
     lines += list(extra)

@@ -10,8 +10,10 @@ the workload's tasks") lets the running process finish its turn; the woken one t
 free core or the next turn. It needs no privileges and changes nothing a run computes:
 lockstep results are the same to the last bit (docs/design.md, Scheduling policy).
 
-Real time keeps ``SCHED_OTHER``: there a state must be answered within its period, and a
-woken node should run at once.
+Real time keeps the policy the launch was started with (the usual one unless someone
+chose otherwise): there a state must be answered within its period, and a woken node
+should run at once. A lockstep launch started under another policy than the usual one
+(``chrt -f``, say) keeps it too; ``--sched`` sets one either way.
 
 The policy is set on the launcher's own thread before it starts anything; the threads it
 starts and the processes it forks inherit it.
@@ -19,19 +21,25 @@ starts and the processes it forks inherit it.
 import os
 from typing import Optional
 
-POLICIES = ('batch', 'normal')
+POLICIES = ('batch', 'normal')   # what --sched accepts
 
 
-def default_policy(realtime: bool) -> str:
-    """batch in lockstep, normal in real time."""
-    return 'normal' if realtime else 'batch'
-
-
-def policy_number(policy: str) -> int:
-    """The os.SCHED_* constant of a policy name; ValueError naming the choices."""
+def check_policy(policy: str) -> str:
+    """``policy`` if --sched accepts it, else ValueError naming the choices."""
     if policy not in POLICIES:
         raise ValueError(f'scheduling policy {policy!r}: expected one of {", ".join(POLICIES)}')
-    return os.SCHED_BATCH if policy == 'batch' else os.SCHED_OTHER
+    return policy
+
+
+def launch_policy(requested: Optional[str], realtime: bool) -> Optional[str]:
+    """The policy a launch sets: the one asked for; else batch in lockstep, if the
+    launcher runs under the usual policy (one started under another, ``chrt -f`` say,
+    was started so on purpose and keeps it); else None (real time: as started)."""
+    if requested is not None:
+        return check_policy(requested)
+    if not realtime and current_policy() == 'normal':
+        return 'batch'
+    return None
 
 
 def apply_policy(policy: str) -> Optional[str]:
@@ -40,9 +48,10 @@ def apply_policy(policy: str) -> Optional[str]:
     Returns None, or why the policy could not be set (not Linux, refused): the run then
     goes on under the policy it had, which changes its speed, not its results.
     """
-    number = policy_number(policy)
+    check_policy(policy)
     if not hasattr(os, 'sched_setscheduler'):
         return f'--sched {policy}: this system has no Linux scheduling policies; left as it is'
+    number = os.SCHED_BATCH if policy == 'batch' else os.SCHED_OTHER
     try:
         os.sched_setscheduler(0, number, os.sched_param(0))
     except OSError as exc:
@@ -50,11 +59,13 @@ def apply_policy(policy: str) -> Optional[str]:
     return None
 
 
-def current_policy(pid: int = 0) -> Optional[str]:
-    """The policy name of process ``pid`` (0: this thread), None if it is neither of ours
-    or cannot be read."""
+def current_policy(pid: int = 0) -> str:
+    """The policy of process ``pid`` (0: this thread): batch, normal, fifo, rr, idle, or
+    unknown (not Linux, or unreadable)."""
+    names = {getattr(os, f'SCHED_{k}', None): v for k, v in (
+        ('BATCH', 'batch'), ('OTHER', 'normal'), ('FIFO', 'fifo'), ('RR', 'rr'),
+        ('IDLE', 'idle'))}
     try:
-        number = os.sched_getscheduler(pid)
+        return names.get(os.sched_getscheduler(pid), 'unknown')
     except (AttributeError, OSError):
-        return None
-    return {os.SCHED_BATCH: 'batch', os.SCHED_OTHER: 'normal'}.get(number)
+        return 'unknown'

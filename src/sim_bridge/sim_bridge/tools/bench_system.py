@@ -596,7 +596,7 @@ def make_header(args, load_start, load_end, started: datetime.datetime) -> str:
             f'{end} (the machine may be shared: absolute rates vary with other load). '
             f'Executor of every node process: {executor_kind()} (FORMATION_EXECUTOR); '
             f'CPU scheduling policy: the launcher\'s defaults, batch in lockstep (the '
-            f'messaging floor too), normal in real time (--sched); '
+            f'messaging floor too), in real time as started (--sched); '
             f'RMW {os.environ.get("RMW_IMPLEMENTATION", "default")}.\n\n'
             f'Scenarios: generated wedges (leader r1 straight along +x at {SPEED_M_S:g} m/s, '
             f'follower of rank k at rho = {RANK_RHO_M:g} k m, phi = ±30° alternating, starting '
