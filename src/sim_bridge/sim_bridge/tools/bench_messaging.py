@@ -19,8 +19,8 @@ in-process bus of a composed lockstep run (formation_base.in_process, what ``--c
 all`` uses); ``robot`` each robot's three relays in a process of their own, with the bus
 (``--compose robot``); ``node`` every relay in a process of its own (the default ``--compose none``).
 This process hosts the stand-in plant in each. Every process runs under the CPU
-scheduling policy of a lockstep launch (``batch``, run/scheduling.py) unless ``--sched
-normal``.
+scheduling policy a lockstep launch would set (``batch``, unless started under another
+than the usual one; run/scheduling.py) or the one ``--sched`` names.
 """
 from __future__ import annotations
 
@@ -284,14 +284,16 @@ def main(argv=None) -> int:
     parser.add_argument('--seconds', type=float, default=10.0, help='[s wall] per count')
     parser.add_argument('--hosting', default='all',
                         help='comma-separated: all, bus, robot, node (module docstring)')
-    parser.add_argument('--sched', choices=scheduling.POLICIES, default='batch',
-                        help='CPU scheduling policy of every process (default batch, as a '
-                        'lockstep launch)')
+    parser.add_argument('--sched', choices=scheduling.POLICIES,
+                        help='CPU scheduling policy of every process (default: what a '
+                        'lockstep launch would set, batch unless started under another '
+                        'than the usual one)')
     parser.add_argument('--serve', nargs=2, metavar=('KIND', 'ROBOT'), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.serve:
         return serve_relays(*args.serve)
-    problem = scheduling.apply_policy(args.sched)     # the relays' processes inherit it
+    policy = scheduling.launch_policy(args.sched, realtime=False)   # as a lockstep launch
+    problem = policy and scheduling.apply_policy(policy)   # the relays' processes inherit it
     if problem:
         print(problem, file=sys.stderr)
     hostings = args.hosting.split(',')
@@ -299,7 +301,7 @@ def main(argv=None) -> int:
         parser.error(f'--hosting: comma-separated names of {", ".join(HOSTINGS)}, '
                      f'got {args.hosting!r}')
     print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
-          f'executor {executor_kind()}, scheduling {args.sched}')
+          f'executor {executor_kind()}, scheduling {scheduling.current_policy()}')
     print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step |')
     print('|---:|---|---:|---:|---:|---:|')
     for n in (int(x) for x in args.robots.split(',')):

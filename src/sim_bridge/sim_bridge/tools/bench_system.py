@@ -178,10 +178,12 @@ MESSAGING_HOSTING = {'none': 'node', 'robot': 'robot', 'all': 'bus'}
 
 def messaging_floor(robots: int, compose: str, seconds: float) -> dict:
     """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be
-    (under the scheduling policy of a lockstep launch, batch); in a child process, so
+    (under the scheduling policy a lockstep launch would set: batch, unless started
+    under another than the usual one); in a child process, so
     that its rclpy context, its bus and its policy leave this one untouched."""
     code = ('import json, sys; from sim_bridge.tools import bench_messaging as b; '
-            'from sim_bridge.run import scheduling; scheduling.apply_policy("batch"); '
+            'from sim_bridge.run import scheduling; '
+            'p = scheduling.launch_policy(None, realtime=False); p and scheduling.apply_policy(p); '
             'print(json.dumps(b.measure(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])))')
     out = subprocess.run([sys.executable, '-c', code, str(robots), repr(seconds),
                           MESSAGING_HOSTING[compose]], capture_output=True, text=True,
