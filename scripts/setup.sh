@@ -1,6 +1,7 @@
 #!/usr/bin/env bash
 # Idempotent bootstrap: creates .venv (Python 3.11 or 3.12), installs the pinned
-# dependencies of requirements.txt and the four packages of src/ in development mode.
+# dependencies of requirements.txt and the packages of src/ in development mode, and
+# byte-compiles src/.
 # A second run with nothing changed returns in about a second.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -28,7 +29,16 @@ if [ -n "${ROS_DISTRO:-}" ] && [ -z "${FORMATION_USE_VENV:-}" ]; then
     exit 0
 fi
 
+compile_sources() {
+    # Byte-compile src/ as pip does an installed package's modules: a development-mode
+    # install runs them from source, and where PYTHONDONTWRITEBYTECODE is set (many
+    # container images set it) every process of a launch would compile each module
+    # again (README, Start-up). Files already compiled are only checked: ~0.1 s.
+    "$VENV/bin/python" -S -m compileall -q src >/dev/null || true
+}
+
 if [ -f "$STAMP" ] && [ "$(cat "$STAMP")" = "$(fingerprint)" ] && [ -x "$VENV/bin/python" ]; then
+    compile_sources
     exit 0
 fi
 
@@ -68,5 +78,6 @@ for pkg in src/*/; do
         exit 1
     fi
 done
+compile_sources
 fingerprint > "$STAMP"
 echo "setup.sh: done ($("$VENV/bin/python" --version 2>&1), venv at $VENV)"

@@ -15,3 +15,6 @@ def test_the_stand_in_graph_steps_in_lockstep():
 def test_the_stand_in_graph_steps_with_one_process_per_node():
     result = bench_messaging.measure(2, seconds=1.0, hosting='node')
     assert result['processes'] == 7 and result['steps_per_s'] > 0.0
+    # the start-up floor: from starting the six relays' processes until every chain was
+    # connected, so at least the start of a Python process (and within the 120 s limit)
+    assert 0.05 < result['startup_s'] < 120.0

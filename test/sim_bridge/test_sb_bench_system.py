@@ -176,7 +176,7 @@ def test_cases_cover_every_count_and_hosting_mode():
 def test_report_rows_show_numbers_or_the_failure(tmp_path):
     ok = bs.Row(bs.Case(2, 'flat', 'robot', False), exit_code=0, wall_s=30.0, processes=3,
                 rss_mib=400.0, pss_mib=250.0, timing={'rtf': 0.5, 'startup_s': 8.0},
-                physics={'rtf': 5.0}, messaging={'rtf': 5.0})
+                physics={'rtf': 5.0}, messaging={'rtf': 5.0, 'startup_s': 1.24})
     failed = bs.Row(bs.Case(10, 'flat', 'none', True), exit_code=1, note='a | b')
     live = bs.Row(bs.Case(10, 'flat', 'all', True), exit_code=0, processes=1, rss_mib=276.0,
                   pss_mib=211.0, timing={'startup_s': 2.3},
@@ -190,8 +190,9 @@ def test_report_rows_show_numbers_or_the_failure(tmp_path):
     assert ('| 10 | all | 0 | 1 | 60.1 | 0.996 | 0 | 9 | 0 | 23950 | 7.28 | 12.93 | 20.8 | '
             '2.3 | 276 | 211 |') in text
     assert '| late ticks | missed periods | commands late |' in text
-    assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 400 | '
-            '250 | 30.0 |') in text
+    assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 1.2 | '
+            '400 | 250 | 30.0 |') in text
+    assert '| start-up [s] | start-up floor [s] |' in text
     assert 'FAILED (exit 1): a / b' in text and 'Partial: 3 of 5 runs' in text
 
 

@@ -13,7 +13,11 @@ kinematic controller and the inner loop pair their inputs by stamp and publish m
 of the sizes the real nodes publish (virtual_odom; cmd_vel and formation_error; cmd_effort
 and a cm_state of two statuses of nine values), on simulation time like the real nodes.
 The steps per second it reaches is the ceiling of a composed run before physics and
-control: what rclpy costs to publish, deliver and take these messages in Python.
+control: what rclpy costs to publish, deliver and take these messages in Python. Its
+start-up (from starting the stand-ins' processes, or building them in this one, until
+every chain is connected) is the floor of a launch's: as many processes, importing
+rclpy, numpy and the messages and discovering each other, without the real nodes'
+set-up or the plant's world.
 Hostings: ``all`` every node in this process, through DDS; ``bus`` the same with the
 in-process bus of a composed lockstep run (formation_base.in_process, what ``--compose
 all`` uses); ``robot`` each robot's three relays in a process of their own, with the bus
@@ -207,7 +211,8 @@ def _stop(children: list) -> None:
 
 
 def _chains_connected(plant: StandInPlant, robots: List[str]) -> bool:
-    """Every robot's states reach its three relays and its command comes back."""
+    """Every robot's states reach its three relays, its chain's links have both ends
+    and its command comes back."""
     followers = len(robots) - 1
     for robot, (odom, joints, _load) in plant._pubs.items():
         # its kinematic controller and inner loop; r1's also every reference
@@ -216,6 +221,10 @@ def _chains_connected(plant: StandInPlant, robots: List[str]) -> bool:
             return False
         if plant.count_publishers(f'/{robot}/cmd_effort') < 1:
             return False
+        for link in ('virtual_odom', 'cmd_vel'):      # inside the chain, as the launcher
+            topic = f'/{robot}/{link}'
+            if plant.count_publishers(topic) < 1 or plant.count_subscribers(topic) < 1:
+                return False
     return True
 
 
@@ -231,6 +240,7 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
     plant = StandInPlant(robots)
     nodes = [plant]
     children = []
+    started = time.monotonic()        # the start-up floor counts from here
     if hosting in ('all', 'bus'):
         for robot in robots:
             nodes += relays_of(robot)
@@ -242,8 +252,11 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
     try:
         settle = time.monotonic() + 2.0                  # discovery inside the process
         deadline = time.monotonic() + 120.0
-        while time.monotonic() < settle or not _chains_connected(plant, robots):
+        connected_s = None
+        while connected_s is None or time.monotonic() < settle:
             executor.spin_once(timeout_sec=0.05)
+            if connected_s is None and _chains_connected(plant, robots):
+                connected_s = time.monotonic() - started
             if time.monotonic() > deadline:
                 raise RuntimeError('the stand-in chains did not connect within 120 s')
         warm = time.monotonic() + (1.0 if not children else 3.0)
@@ -275,7 +288,7 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
     rate = steps / wall
     return {'robots': n_robots, 'hosting': hosting, 'processes': 1 + len(children),
             'steps_per_s': rate, 'rtf': rate * PERIOD_NS * 1e-9,
-            'ms_per_step': 1e3 / rate if rate else float('nan')}
+            'ms_per_step': 1e3 / rate if rate else float('nan'), 'startup_s': connected_s}
 
 
 def main(argv=None) -> int:
@@ -302,13 +315,14 @@ def main(argv=None) -> int:
                      f'got {args.hosting!r}')
     print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
           f'executor {executor_kind()}, scheduling {scheduling.current_policy()}')
-    print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step |')
-    print('|---:|---|---:|---:|---:|---:|')
+    print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step '
+          '| start-up [s] |')
+    print('|---:|---|---:|---:|---:|---:|---:|')
     for n in (int(x) for x in args.robots.split(',')):
         for hosting in hostings:
             r = measure(n, args.seconds, hosting)
             print(f"| {r['robots']} | {r['hosting']} | {r['processes']} | {r['steps_per_s']:.0f} | "
-                  f"{r['rtf']:.1f} | {r['ms_per_step']:.2f} |", flush=True)
+                  f"{r['rtf']:.1f} | {r['ms_per_step']:.2f} | {r['startup_s']:.2f} |", flush=True)
     return 0
 
 

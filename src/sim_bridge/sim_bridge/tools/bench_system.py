@@ -494,8 +494,9 @@ def _f(value, digits: int = 2) -> str:
 
 LOCKSTEP_HEAD = ('| robots | terrain | hosting | physics workers | processes | lockstep RTF | '
                  'physics-alone RTF | system / physics | messaging-floor RTF | ceiling RTF | '
-                 'system / ceiling | start-up [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
-                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+                 'system / ceiling | start-up [s] | start-up floor [s] | RSS [MiB] | PSS [MiB] | '
+                 'wall [s] |\n'
+                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 REALTIME_HEAD = ('| robots | hosting | physics workers | processes | window [s] | RTF in window | '
                  'late ticks | missed periods | commands late | states | '
                  'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
@@ -514,13 +515,14 @@ def _failed(row: Row, columns: int) -> str:
 def lockstep_line(row: Row) -> str:
     c, t, ph, msg = row.case, row.timing, row.physics, row.messaging
     if row.exit_code != 0 or 'rtf' not in t:
-        return _failed(row, 15)
+        return _failed(row, 16)
     ratio = t['rtf'] / ph['rtf'] if ph.get('rtf') else math.nan
     ceiling = ceiling_rtf(ph.get('rtf'), msg.get('rtf'))
     return (f"| {c.robots} | {c.terrain} | {c.compose} | {c.workers} | {row.processes} | "
             f"{_f(t['rtf'])} | "
             f"{_f(ph.get('rtf'))} | {_f(ratio, 3)} | {_f(msg.get('rtf'))} | {_f(ceiling)} | "
             f"{_f(t['rtf'] / ceiling, 3)} | {_f(t.get('startup_s'), 1)} | "
+            f"{_f(msg.get('startup_s'), 1)} | "
             f"{_f(row.rss_mib, 0)} | {_f(row.pss_mib, 0)} | {_f(row.wall_s, 1)} |")
 
 
@@ -553,7 +555,12 @@ HOW_TO_READ = (
     '*system / ceiling* is how close the run came (the rest is the controllers\' and the '
     'plant node\'s own Python). *Start-up* is from the launch until '
     'the plant\'s first state (lockstep) or until the plant had every robot\'s first '
-    'command (real time). *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
+    'command (real time); *start-up floor* is the messaging floor\'s: from starting its '
+    'stand-ins (as many processes, importing the same libraries and discovering each '
+    'other; all in one, building them in the bench\'s process) until every chain was '
+    'connected, without the real nodes\' '
+    'set-up, the plant\'s world or the launcher: what so many Python processes cost to '
+    'start on this machine. *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
     'sampled near the end, so shared libraries count once per process; *PSS* shares them '
     'out and is closer to what the launch really costs. In real time, the figures are the '
     'plant\'s own (`sim_bridge.plant.answer_timing`; nothing outside the run listens to the '
@@ -663,7 +670,8 @@ def summary_line(row: Row) -> str:
     t, ph, msg = row.timing, row.physics, row.messaging
     return (f"RTF {_f(t.get('rtf'))} (physics alone {_f(ph.get('rtf'))}, messaging floor "
             f"{_f(msg.get('rtf'))}{', ' + msg['error'] if 'error' in msg else ''}), start-up "
-            f"{_f(t.get('startup_s'), 1)} s, {row.processes} processes, RSS "
+            f"{_f(t.get('startup_s'), 1)} s (floor {_f(msg.get('startup_s'), 1)} s), "
+            f"{row.processes} processes, RSS "
             f"{_f(row.rss_mib, 0)} MiB, wall {row.wall_s:.1f} s")
 
 
