@@ -16,11 +16,11 @@ pytestmark = [pytest.mark.integration, pytest.mark.slow]
 LAUNCH = [sys.executable, '-m', 'sim_bridge.run.launcher']
 
 
-def _launch(repo_root, run_dir, *args, timeout=300):
+def _launch(repo_root, run_dir, *args, timeout=300, env=None):
     return subprocess.run(LAUNCH + [*args, '--run-dir', str(run_dir), '--no-plots',
                                     '--quiet'],
                           cwd=repo_root, capture_output=True, text=True, timeout=timeout,
-                          env={**os.environ, 'REPO_ROOT': str(repo_root)})
+                          env={**os.environ, 'REPO_ROOT': str(repo_root), **(env or {})})
 
 
 def _errors(run_dir):
@@ -68,15 +68,17 @@ def test_quick_scenario_converges(repo_root, tmp_path, mode):
 
 
 def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp_path):
-    """Twice one process per node (under the batch scheduling policy, lockstep's default,
-    and under the normal one), then one process per robot, then everything in one
-    process: the same formation errors to the last bit."""
+    """Twice one process per node (forks of the launcher under the batch scheduling
+    policy, lockstep's defaults, and fresh Pythons under the normal one), twice one
+    process per robot (forks, fresh Pythons), then everything in one process: the same
+    formation errors to the last bit."""
     streams = {}
-    for i, compose in enumerate(('none', 'none', 'robot', 'all')):
+    for i, compose in enumerate(('none', 'none', 'robot', 'robot', 'all')):
         run_dir = tmp_path / f'run{i}-{compose}'
         sched = ['--sched', 'normal'] if i == 1 else []
+        spawn = {'FORMATION_SPAWN': 'exec'} if i in (1, 3) else {}
         result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record',
-                         '--compose', compose, *sched)
+                         '--compose', compose, *sched, env=spawn)
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
         summary = (run_dir / 'summary.md').read_text()
         assert 'outcome: completed' in summary
@@ -94,7 +96,7 @@ def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp
                 if log.name != 'plant.log':
                     assert _direct_deliveries(log) > 100, (compose, log.name)
     assert streams[0].count('\n') == 2 * 241 + 1
-    assert streams[0] == streams[1] == streams[2] == streams[3]
+    assert streams[0] == streams[1] == streams[2] == streams[3] == streams[4]
 
 
 def test_real_time_composed_runs_deliver_in_process_and_the_plant_times_the_answers(

@@ -25,7 +25,7 @@ import argparse
 import importlib
 import os
 import sys
-from typing import Callable, List, Optional, Tuple
+from typing import Callable, Dict, List, Optional, Tuple
 
 IN_PROCESS_FLAG = '--in-process'
 ZEROED_ALLOCATIONS_ENV = 'GLIBC_TUNABLES'
@@ -76,15 +76,23 @@ def main(argv: Optional[List[str]] = None) -> int:
     return run_nodes(factories, argv, in_process=in_process)
 
 
+def with_zeroed_allocations(environ: Dict[str, str]) -> Optional[Dict[str, str]]:
+    """``environ`` with the glibc tunables added, or None if it has them already."""
+    tunables = environ.get(ZEROED_ALLOCATIONS_ENV, '')
+    if ZEROED_ALLOCATIONS in tunables:
+        return None
+    return {**environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
+        t for t in (tunables, ZEROED_ALLOCATIONS) if t)}
+
+
 def restart_with_zeroed_allocations(argv: List[str]) -> None:
     """With --in-process and without the tunables: execute this container again with
     them (same PID, same arguments); otherwise return."""
     own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-    tunables = os.environ.get(ZEROED_ALLOCATIONS_ENV, '')
-    if IN_PROCESS_FLAG in own and ZEROED_ALLOCATIONS not in tunables:
+    env = with_zeroed_allocations(dict(os.environ))
+    if IN_PROCESS_FLAG in own and env is not None:
         os.execve(sys.executable, [sys.executable, '-m', 'formation_base.container'] + argv[1:],
-                  {**os.environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
-                      t for t in (tunables, ZEROED_ALLOCATIONS) if t)})
+                  env)
 
 
 if __name__ == '__main__':

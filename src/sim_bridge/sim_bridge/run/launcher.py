@@ -61,12 +61,12 @@ from typing import Dict, List, Optional, Tuple
 
 import yaml
 
-from formation_base.container import IN_PROCESS_FLAG
+from formation_base.container import IN_PROCESS_FLAG, with_zeroed_allocations
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
 from formation_kinematics.chain import CHAIN_REFERENCES
 from sim_bridge.plant.lockstep import check_stall_timeout
-from sim_bridge.run import scheduling
+from sim_bridge.run import forked, scheduling
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
 from sim_bridge.run.supervision import (DEFAULT_RESPAWN_DELAY_S, DEFAULT_RESPAWN_LIMIT,
@@ -350,6 +350,9 @@ class Supervisor:
         self.cut_teardown: List[str] = []    # processes whose hung ROS teardown was cut
         self.ended_on_their_own: List[str] = []   # done, exited without being stopped
         self.stop_s = float('nan')           # [s wall] stop_all took (nan until then)
+        # Start processes as forks of this one (run/forked.py): set by the launch only
+        # while it has no ROS context (its first start of each process).
+        self.fork = False
 
     def host(self, name: str) -> str:
         """The process that hosts node ``name`` (a process name stands for itself)."""
@@ -376,9 +379,12 @@ class Supervisor:
     def _popen(self, name: str, argv: List[str]) -> None:
         # Own process group: a Ctrl-C in the terminal reaches the launcher only, which
         # then stops the nodes in order (recorder last, so it sees everything).
-        self.procs[name] = subprocess.Popen(
-            argv, stdout=self._logs[name], stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
-            env=self._env, start_new_session=True)
+        if self.fork and forked.forkable(argv):
+            self.procs[name] = forked.fork_module(argv, self._env, self._logs[name].fileno())
+        else:
+            self.procs[name] = subprocess.Popen(
+                argv, stdout=self._logs[name], stderr=subprocess.STDOUT,
+                stdin=subprocess.DEVNULL, env=self._env, start_new_session=True)
         self.write_pids()
 
     def restart(self, name: str, extra_params: Optional[Path] = None) -> None:
@@ -629,6 +635,25 @@ def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> Supervis
         raise ScenarioError(f'--supervision: {exc}') from None
 
 
+def restart_for_forked_containers(specs: List[ProcessSpec]) -> None:
+    """A launch whose containers deliver in process (--in-process) and are started as
+    forks of the launcher (run/forked.py) must itself run with the glibc tunables those
+    containers need (formation_base.container): a fork cannot take them up, a process
+    reads them as it starts. Without them, execute the launcher again with them (same
+    PID, same arguments, ~0.2 s) before anything is created; otherwise return. Not for
+    one container (``--compose all``): it restarts itself with them, which costs less
+    than the launcher's restart."""
+    containers = [s for s in specs if IN_PROCESS_FLAG in s.argv]
+    if forked.spawn_mode() != 'fork' or len(containers) < 2:
+        return
+    env = with_zeroed_allocations(dict(os.environ))
+    if env is not None:
+        sys.stdout.flush()
+        sys.stderr.flush()
+        os.execve(sys.executable, [sys.executable, '-m', 'sim_bridge.run.launcher']
+                  + sys.argv[1:], env)
+
+
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(argv)
     try:
@@ -644,13 +669,15 @@ def main(argv: Optional[List[str]] = None) -> int:
         if problem:
             print(f'launch_formation: {problem}', file=sys.stderr)
             return 2
+    specs = part_specs(opts, build_process_specs(opts))
+    if argv is None and opts.part != 'robots':
+        restart_for_forked_containers(specs)
     policy = scheduling.launch_policy(opts.sched, opts.realtime)
     problem = policy and scheduling.apply_policy(policy)   # before anything starts: all inherit it
     if problem:
         print(f'launch_formation: {problem}', file=sys.stderr)
     opts.run_dir.mkdir(parents=True, exist_ok=True)
     overrides_path(opts).write_text(yaml.safe_dump(launch_overrides(opts), sort_keys=False))
-    specs = part_specs(opts, build_process_specs(opts))
     warning = split_discovery_warning(opts.part, dict(os.environ))
     if warning:
         print(f'launch_formation: {warning}', file=sys.stderr)

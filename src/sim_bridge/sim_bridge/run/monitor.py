@@ -37,7 +37,7 @@ from formation_base.node_main import make_executor
 from formation_base.qos import DIAGNOSTICS_QOS, OUTPUT_DEPTH
 from formation_base.stamps import stamp_to_ns
 from sim_bridge.plant import lockstep
-from sim_bridge.run import scheduling
+from sim_bridge.run import forked, scheduling
 from sim_bridge.run.launcher import (PLANT_NODE, chain_outputs, configured_stall_timeout,
                                      containers_use_the_bus, header_stamp_ns_from_cdr,
                                      silent_link)
@@ -363,13 +363,20 @@ class SupervisedRun:
              f"ROS_DOMAIN_ID={env.get('ROS_DOMAIN_ID', '0')}, run dir {self.run_dir}")
         _say(f'supervision: {opts.supervision.describe()}')
 
-    def connect(self) -> None:
-        """Catch Ctrl-C / SIGTERM (a stop request: everything is stopped in order), join
-        ROS with the monitor and the event client, make the supervisor."""
-        opts = self.opts
+    def prepare(self) -> None:
+        """Catch Ctrl-C / SIGTERM (a stop request: everything is stopped in order), make
+        the supervisor; the launch's wall clock starts."""
         self.previous_handlers = {
             s: signal.signal(s, lambda signum, _f: self.stop_requested.append(signum))
             for s in (signal.SIGINT, signal.SIGTERM)}
+        self.supervisor = self.supervisor_cls(self.run_dir / 'logs')
+        self.monitor = self.executor = None
+        self.wall_start = time.monotonic()
+
+    def connect(self) -> None:
+        """Join ROS with the monitor and the event client (after start: the processes
+        are forks of this one, and a process must not fork once it has joined)."""
+        opts = self.opts
         rclpy.init(signal_handler_options=SignalHandlerOptions.NO)
         self.monitor = LaunchMonitor(list(self.sc.robots))
         self.executor = make_executor()          # monitor.executor (a weak reference)
@@ -379,8 +386,6 @@ class SupervisedRun:
         self.client = FormationClient(self.monitor,
                                       timeout=5.0 if opts.realtime else self.stall_s,
                                       executor=self.executor)
-        self.supervisor = self.supervisor_cls(self.run_dir / 'logs')
-        self.wall_start = time.monotonic()
 
     def _make_book(self) -> RespawnBook:
         """After the processes started (the plant's host is known then)."""
@@ -389,9 +394,14 @@ class SupervisedRun:
                                      if s.stop_last])
 
     def start(self, specs) -> None:
-        """Start every process, each with its own log."""
-        for spec in specs:
-            self.supervisor.start(spec, self.env)
+        """Start every process, each with its own log: forks of this process where
+        run/forked.py can (before connect; FORMATION_SPAWN=exec: never)."""
+        self.supervisor.fork = forked.may_fork(self.env)
+        try:
+            for spec in specs:
+                self.supervisor.start(spec, self.env)
+        finally:
+            self.supervisor.fork = False          # restarts execute Python afresh
         _say(f'started {len(specs)} processes: ' + ', '.join(s.name for s in specs))
         self.book = self._make_book()
         self.last_progress = time.monotonic()
@@ -612,9 +622,11 @@ class SupervisedRun:
         """Always: stop every process, leave ROS, give the signals back."""
         self.wall = time.monotonic() - self.wall_start
         self.codes = self.supervisor.stop_all()
-        self.report = self.monitor.run_report
-        self.executor.shutdown()
-        self.monitor.destroy_node()
+        self.report = self.monitor.run_report if self.monitor is not None else None
+        if self.executor is not None:
+            self.executor.shutdown()
+        if self.monitor is not None:
+            self.monitor.destroy_node()
         rclpy.try_shutdown()
         for s, handler in self.previous_handlers.items():
             signal.signal(s, handler)
@@ -693,9 +705,10 @@ def run_supervised(opts, specs, supervisor_cls) -> int:
     """Run a launch: start the processes, supervise until the end, stop everything,
     summarize; the launcher's exit code."""
     run = SupervisedRun(opts, supervisor_cls)
-    run.connect()
+    run.prepare()
     try:
         run.start(specs)
+        run.connect()
         run.supervise()
     finally:
         run.stop()

@@ -1,0 +1,147 @@
+"""A node's process started as a fork of the launcher (sim_bridge.run.forked) runs its
+module as ``python -m`` would: __main__, argv, environment, log, session, exit code."""
+import os
+import subprocess
+import sys
+import textwrap
+import time
+
+import pytest
+
+from sim_bridge.run import forked
+
+CHILD = textwrap.dedent('''
+    import os, sys, time
+    print('name', __name__)
+    print('argv', sys.argv[1:])
+    print('env', os.environ.get('FORKED_TEST'), os.environ.get('FORKED_TEST_PARENT'))
+    print('session leader', os.getsid(0) == os.getpid())
+    print('stdin', repr(sys.stdin.read()))
+    print('cmdline', open('/proc/self/cmdline', 'rb').read().split(b'\\0')[0].decode())
+    if 'crash' in sys.argv:
+        raise RuntimeError('the module failed')
+    if 'wait' in sys.argv:
+        time.sleep(30)
+    sys.exit(int(sys.argv[1]))
+''')
+
+
+@pytest.fixture
+def module(tmp_path, monkeypatch):
+    """A module ``forked_child`` importable here and so in a fork of this process."""
+    (tmp_path / 'forked_child.py').write_text(CHILD)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    monkeypatch.setenv('FORKED_TEST_PARENT', 'the launcher')
+    return [sys.executable, '-m', 'forked_child']
+
+
+def _run(argv, tmp_path, env):
+    log_path = tmp_path / 'child.log'
+    with open(log_path, 'w') as log:
+        child = forked.fork_module(argv, env, log.fileno())
+        code = child.wait(timeout=30)
+    return code, log_path.read_text(), child
+
+
+def test_the_child_runs_the_module_as_main_with_its_arguments_environment_and_exit_code(
+        module, tmp_path):
+    code, log, child = _run(module + ['7', '--ros-args', '-r', '__ns:=/r2'], tmp_path,
+                            env={'FORKED_TEST': 'yes', 'PATH': os.environ['PATH']})
+    assert code == 7 and child.returncode == 7 and child.poll() == 7
+    assert 'name __main__\n' in log
+    assert "argv ['7', '--ros-args', '-r', '__ns:=/r2']\n" in log
+    assert 'env yes None\n' in log                 # its own environment, not the launcher's
+    assert 'session leader True\n' in log          # a session of its own, as start_new_session
+    assert "stdin ''\n" in log                      # /dev/null
+    if forked._proctitle is not None:               # ps and pgrep -f see the node's command
+        assert (f'cmdline {sys.executable} -m forked_child 7 --ros-args -r __ns:=/r2\n'
+                in log), log
+
+
+def test_a_failing_module_exits_1_with_its_traceback_in_the_log(module, tmp_path):
+    code, log, _ = _run(module + ['0', 'crash'], tmp_path, env={})
+    assert code == 1
+    assert 'RuntimeError: the module failed' in log
+
+
+def test_a_forked_child_is_stopped_by_a_signal_to_its_process_group(module, tmp_path):
+    with open(tmp_path / 'child.log', 'w') as log:
+        child = forked.fork_module(module + ['0', 'wait'], {}, log.fileno())
+    time.sleep(0.5)
+    assert child.poll() is None
+    with pytest.raises(subprocess.TimeoutExpired):
+        child.wait(timeout=0.1)
+    os.killpg(child.pid, 15)                       # as the supervisor stops a process
+    assert child.wait(timeout=10) == -15
+
+
+def test_only_python_dash_m_can_be_forked():
+    assert forked.forkable([sys.executable, '-m', 'sim_bridge.plant.node', '--ros-args'])
+    assert not forked.forkable(['/usr/bin/env', '-m', 'x'])
+    assert not forked.forkable([sys.executable, 'script.py'])
+    with pytest.raises(ValueError, match='python -m MODULE'):
+        forked.fork_module([sys.executable, 'script.py'], {}, 1)
+
+
+def test_the_spawn_mode_comes_from_the_environment():
+    assert forked.spawn_mode({}) == 'fork'
+    assert forked.spawn_mode({'FORMATION_SPAWN': ' Exec '}) == 'exec'
+    with pytest.raises(ValueError, match='FORMATION_SPAWN'):
+        forked.spawn_mode({'FORMATION_SPAWN': 'vfork'})
+
+
+def test_a_process_with_threads_or_a_ros_context_does_not_fork():
+    # in a process of its own: this one may have either already
+    code = textwrap.dedent('''
+        import os, threading, rclpy
+        from sim_bridge.run import forked
+        print(forked.may_fork(), forked.may_fork({'FORMATION_SPAWN': 'exec'}))
+        stop = threading.Event()
+        helper = threading.Thread(target=stop.wait)
+        helper.start()
+        print(forked.may_fork())
+        stop.set()
+        helper.join()
+        rclpy.init()
+        print(forked.may_fork())
+        rclpy.shutdown()
+        print(forked.may_fork())
+    ''')
+    env = {k: v for k, v in os.environ.items() if k != 'FORMATION_SPAWN'}
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60, env=env)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['True', 'False', 'False', 'False', 'True']
+
+
+def test_a_launch_forking_in_process_containers_restarts_itself_with_the_tunables(
+        tmp_path, monkeypatch):
+    from formation_base.container import ZEROED_ALLOCATIONS
+    from sim_bridge.run import launcher
+    from sim_bridge.run.scenario import Scenario
+    sc = Scenario(name='t', path=tmp_path / 'scenario.yaml', params_file=tmp_path / 'p.yaml',
+                  duration=5.0, mode='pid', robots={'r1': 'leader', 'r2': 'follower'})
+    execs = []
+    monkeypatch.setattr(os, 'execve', lambda exe, argv, env: execs.append((argv, env)))
+    monkeypatch.setattr(sys, 'argv', ['launcher.py', 'quick', '--compose', 'robot'])
+
+    def restarts(compose, **env):
+        for name in ('FORMATION_SPAWN', 'GLIBC_TUNABLES'):
+            monkeypatch.delenv(name, raising=False)
+        for name, value in env.items():
+            monkeypatch.setenv(name, value)
+        opts = launcher.RunOptions(scenario=sc, mode='pid', duration=5.0, realtime=False,
+                                   run_dir=tmp_path, record_dir=None, compose=compose)
+        execs.clear()
+        launcher.restart_for_forked_containers(launcher.build_process_specs(opts))
+        return execs[:]
+
+    (argv, env), = restarts('robot')
+    assert argv[1:] == ['-m', 'sim_bridge.run.launcher', 'quick', '--compose', 'robot']
+    assert env['GLIBC_TUNABLES'] == ZEROED_ALLOCATIONS
+    (_, env), = restarts('robot', GLIBC_TUNABLES='glibc.pthread.rseq=0')   # the user's kept
+    assert env['GLIBC_TUNABLES'] == 'glibc.pthread.rseq=0:' + ZEROED_ALLOCATIONS
+    assert restarts('robot', GLIBC_TUNABLES=ZEROED_ALLOCATIONS) == []     # has them
+    assert restarts('robot', FORMATION_SPAWN='exec') == []    # containers restart themselves
+    assert restarts('none') == []                             # no container
+    assert restarts('all') == []                  # one: it restarts itself, which costs less
