@@ -51,7 +51,21 @@ def may_fork(env: Optional[Dict[str, str]] = None) -> bool:
     the calling thread: a lock another thread held would stay locked in the child)."""
     import rclpy                      # already imported by every caller; not at import
     return (spawn_mode(env) == 'fork' and _proctitle is not None and not rclpy.ok()
-            and threading.active_count() == 1)
+            and threading.active_count() == 1 and not _named_native_threads())
+
+
+def _named_native_threads() -> List[str]:
+    """Native threads that a library named (Fast DDS: ``dds.*``; its shared-memory
+    watchdog outlives a ROS session's shutdown), which a fork would leave the child
+    believing it has; the threads of numpy's BLAS keep the process's name. Unknown
+    (no /proc) counts as named."""
+    try:
+        tasks = os.listdir('/proc/self/task')
+        names = [open(f'/proc/self/task/{t}/comm').read().strip() for t in tasks]
+        own = open('/proc/self/comm').read().strip()
+    except OSError:
+        return ['?']
+    return [n for n in names if n != own]
 
 
 def forkable(argv: List[str]) -> bool:
@@ -74,6 +88,13 @@ class ForkedProcess:
             if pid:
                 self.returncode = os.waitstatus_to_exitcode(status)
         return self.returncode
+
+    def send_signal(self, sig: int) -> None:
+        if self.poll() is None:
+            os.kill(self.pid, sig)
+
+    def kill(self) -> None:
+        self.send_signal(signal.SIGKILL)
 
     def wait(self, timeout: Optional[float] = None) -> int:
         deadline = None if timeout is None else time.monotonic() + timeout

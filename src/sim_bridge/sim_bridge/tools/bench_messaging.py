@@ -15,9 +15,11 @@ and a cm_state of two statuses of nine values), on simulation time like the real
 The steps per second it reaches is the ceiling of a composed run before physics and
 control: what rclpy costs to publish, deliver and take these messages in Python. Its
 start-up (from starting the stand-ins' processes, or building them in this one, until
-every chain is connected) is the floor of a launch's: as many processes, importing
-rclpy, numpy and the messages and discovering each other, without the real nodes'
-set-up or the plant's world.
+every chain is connected) is the floor of a launch's: as many processes, started as a
+launch starts them (forks of this one, sim_bridge.run.forked, or fresh Pythons) and
+discovering each other, without the real nodes' set-up or the plant's world. Each row
+runs in a Python of its own (``measure_apart``): a process forks only before it first
+joins ROS.
 Hostings: ``all`` every node in this process, through DDS; ``bus`` the same with the
 in-process bus of a composed lockstep run (formation_base.in_process, what ``--compose
 all`` uses); ``robot`` each robot's three relays in a process of their own, with the bus
@@ -29,13 +31,14 @@ than the usual one; run/scheduling.py) or the one ``--sched`` names.
 from __future__ import annotations
 
 import argparse
+import json
 import os
 import platform
 import signal
 import subprocess
 import sys
 import time
-from typing import Dict, List
+from typing import Dict, List, Optional
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
@@ -43,7 +46,7 @@ from geometry_msgs.msg import TwistStamped, Vector3Stamped
 from nav_msgs.msg import Odometry
 from formation_base import in_process
 from formation_base.in_process import FormationNode
-from sim_bridge.run import scheduling
+from sim_bridge.run import forked, scheduling
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -193,10 +196,18 @@ def serve_relays(kind: str, robot: str) -> int:
 
 
 def _spawn_relays(robots: List[str], hosting: str) -> list:
+    """The relays' processes, started as a launch starts its nodes: forks of this process
+    where it may fork (sim_bridge.run.forked: before it joins ROS), else fresh Pythons."""
     kinds = ['robot'] if hosting == 'robot' else list(RELAY_KINDS)
-    return [subprocess.Popen([sys.executable, '-m', 'sim_bridge.tools.bench_messaging',
-                              '--serve', kind, robot], stdin=subprocess.DEVNULL)
-            for robot in robots for kind in kinds]
+    fork = forked.may_fork()
+    children = []
+    for robot in robots:
+        for kind in kinds:
+            argv = [sys.executable, '-m', 'sim_bridge.tools.bench_messaging', '--serve',
+                    kind, robot]
+            children.append(forked.fork_module(argv, dict(os.environ), sys.stderr.fileno())
+                            if fork else subprocess.Popen(argv, stdin=subprocess.DEVNULL))
+    return children
 
 
 def _stop(children: list) -> None:
@@ -233,23 +244,22 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
     (HOSTINGS, module docstring)."""
     if hosting not in HOSTINGS:
         raise ValueError(f'hosting must be one of {HOSTINGS}, got {hosting!r}')
-    if hosting == 'bus':
-        in_process.enable()
-    rclpy.init()
     robots = [f'r{i}' for i in range(1, n_robots + 1)]
-    plant = StandInPlant(robots)
-    nodes = [plant]
-    children = []
     started = time.monotonic()        # the start-up floor counts from here
-    if hosting in ('all', 'bus'):
-        for robot in robots:
-            nodes += relays_of(robot)
-    else:
-        children = _spawn_relays(robots, hosting)
-    executor = make_executor()
-    for node in nodes:
-        executor.add_node(node)
+    children = [] if hosting in ('all', 'bus') else _spawn_relays(robots, hosting)
+    nodes, executor = [], None
     try:
+        if hosting == 'bus':
+            in_process.enable()
+        rclpy.init()
+        nodes.append(StandInPlant(robots))
+        plant = nodes[0]
+        if hosting in ('all', 'bus'):
+            for robot in robots:
+                nodes += relays_of(robot)
+        executor = make_executor()
+        for node in nodes:
+            executor.add_node(node)
         settle = time.monotonic() + 2.0                  # discovery inside the process
         deadline = time.monotonic() + 120.0
         connected_s = None
@@ -279,7 +289,8 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
             executor.spin_once(timeout_sec=0.05)
         steps, wall = plant.steps - steps0, time.monotonic() - t0
     finally:
-        executor.shutdown()
+        if executor is not None:
+            executor.shutdown()
         for node in nodes:
             node.destroy_node()
         rclpy.try_shutdown()
@@ -289,6 +300,24 @@ def measure(n_robots: int, seconds: float, hosting: str = 'all') -> dict:
     return {'robots': n_robots, 'hosting': hosting, 'processes': 1 + len(children),
             'steps_per_s': rate, 'rtf': rate * PERIOD_NS * 1e-9,
             'ms_per_step': 1e3 / rate if rate else float('nan'), 'startup_s': connected_s}
+
+
+def measure_apart(n_robots: int, seconds: float, hosting: str,
+                  sched: Optional[str] = None) -> dict:
+    """``measure`` in a Python of its own, under the scheduling policy a lockstep launch
+    would set (or ``sched``): its ROS context, its bus and its policy leave this process
+    untouched, and it may fork its relays (it has not joined ROS). A failure is
+    ``{'error': its last line}``."""
+    code = ('import json, sys; from sim_bridge.tools import bench_messaging as b; '
+            'from sim_bridge.run import scheduling; '
+            'p = scheduling.launch_policy(sys.argv[4] or None, realtime=False); '
+            'p and scheduling.apply_policy(p); '
+            'print(json.dumps(b.measure(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])))')
+    out = subprocess.run([sys.executable, '-c', code, str(n_robots), repr(seconds), hosting,
+                          sched or ''], capture_output=True, text=True, timeout=300 + seconds)
+    if out.returncode != 0:
+        return {'error': (out.stderr.strip().splitlines() or ['failed'])[-1]}
+    return json.loads(out.stdout.strip().splitlines()[-1])
 
 
 def main(argv=None) -> int:
@@ -320,7 +349,10 @@ def main(argv=None) -> int:
     print('|---:|---|---:|---:|---:|---:|---:|')
     for n in (int(x) for x in args.robots.split(',')):
         for hosting in hostings:
-            r = measure(n, args.seconds, hosting)
+            r = measure_apart(n, args.seconds, hosting, args.sched)
+            if 'error' in r:
+                print(f"| {n} | {hosting} | FAILED: {r['error']} |", flush=True)
+                continue
             print(f"| {r['robots']} | {r['hosting']} | {r['processes']} | {r['steps_per_s']:.0f} | "
                   f"{r['rtf']:.1f} | {r['ms_per_step']:.2f} | {r['startup_s']:.2f} |", flush=True)
     return 0

@@ -23,7 +23,6 @@ from __future__ import annotations
 
 import argparse
 import datetime
-import json
 import math
 import os
 import platform
@@ -177,20 +176,10 @@ MESSAGING_HOSTING = {'none': 'node', 'robot': 'robot', 'all': 'bus'}
 
 
 def messaging_floor(robots: int, compose: str, seconds: float) -> dict:
-    """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be
-    (under the scheduling policy a lockstep launch would set: batch, unless started
-    under another than the usual one); in a child process, so
-    that its rclpy context, its bus and its policy leave this one untouched."""
-    code = ('import json, sys; from sim_bridge.tools import bench_messaging as b; '
-            'from sim_bridge.run import scheduling; '
-            'p = scheduling.launch_policy(None, realtime=False); p and scheduling.apply_policy(p); '
-            'print(json.dumps(b.measure(int(sys.argv[1]), float(sys.argv[2]), sys.argv[3])))')
-    out = subprocess.run([sys.executable, '-c', code, str(robots), repr(seconds),
-                          MESSAGING_HOSTING[compose]], capture_output=True, text=True,
-                         timeout=300 + seconds, cwd=repo_root())
-    if out.returncode != 0:
-        return {'error': (out.stderr.strip().splitlines() or ['failed'])[-1]}
-    return json.loads(out.stdout.strip().splitlines()[-1])
+    """bench_messaging's stand-in graph of ``robots`` hosted as the launch would be, in a
+    Python of its own under the scheduling policy a lockstep launch would set
+    (bench_messaging.measure_apart)."""
+    return bench_messaging.measure_apart(robots, seconds, MESSAGING_HOSTING[compose])
 
 
 def ceiling_rtf(physics_rtf: float, messaging_rtf: float) -> float:
@@ -556,10 +545,10 @@ HOW_TO_READ = (
     'plant node\'s own Python). *Start-up* is from the launch until '
     'the plant\'s first state (lockstep) or until the plant had every robot\'s first '
     'command (real time); *start-up floor* is the messaging floor\'s: from starting its '
-    'stand-ins (as many processes, importing the same libraries and discovering each '
-    'other; all in one, building them in the bench\'s process) until every chain was '
-    'connected, without the real nodes\' '
-    'set-up, the plant\'s world or the launcher: what so many Python processes cost to '
+    'stand-ins (as many processes, started as a launch starts its nodes, forks of a Python '
+    'that has imported rclpy, and discovering each other; all in one, building them in '
+    'the bench\'s process) until every chain was connected, without the real nodes\' '
+    'set-up, the plant\'s world or the launcher: what so many ROS processes cost to '
     'start on this machine. *RSS* is summed over the launch\'s processes (the nodes and the launcher), '
     'sampled near the end, so shared libraries count once per process; *PSS* shares them '
     'out and is closer to what the launch really costs. In real time, the figures are the '
