@@ -145,3 +145,12 @@ def test_a_launch_forking_in_process_containers_restarts_itself_with_the_tunable
     assert restarts('robot', FORMATION_SPAWN='exec') == []    # containers restart themselves
     assert restarts('none') == []                             # no container
     assert restarts('all') == []                  # one: it restarts itself, which costs less
+
+
+def test_a_bad_spawn_mode_stops_the_launch_before_anything_starts(tmp_path, monkeypatch,
+                                                                   capsys):
+    from sim_bridge.run import launcher
+    monkeypatch.setenv('FORMATION_SPAWN', 'vfork')
+    assert launcher.main(['quick', '--run-dir', str(tmp_path / 'run')]) == 2
+    assert 'FORMATION_SPAWN' in capsys.readouterr().err
+    assert not (tmp_path / 'run').exists()

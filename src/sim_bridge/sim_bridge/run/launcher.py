@@ -644,7 +644,7 @@ def restart_for_forked_containers(specs: List[ProcessSpec]) -> None:
     one container (``--compose all``): it restarts itself with them, which costs less
     than the launcher's restart."""
     containers = [s for s in specs if IN_PROCESS_FLAG in s.argv]
-    if forked.spawn_mode() != 'fork' or len(containers) < 2:
+    if not forked.fork_available() or len(containers) < 2:
         return
     env = with_zeroed_allocations(dict(os.environ))
     if env is not None:
@@ -659,6 +659,11 @@ def main(argv: Optional[List[str]] = None) -> int:
     try:
         opts = make_options(args)
     except ScenarioError as exc:
+        print(f'launch_formation: {exc}', file=sys.stderr)
+        return 2
+    try:
+        forked.spawn_mode()                     # FORMATION_SPAWN, checked before anything
+    except ValueError as exc:
         print(f'launch_formation: {exc}', file=sys.stderr)
         return 2
     if opts.gui:

@@ -329,7 +329,8 @@ def node_log_text(supervisor, node: str) -> str:
 class SupervisedRun:
     """One launch from start to summary: the processes, the monitor, the scenario's events.
 
-    The steps of run_supervised: start (processes and ROS), supervise (progress, events,
+    The steps of run_supervised: prepare (signals, supervisor), start (the processes,
+    forks of this one where run/forked.py can), connect (ROS), supervise (progress, events,
     the plant's pauses, deaths and stalls), stop (always), finish (summary, figures, exit
     code). The outcome is 'interrupted' until the run completes or fails.
     """
