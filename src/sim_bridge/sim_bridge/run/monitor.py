@@ -64,7 +64,7 @@ ERROR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
 
 LATCHED_QOS = QoSProfile(depth=1, reliability=ReliabilityPolicy.RELIABLE,
                          durability=DurabilityPolicy.TRANSIENT_LOCAL)
-DISCOVERY_GRACE = 0.25   # [s wall] (see wait_for_listeners)
+DISCOVERY_GRACE = 0.1    # [s wall] (see wait_for_listeners; docs/design.md, Start-up)
 CHAIN_READ_S = 3.0       # [s wall] at a stall: for the chain outputs' histories to arrive
 CHAIN_TYPES = {'virtual_odom': Odometry, 'cmd_vel': TwistStamped, 'cmd_effort': JointState,
                'cmd_drive': TwistStamped}
