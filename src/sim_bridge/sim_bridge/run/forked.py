@@ -24,6 +24,7 @@ import subprocess
 import sys
 import threading
 import time
+from pathlib import Path
 from typing import Dict, List, Optional
 
 try:
@@ -65,12 +66,12 @@ def _named_native_threads() -> List[str]:
     believing it has; the threads of numpy's BLAS keep the process's name. Unknown
     (no /proc) counts as named."""
     try:
-        tasks = os.listdir('/proc/self/task')
-        names = [open(f'/proc/self/task/{t}/comm').read().strip() for t in tasks]
-        own = open('/proc/self/comm').read().strip()
+        own = Path('/proc/self/comm').read_text().strip()
+        names = [(task / 'comm').read_text().strip()
+                 for task in Path('/proc/self/task').iterdir()]
     except OSError:
         return ['?']
-    return [n for n in names if n != own]
+    return [name for name in names if name != own]
 
 
 def forkable(argv: List[str]) -> bool:
