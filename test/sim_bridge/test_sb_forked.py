@@ -12,27 +12,36 @@ from sim_bridge.run import forked
 
 CHILD = textwrap.dedent('''
     import os, sys, time
-    print('name', __name__)
-    print('argv', sys.argv[1:])
-    print('env', os.environ.get('FORKED_TEST'), os.environ.get('FORKED_TEST_PARENT'))
-    print('session leader', os.getsid(0) == os.getpid())
-    print('stdin', repr(sys.stdin.read()))
-    print('cmdline', open('/proc/self/cmdline', 'rb').read().split(b'\\0')[0].decode())
-    if 'crash' in sys.argv:
-        raise RuntimeError('the module failed')
-    if 'wait' in sys.argv:
-        time.sleep(30)
-    sys.exit(int(sys.argv[1]))
+
+    def main():
+        print('name', __name__)
+        print('argv', sys.argv[1:])
+        print('env', os.environ.get('FORKED_TEST'), os.environ.get('FORKED_TEST_PARENT'))
+        print('session leader', os.getsid(0) == os.getpid())
+        print('stdin', repr(sys.stdin.read()))
+        print('cmdline', open('/proc/self/cmdline', 'rb').read().split(b'\\0')[0].decode())
+        if 'crash' in sys.argv:
+            raise RuntimeError('the module failed')
+        if 'wait' in sys.argv:
+            time.sleep(30)
+        sys.exit(int(sys.argv[1]))
+
+    if __name__ == '__main__':
+        main()
 ''')
 
 
 @pytest.fixture
 def module(tmp_path, monkeypatch):
-    """A module ``forked_child`` importable here and so in a fork of this process."""
-    (tmp_path / 'forked_child.py').write_text(CHILD)
+    """A module ``forked_pkg.child`` importable here and so in a fork of this process."""
+    (tmp_path / 'forked_pkg').mkdir()
+    (tmp_path / 'forked_pkg' / '__init__.py').write_text('')
+    (tmp_path / 'forked_pkg' / 'child.py').write_text(CHILD)
     monkeypatch.syspath_prepend(str(tmp_path))
     monkeypatch.setenv('FORKED_TEST_PARENT', 'the launcher')
-    return [sys.executable, '-m', 'forked_child']
+    yield [sys.executable, '-m', 'forked_pkg.child']
+    for name in ('forked_pkg.child', 'forked_pkg'):
+        sys.modules.pop(name, None)
 
 
 def _run(argv, tmp_path, env):
@@ -54,8 +63,28 @@ def test_the_child_runs_the_module_as_main_with_its_arguments_environment_and_ex
     assert 'session leader True\n' in log          # a session of its own, as start_new_session
     assert "stdin ''\n" in log                      # /dev/null
     if forked._proctitle is not None:               # ps and pgrep -f see the node's command
-        assert (f'cmdline {sys.executable} -m forked_child 7 --ros-args -r __ns:=/r2\n'
+        assert (f'cmdline {sys.executable} -m forked_pkg.child 7 --ros-args -r __ns:=/r2\n'
                 in log), log
+
+
+def test_a_module_this_process_imported_runs_as_main_without_a_warning(module, tmp_path):
+    # as the launcher imports formation_base.container; outside pytest, which records
+    # warnings instead of printing them
+    code = textwrap.dedent(f'''
+        import os, sys
+        sys.path.insert(0, {str(tmp_path)!r})
+        import forked_pkg.child
+        from sim_bridge.run import forked
+        with open({str(tmp_path / 'child.log')!r}, 'w') as log:
+            child = forked.fork_module([sys.executable, '-m', 'forked_pkg.child', '4'],
+                                       dict(os.environ), log.fileno())
+        print(child.wait(timeout=30))
+    ''')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert out.stdout.split() == ['4'], out.stderr
+    log = (tmp_path / 'child.log').read_text()
+    assert 'name __main__' in log and 'Warning' not in log, log
 
 
 def test_a_failing_module_exits_1_with_its_traceback_in_the_log(module, tmp_path):

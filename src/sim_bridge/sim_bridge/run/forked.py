@@ -159,6 +159,9 @@ def _run_child(module: str, args: List[str], env: Dict[str, str], log_fd: int) -
     os.environ.update(env)
     atexit._clear()                   # the launcher's exit handlers are not the child's
     sys.argv = [module] + args
+    # As python -m: the module runs as __main__ only (runpy warns if the launcher had
+    # imported it, as it does formation_base.container; an import gets a copy of its own)
+    sys.modules.pop(module, None)
     try:
         runpy.run_module(module, run_name='__main__', alter_sys=True)
         code = 0
