@@ -143,39 +143,6 @@ def test_a_process_with_threads_or_a_ros_context_does_not_fork():
     assert out.stdout.split() == ['True', 'False', 'False', 'False', 'True']
 
 
-def test_a_launch_forking_in_process_containers_restarts_itself_with_the_tunables(
-        tmp_path, monkeypatch):
-    from formation_base.container import ZEROED_ALLOCATIONS
-    from sim_bridge.run import launcher
-    from sim_bridge.run.scenario import Scenario
-    sc = Scenario(name='t', path=tmp_path / 'scenario.yaml', params_file=tmp_path / 'p.yaml',
-                  duration=5.0, mode='pid', robots={'r1': 'leader', 'r2': 'follower'})
-    execs = []
-    monkeypatch.setattr(os, 'execve', lambda exe, argv, env: execs.append((argv, env)))
-    monkeypatch.setattr(sys, 'argv', ['launcher.py', 'quick', '--compose', 'robot'])
-
-    def restarts(compose, **env):
-        for name in ('FORMATION_SPAWN', 'GLIBC_TUNABLES'):
-            monkeypatch.delenv(name, raising=False)
-        for name, value in env.items():
-            monkeypatch.setenv(name, value)
-        opts = launcher.RunOptions(scenario=sc, mode='pid', duration=5.0, realtime=False,
-                                   run_dir=tmp_path, record_dir=None, compose=compose)
-        execs.clear()
-        launcher.restart_for_forked_containers(launcher.build_process_specs(opts))
-        return execs[:]
-
-    (argv, env), = restarts('robot')
-    assert argv[1:] == ['-m', 'sim_bridge.run.launcher', 'quick', '--compose', 'robot']
-    assert env['GLIBC_TUNABLES'] == ZEROED_ALLOCATIONS
-    (_, env), = restarts('robot', GLIBC_TUNABLES='glibc.pthread.rseq=0')   # the user's kept
-    assert env['GLIBC_TUNABLES'] == 'glibc.pthread.rseq=0:' + ZEROED_ALLOCATIONS
-    assert restarts('robot', GLIBC_TUNABLES=ZEROED_ALLOCATIONS) == []     # has them
-    assert restarts('robot', FORMATION_SPAWN='exec') == []    # containers restart themselves
-    assert restarts('none') == []                             # no container
-    assert restarts('all') == []                  # one: it restarts itself, which costs less
-
-
 def test_a_bad_spawn_mode_stops_the_launch_before_anything_starts(tmp_path, monkeypatch,
                                                                    capsys):
     from sim_bridge.run import launcher

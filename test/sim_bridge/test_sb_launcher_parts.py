@@ -119,6 +119,20 @@ def test_containers_get_the_in_process_bus_unless_a_real_time_run_records(tmp_pa
     assert not any(_in_process(_opts(tmp_path)).values())      # one process per node
 
 
+def test_only_a_container_hosting_the_recorder_with_the_bus_zeroes_its_allocations(tmp_path):
+    # the bus hands the recorder rclpy-serialized bytes, whose padding glibc's tunables
+    # zero (formation_base.container); no other container takes raw bytes from the bus
+    def zeroed(compose, record, realtime=False):
+        opts = _opts(tmp_path, compose=compose, record=record)
+        opts.realtime = realtime
+        return sorted(s.name for s in launcher.build_process_specs(opts)
+                      if launcher.ZEROED_FLAG in s.argv)
+    assert zeroed('all', record=True) == ['all']
+    assert zeroed('all', record=False) == []
+    assert zeroed('all', record=True, realtime=True) == []      # recorder apart, no bus
+    assert zeroed('robot', record=True) == [] and zeroed('none', record=True) == []
+
+
 def test_a_restarted_container_comes_back_without_the_bus(tmp_path, monkeypatch):
     opts = _opts(tmp_path, compose='robot', record=False)
     spec = next(s for s in launcher.build_process_specs(opts) if s.name == 'r2')

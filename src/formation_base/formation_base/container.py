@@ -1,6 +1,7 @@
 """container: several nodes in one process, one executor, as a ROS 2 component container.
 
-    python -m formation_base.container [--in-process] --node NS MODULE:CLASS
+    python -m formation_base.container [--in-process] [--zeroed-allocations]
+                                       --node NS MODULE:CLASS
                                        [--node NS MODULE:CLASS ...] [--ros-args ...]
 
 Each ``--node`` builds ``CLASS(namespace=NS)`` from ``MODULE`` (e.g. ``--node /r2
@@ -10,13 +11,15 @@ they would to a process of its own: params files (node-specific entries by full 
 process each, with their parameter services and topics; only the hosting differs, so
 results in lockstep are the same (docs/design.md, Hosting). ``--in-process`` delivers
 messages between the hosted nodes without DDS while no other process subscribes to them
-(formation_base.in_process). Such a process runs with the glibc tunables
+(formation_base.in_process). ``--zeroed-allocations`` (the launcher passes it to a
+container that hosts the recorder with the bus) runs the process with the glibc tunables
 ``glibc.malloc.perturb=255:glibc.malloc.tcache_count=0`` (it starts itself again with
 them added to ``GLIBC_TUNABLES``): every allocation is then zeroed (the
 thread cache would bypass that, so it is off), and so is the CDR alignment padding that
-rclpy's ``serialize_message`` leaves uninitialised: the bytes a hosted recorder writes
-are the same in every run. No cost was measurable on the quick scenario; other C
-libraries ignore the variable (the fields are still identical, the padding is not).
+rclpy's ``serialize_message`` leaves uninitialised when the bus hands a raw
+subscription (the recorder's) its bytes: the bytes a hosted recorder writes are the
+same in every run. No cost was measurable on the quick scenario; other C libraries
+ignore the variable (the fields are still identical, the padding is not).
 Exit codes as formation_base.node_main.run_nodes; 2 also for a bad ``--node``.
 """
 from __future__ import annotations
@@ -28,6 +31,7 @@ import sys
 from typing import Callable, Dict, List, Optional, Tuple
 
 IN_PROCESS_FLAG = '--in-process'
+ZEROED_FLAG = '--zeroed-allocations'
 ZEROED_ALLOCATIONS_ENV = 'GLIBC_TUNABLES'
 ZEROED_ALLOCATIONS = 'glibc.malloc.perturb=255:glibc.malloc.tcache_count=0'
 
@@ -58,6 +62,9 @@ def parse_args(argv: List[str]) -> Tuple[List[Tuple[str, str]], bool]:
     parser.add_argument(IN_PROCESS_FLAG, action='store_true',
                         help='deliver between the hosted nodes without DDS while nobody '
                         'outside listens (formation_base.in_process)')
+    parser.add_argument(ZEROED_FLAG, action='store_true',
+                        help='run with glibc tunables that zero every allocation, so that '
+                        'a hosted recorder writes the same bytes in every run')
     args = parser.parse_args(argv)
     return [tuple(n) for n in args.node], args.in_process
 
@@ -86,11 +93,11 @@ def with_zeroed_allocations(environ: Dict[str, str]) -> Optional[Dict[str, str]]
 
 
 def restart_with_zeroed_allocations(argv: List[str]) -> None:
-    """With --in-process and without the tunables: execute this container again with
-    them (same PID, same arguments); otherwise return."""
+    """With --zeroed-allocations and without the tunables: execute this container again
+    with them (same PID, same arguments); otherwise return."""
     own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
     env = with_zeroed_allocations(dict(os.environ))
-    if IN_PROCESS_FLAG in own and env is not None:
+    if ZEROED_FLAG in own and env is not None:
         os.execve(sys.executable, [sys.executable, '-m', 'formation_base.container'] + argv[1:],
                   env)
 

@@ -61,7 +61,7 @@ from typing import Dict, List, Optional, Tuple
 
 import yaml
 
-from formation_base.container import IN_PROCESS_FLAG, with_zeroed_allocations
+from formation_base.container import IN_PROCESS_FLAG, ZEROED_FLAG
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
 from formation_kinematics.chain import CHAIN_REFERENCES
@@ -196,8 +196,12 @@ def container_spec(name: str, hosted: List[Tuple[str, str, str]],
     """One process hosting nodes (formation_base.container); hosted: (node name,
     namespace, module:Class). The chain nodes run on simulation time; the plant, which
     owns /clock, refuses it in its own entry of the launch overrides. ``in_process``:
-    the hosted nodes deliver to each other without DDS (formation_base.in_process)."""
+    the hosted nodes deliver to each other without DDS (formation_base.in_process); a
+    recorder among them then gets the bus's bytes, so the process zeroes its allocations
+    (``--zeroed-allocations``: the same bag bytes in every run)."""
     argv = _module('formation_base.container') + ([IN_PROCESS_FLAG] if in_process else [])
+    if in_process and any(node == RECORDER_NODE for node, _ns, _c in hosted):
+        argv.append(ZEROED_FLAG)
     for _node, namespace, component in hosted:
         argv += ['--node', namespace, component]
     argv += ['--ros-args'] + params + ['-p', 'use_sim_time:=true']
@@ -635,25 +639,6 @@ def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> Supervis
         raise ScenarioError(f'--supervision: {exc}') from None
 
 
-def restart_for_forked_containers(specs: List[ProcessSpec]) -> None:
-    """A launch whose containers deliver in process (--in-process) and are started as
-    forks of the launcher (run/forked.py) must itself run with the glibc tunables those
-    containers need (formation_base.container): a fork cannot take them up, a process
-    reads them as it starts. Without them, execute the launcher again with them (same
-    PID, same arguments, ~0.2 s) before anything is created; otherwise return. Not for
-    one container (``--compose all``): it restarts itself with them, which costs less
-    than the launcher's restart."""
-    containers = [s for s in specs if IN_PROCESS_FLAG in s.argv]
-    if not forked.fork_available() or len(containers) < 2:
-        return
-    env = with_zeroed_allocations(dict(os.environ))
-    if env is not None:
-        sys.stdout.flush()
-        sys.stderr.flush()
-        os.execve(sys.executable, [sys.executable, '-m', 'sim_bridge.run.launcher']
-                  + sys.argv[1:], env)
-
-
 def main(argv: Optional[List[str]] = None) -> int:
     args = parse_args(argv)
     try:
@@ -675,8 +660,6 @@ def main(argv: Optional[List[str]] = None) -> int:
             print(f'launch_formation: {problem}', file=sys.stderr)
             return 2
     specs = part_specs(opts, build_process_specs(opts))
-    if argv is None and opts.part != 'robots':
-        restart_for_forked_containers(specs)
     policy = scheduling.launch_policy(opts.sched, opts.realtime)
     problem = policy and scheduling.apply_policy(policy)   # before anything starts: all inherit it
     if problem:
