@@ -28,7 +28,7 @@ import argparse
 import importlib
 import os
 import sys
-from typing import Callable, Dict, List, Optional, Tuple
+from typing import Callable, List, Optional, Tuple
 
 IN_PROCESS_FLAG = '--in-process'
 ZEROED_FLAG = '--zeroed-allocations'
@@ -83,23 +83,15 @@ def main(argv: Optional[List[str]] = None) -> int:
     return run_nodes(factories, argv, in_process=in_process)
 
 
-def with_zeroed_allocations(environ: Dict[str, str]) -> Optional[Dict[str, str]]:
-    """``environ`` with the glibc tunables added, or None if it has them already."""
-    tunables = environ.get(ZEROED_ALLOCATIONS_ENV, '')
-    if ZEROED_ALLOCATIONS in tunables:
-        return None
-    return {**environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
-        t for t in (tunables, ZEROED_ALLOCATIONS) if t)}
-
-
 def restart_with_zeroed_allocations(argv: List[str]) -> None:
     """With --zeroed-allocations and without the tunables: execute this container again
     with them (same PID, same arguments); otherwise return."""
     own = argv[:argv.index('--ros-args')] if '--ros-args' in argv else argv
-    env = with_zeroed_allocations(dict(os.environ))
-    if ZEROED_FLAG in own and env is not None:
+    tunables = os.environ.get(ZEROED_ALLOCATIONS_ENV, '')
+    if ZEROED_FLAG in own and ZEROED_ALLOCATIONS not in tunables:
         os.execve(sys.executable, [sys.executable, '-m', 'formation_base.container'] + argv[1:],
-                  env)
+                  {**os.environ, ZEROED_ALLOCATIONS_ENV: ':'.join(
+                      t for t in (tunables, ZEROED_ALLOCATIONS) if t)})
 
 
 if __name__ == '__main__':
