@@ -44,20 +44,15 @@ def spawn_mode(env: Optional[Dict[str, str]] = None) -> str:
     return value if hasattr(os, 'fork') else 'exec'
 
 
-def fork_available(env: Optional[Dict[str, str]] = None) -> bool:
-    """Whether starts by fork are chosen (FORMATION_SPAWN) and possible here (os.fork
-    and setproctitle: ``ps`` and ``pgrep -f`` must find the nodes by their commands)."""
-    return spawn_mode(env) == 'fork' and _proctitle is not None
-
-
 def may_fork(env: Optional[Dict[str, str]] = None) -> bool:
-    """Whether this process may start its children as forks now: fork_available (with
-    FORMATION_SPAWN from ``env``, else from this process's environment), and this
-    process has not joined ROS and runs no thread but its main one (a fork copies only
-    the calling thread: a lock another thread held would stay locked in the child)."""
+    """Whether this process may start its children as forks now: FORMATION_SPAWN (in
+    ``env``, else this process's environment) chooses fork, setproctitle is there
+    (``ps`` and ``pgrep -f`` must find the nodes by their commands), and this process
+    has not joined ROS and runs no thread but its main one (a fork copies only the
+    calling thread: a lock another thread held would stay locked in the child)."""
     import rclpy                      # already imported by every caller; not at import
-    return (fork_available(env) and not rclpy.ok() and threading.active_count() == 1
-            and not _named_native_threads())
+    return (spawn_mode(env) == 'fork' and _proctitle is not None and not rclpy.ok()
+            and threading.active_count() == 1 and not _named_native_threads())
 
 
 def _named_native_threads() -> List[str]:
