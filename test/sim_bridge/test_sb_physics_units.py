@@ -13,7 +13,8 @@ from sim_bridge.physics.load_schedule import LoadSchedule, constant, piecewise, 
 from sim_bridge.physics.robot_model import (FRONT_AXLE_JOINT, FRONT_STEER_JOINTS, FRONT_WHEEL_JOINTS,
                                     REAR_WHEEL_JOINTS, RobotParams, SteeringRack,
                                     ackermann_wheel_angles, box_inertia_diagonal,
-                                    chassis_inertia_diagonal, robot_urdf)
+                                    chassis_inertia_diagonal, robot_urdf,
+                                    rolling_resistance_torques)
 from sim_bridge.physics.terrain import (CanyonConfig, FrictionPatch, RoughTerrainConfig, WorldConfig,
                                 friction_at, grid_height, rough_height_grid)
 
@@ -138,6 +139,21 @@ def test_robot_params_defaults_and_masses():
 def test_robot_params_validation_names_the_field(changes, field_name):
     with pytest.raises(ValueError, match=field_name):
         RobotParams(**changes)
+
+
+def test_rolling_resistance_opposes_each_wheel_and_saturates_at_c_rr_n_r():
+    prm = RobotParams()
+    r, c_rr = prm.wheel_radius_m, prm.rolling_resistance_coeff
+    normals = [7000.0, 7000.0, 3500.0, 0.0]            # [N]
+    fast = 10.0 * prm.rolling_resistance_speed_m_s / r  # [rad/s]: tanh(10) ~ 1
+    torques = rolling_resistance_torques(prm, normals, [fast, -fast, fast, fast])
+    assert torques[0] == pytest.approx(-c_rr * 7000.0 * r, rel=1e-6)
+    assert torques[1] == pytest.approx(+c_rr * 7000.0 * r, rel=1e-6)
+    assert torques[2] == pytest.approx(0.5 * torques[0])   # proportional to the load
+    assert torques[3] == 0.0                                # a wheel in the air
+    assert rolling_resistance_torques(prm, normals, [0.0] * 4) == [0.0] * 4
+    slow = rolling_resistance_torques(prm, normals, [0.1 * fast] * 4)[0]
+    assert torques[0] < slow < 0.0                          # smoothed near standstill
 
 
 def test_box_and_loaded_chassis_inertia():

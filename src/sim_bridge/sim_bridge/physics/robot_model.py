@@ -54,6 +54,14 @@ def ackermann_wheel_angles(steering_angle_rad: float, wheelbase_m: float,
     return left, right
 
 
+def rolling_resistance_torques(params: RobotParams, normal_forces_n, omegas_rad_s) -> list:
+    """Each wheel's torque [N m] of rolling resistance, -c_rr N r tanh(v / v_s) with
+    v = omega r, from its normal force N [N] and its speed omega [rad/s]."""
+    c_rr, r = params.rolling_resistance_coeff, params.wheel_radius_m
+    v_s = params.rolling_resistance_speed_m_s
+    return [-c_rr * n * r * math.tanh(w * r / v_s) for n, w in zip(normal_forces_n, omegas_rad_s)]
+
+
 class SteeringRack:
     """The 1-DOF steering rack J phi'' + b phi' = tau, clamped at +-max angle.
 
