@@ -176,7 +176,7 @@ def test_cases_cover_every_count_and_hosting_mode():
 def test_report_rows_show_numbers_or_the_failure(tmp_path):
     ok = bs.Row(bs.Case(2, 'flat', 'robot', False), exit_code=0, wall_s=30.0, processes=3,
                 rss_mib=400.0, pss_mib=250.0, timing={'rtf': 0.5, 'startup_s': 8.0},
-                physics={'rtf': 5.0}, messaging={'rtf': 5.0, 'startup_s': 1.24})
+                physics={'rtf': 5.0, 'raw_rtf': 20.0}, messaging={'rtf': 5.0, 'startup_s': 1.24})
     failed = bs.Row(bs.Case(10, 'flat', 'none', True), exit_code=1, note='a | b')
     live = bs.Row(bs.Case(10, 'flat', 'all', True), exit_code=0, processes=1, rss_mib=276.0,
                   pss_mib=211.0, timing={'startup_s': 2.3},
@@ -190,8 +190,8 @@ def test_report_rows_show_numbers_or_the_failure(tmp_path):
     assert ('| 10 | all | 0 | 1 | 60.1 | 0.996 | 0 | 9 | 0 | 23950 | 7.28 | 12.93 | 20.8 | '
             '2.3 | 276 | 211 |') in text
     assert '| late ticks | missed periods | commands late |' in text
-    assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 8.0 | 1.2 | '
-            '400 | 250 | 30.0 |') in text
+    assert ('| 2 | flat | robot | 0 | 3 | 0.50 | 5.00 | 0.100 | 5.00 | 2.50 | 0.200 | 20.00 | '
+            '4.00 | 8.0 | 1.2 | 400 | 250 | 30.0 |') in text
     assert '| start-up [s] | start-up floor [s] |' in text
     assert 'FAILED (exit 1): a / b' in text and 'Partial: 3 of 5 runs' in text
 
@@ -226,10 +226,15 @@ def test_the_ceiling_is_physics_then_messaging_in_each_step():
     assert bs.ceiling_rtf(25 / 4, 25 / 1) == pytest.approx(5.0)
     assert math.isnan(bs.ceiling_rtf(None, 3.0)) and math.isnan(bs.ceiling_rtf(2.0, 0.0))
     row = bs.Row(bs.Case(2, 'flat', 'all', False), exit_code=0, processes=1,
-                 timing={'rtf': 2.5, 'startup_s': 2.4}, physics={'rtf': 25 / 4},
-                 messaging={'rtf': 25.0})
+                 timing={'rtf': 2.5, 'startup_s': 2.4},
+                 physics={'rtf': 25 / 4, 'raw_rtf': 25 / 2}, messaging={'rtf': 25.0})
     cells = [c.strip() for c in bs.lockstep_line(row).strip('|').split('|')]
     assert cells[5:11] == ['2.50', '6.25', '0.400', '25.00', '5.00', '0.500']
+    # the floor: the engine's 2 ms of a step, then the messages' 1 ms: 25 / 3
+    assert cells[11:13] == ['12.50', '8.33']
+    row.physics['raw_rtf'] = math.nan          # a worker's row: no single world to time
+    cells = [c.strip() for c in bs.lockstep_line(row).strip('|').split('|')]
+    assert cells[11:13] == ['-', '-']
     assert len(cells) == bs.LOCKSTEP_HEAD.splitlines()[0].count('|') - 1
 
 

@@ -58,8 +58,8 @@ def _time_raw(sim: PlantSim, substeps: int) -> float:
 
 def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
                   workers: int = 0, **plant_kwargs) -> dict:
-    """Setup time [s], raw stepSimulation rate [sub-steps/s], PlantSim.step rate
-    [periods/s] and real-time factor of one world, with a command and a state read per
+    """Setup time [s], raw stepSimulation rate [sub-steps/s] and its real-time factor,
+    PlantSim.step rate [periods/s] and real-time factor of one world, with a command and a state read per
     robot per period (what the plant node does). The two rates are timed in turn
     ``repeats`` times and the best of each kept (the machine is shared). plant_kwargs go
     to PlantSim (control_period, physics_substeps): the system benchmark times the
@@ -84,7 +84,8 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
                 raw_s = min(raw_s, _time_raw(sim, raw_steps))
         period = sim.control_period
     raw_hz = math.nan if workers else raw_steps / raw_s
-    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_hz,
+    raw_rtf = math.nan if workers else steps * period / raw_s
+    return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_hz, 'raw_rtf': raw_rtf,
             'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
 
 

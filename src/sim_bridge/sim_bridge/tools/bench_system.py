@@ -184,8 +184,9 @@ def messaging_floor(robots: int, compose: str, seconds: float) -> dict:
 
 def ceiling_rtf(physics_rtf: float, messaging_rtf: float) -> float:
     """The fastest a lockstep run can step: each step's physics, then its messages
-    (the plant waits for every command before it steps again): 1 / (1/a + 1/b)."""
-    if not physics_rtf or not messaging_rtf:
+    (the plant waits for every command before it steps again): 1 / (1/a + 1/b). With
+    the physics engine's rate alone (no PlantSim around it): the row's floor."""
+    if not physics_rtf or not messaging_rtf or math.isnan(physics_rtf) or math.isnan(messaging_rtf):
         return math.nan
     return 1.0 / (1.0 / physics_rtf + 1.0 / messaging_rtf)
 
@@ -483,9 +484,10 @@ def _f(value, digits: int = 2) -> str:
 
 LOCKSTEP_HEAD = ('| robots | terrain | hosting | physics workers | processes | lockstep RTF | '
                  'physics-alone RTF | system / physics | messaging-floor RTF | ceiling RTF | '
-                 'system / ceiling | start-up [s] | start-up floor [s] | RSS [MiB] | PSS [MiB] | '
-                 'wall [s] |\n'
-                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
+                 'system / ceiling | engine-alone RTF | floor RTF | start-up [s] | '
+                 'start-up floor [s] | RSS [MiB] | PSS [MiB] | wall [s] |\n'
+                 '|---:|---|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|'
+                 '---:|---:|')
 REALTIME_HEAD = ('| robots | hosting | physics workers | processes | window [s] | RTF in window | '
                  'late ticks | missed periods | commands late | states | '
                  'odom→command median [ms] | p99 [ms] | max [ms] | start-up [s] | '
@@ -504,13 +506,15 @@ def _failed(row: Row, columns: int) -> str:
 def lockstep_line(row: Row) -> str:
     c, t, ph, msg = row.case, row.timing, row.physics, row.messaging
     if row.exit_code != 0 or 'rtf' not in t:
-        return _failed(row, 16)
+        return _failed(row, 18)
     ratio = t['rtf'] / ph['rtf'] if ph.get('rtf') else math.nan
     ceiling = ceiling_rtf(ph.get('rtf'), msg.get('rtf'))
+    floor = ceiling_rtf(ph.get('raw_rtf'), msg.get('rtf'))
     return (f"| {c.robots} | {c.terrain} | {c.compose} | {c.workers} | {row.processes} | "
             f"{_f(t['rtf'])} | "
             f"{_f(ph.get('rtf'))} | {_f(ratio, 3)} | {_f(msg.get('rtf'))} | {_f(ceiling)} | "
-            f"{_f(t['rtf'] / ceiling, 3)} | {_f(t.get('startup_s'), 1)} | "
+            f"{_f(t['rtf'] / ceiling, 3)} | {_f(ph.get('raw_rtf'))} | {_f(floor)} | "
+            f"{_f(t.get('startup_s'), 1)} | "
             f"{_f(msg.get('startup_s'), 1)} | "
             f"{_f(row.rss_mib, 0)} | {_f(row.pss_mib, 0)} | {_f(row.wall_s, 1)} |")
 
@@ -542,7 +546,12 @@ HOW_TO_READ = (
     'the messages alone allows. *Ceiling RTF* = 1 / (1/physics + 1/messaging): a lockstep '
     'step is its physics, then its messages, so no run of that row can step faster; '
     '*system / ceiling* is how close the run came (the rest is the controllers\' and the '
-    'plant node\'s own Python). *Start-up* is from the launch until '
+    'plant node\'s own Python). *Engine-alone RTF* is PyBullet\'s own stepping of the same '
+    'world (`p.stepSimulation` and nothing else: none of PlantSim\'s drive modules, rack, '
+    'contact reads and wheel torques; not measured with a worker), and *floor RTF* = '
+    '1 / (1/engine + 1/messaging): with the physics engine and the messages alone, as if '
+    'PlantSim, the controllers and the plant node cost nothing, no run of that row could '
+    'step faster. *Start-up* is from the launch until '
     'the plant\'s first state (lockstep) or until the plant had every robot\'s first '
     'command (real time); *start-up floor* is the messaging floor\'s: from starting its '
     'stand-ins (as many processes, started as a launch starts its nodes, forks of a Python '
