@@ -87,6 +87,25 @@ def test_a_module_this_process_imported_runs_as_main_without_a_warning(module, t
     assert 'name __main__' in log and 'Warning' not in log, log
 
 
+def test_type_support_of_every_imported_interface_loads_before_the_forks():
+    # in a process of its own, which has made no entity of these types yet; a fork
+    # copies what is loaded
+    code = textwrap.dedent('''
+        import sys
+        from geometry_msgs.msg import AccelStamped
+        from sim_bridge.run import forked
+        from rcl_interfaces.srv import GetParameters
+        loaded = lambda cls: type(cls)._TYPE_SUPPORT is not None
+        print(loaded(AccelStamped), 'rosidl_generator_py' in sys.modules)
+        print(forked.load_type_support() > 0)
+        print(loaded(AccelStamped), loaded(GetParameters.Request), 'lark' in sys.modules)
+    ''')
+    out = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.split() == ['False', 'False', 'True', 'True', 'True', 'True']
+
+
 def test_a_failing_module_exits_1_with_its_traceback_in_the_log(module, tmp_path):
     code, log, _ = _run(module + ['0', 'crash'], tmp_path, env={})
     assert code == 1

@@ -17,6 +17,7 @@ or ``FORMATION_SPAWN=exec`` is set (docs/design.md, Start-up).
 from __future__ import annotations
 
 import atexit
+import importlib
 import os
 import runpy
 import signal
@@ -67,6 +68,33 @@ def _named_native_threads() -> List[str]:
     except OSError:
         return ['?']
     return [name for name in names if name != own]
+
+
+# Interfaces every rclpy node uses as it builds itself: its parameter services and
+# /parameter_events, /rosout, its type description service, /clock.
+NODE_INTERFACES = ('rcl_interfaces.msg', 'rcl_interfaces.srv', 'rosgraph_msgs.msg',
+                   'type_description_interfaces.srv', 'service_msgs.msg')
+
+
+def load_type_support() -> int:
+    """Load the C type support of every message and service class this process has
+    imported, and of those every node needs (NODE_INTERFACES); returns how many classes.
+
+    rclpy loads a type's support only when an entity of that type is first made, and
+    that pulls in rosidl_generator_py and its parser (lark, em): 0.05-0.07 s of CPU that
+    each node process would spend on its own. Done once before the forks, the children
+    find it loaded (a type the launcher has not imported a child still loads itself)."""
+    for name in NODE_INTERFACES:
+        importlib.import_module(name)
+    count = 0
+    for name, module in list(sys.modules.items()):
+        if module is None or not name.endswith(('.msg', '.srv')):
+            continue
+        for value in list(vars(module).values()):
+            if isinstance(value, type) and hasattr(value, '__import_type_support__'):
+                value.__import_type_support__()
+                count += 1
+    return count
 
 
 def forkable(argv: List[str]) -> bool:

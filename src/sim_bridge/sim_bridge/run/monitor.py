@@ -398,6 +398,8 @@ class SupervisedRun:
         """Start every process, each with its own log: forks of this process where
         run/forked.py can (before connect; FORMATION_SPAWN=exec: never)."""
         self.supervisor.fork = forked.may_fork(self.env)
+        if self.supervisor.fork:
+            forked.load_type_support()     # once here, not in every child
         try:
             for spec in specs:
                 self.supervisor.start(spec, self.env)

@@ -200,6 +200,8 @@ def _spawn_relays(robots: List[str], hosting: str) -> list:
     where it may fork (sim_bridge.run.forked: before it joins ROS), else fresh Pythons."""
     kinds = ['robot'] if hosting == 'robot' else list(RELAY_KINDS)
     fork = forked.may_fork()
+    if fork:
+        forked.load_type_support()         # as the launcher does before its forks
     children = []
     for robot in robots:
         for kind in kinds:
