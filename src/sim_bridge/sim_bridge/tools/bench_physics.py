@@ -59,13 +59,14 @@ def _time_raw(sim: PlantSim, substeps: int) -> float:
 def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
                   workers: int = 0, **plant_kwargs) -> dict:
     """Setup time [s], raw stepSimulation rate [sub-steps/s] and its real-time factor,
-    PlantSim.step rate [periods/s] and real-time factor of one world, with a command and a state read per
-    robot per period (what the plant node does). The two rates are timed in turn
-    ``repeats`` times and the best of each kept (the machine is shared). plant_kwargs go
-    to PlantSim (control_period, physics_substeps): the system benchmark times the
-    world of a scenario with the plant's own settings. ``workers`` > 0: the robots shared
-    over that many worker processes besides this one (SplitPlantSim, the plant's
-    physics_workers); its raw rate is then not measured (NaN: no single world to step)."""
+    PlantSim.step rate [periods/s] and real-time factor of one world, with a command and
+    a state read per robot per period (what the plant node does). The two rates are
+    timed in turn ``repeats`` times and the best of each kept (the machine is shared).
+    plant_kwargs go to PlantSim (control_period, physics_substeps): the system benchmark
+    times the world of a scenario with the plant's own settings. ``workers`` > 0: the
+    robots shared over that many worker processes besides this one (SplitPlantSim, the
+    plant's physics_workers); its raw rate is then not measured (NaN: no single world
+    to step)."""
     actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
     sim = (SplitPlantSim(world, specs, workers=workers, **plant_kwargs) if workers

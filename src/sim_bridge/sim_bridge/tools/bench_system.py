@@ -186,7 +186,7 @@ def ceiling_rtf(physics_rtf: float, messaging_rtf: float) -> float:
     """The fastest a lockstep run can step: each step's physics, then its messages
     (the plant waits for every command before it steps again): 1 / (1/a + 1/b). With
     the physics engine's rate alone (no PlantSim around it): the row's floor."""
-    if not physics_rtf or not messaging_rtf or math.isnan(physics_rtf) or math.isnan(messaging_rtf):
+    if not physics_rtf or not messaging_rtf or math.isnan(physics_rtf + messaging_rtf):
         return math.nan
     return 1.0 / (1.0 / physics_rtf + 1.0 / messaging_rtf)
 
