@@ -183,3 +183,14 @@ def test_physics_alone_can_be_timed_with_workers():
     from sim_bridge.tools import bench_physics
     row = bench_physics.measure_world(WorldConfig(), _specs(), steps=5, repeats=1, workers=1)
     assert row['robots'] == 3 and row['rtf'] > 0.0 and math.isnan(row['raw_hz'])
+
+
+def test_physics_alone_in_one_world_times_the_engine_inside_the_same_periods():
+    import pybullet as p
+    from sim_bridge.tools import bench_physics
+    step = p.stepSimulation
+    row = bench_physics.measure_world(WorldConfig(), _specs(), steps=20, repeats=1)
+    assert p.stepSimulation is step                  # the timer is gone again
+    # the engine is part of each period, so its rate is the higher; both of 20 periods
+    assert row['raw_rtf'] > row['rtf'] > 0.0
+    assert row['raw_hz'] == pytest.approx(row['raw_rtf'] / 0.025 * 6)

@@ -36,37 +36,59 @@ def _command(sim: PlantSim, name: str, actuator: str) -> None:
         sim.set_drive(name, 2.0, 0.2)
 
 
-def _time_plant(sim: PlantSim, steps: int, actuators: dict) -> float:
-    """Wall seconds for ``steps`` periods, each with a command and a state() per robot."""
-    t0 = time.perf_counter()
-    for _ in range(steps):
-        for name in sim.robot_names:
-            _command(sim, name, actuators[name])
-        sim.step()
-        for name in sim.robot_names:
-            sim.state(name)
-    return time.perf_counter() - t0
+class _EngineTimer:
+    """While entered, times every p.stepSimulation call of this process (PlantSim's
+    own): the engine's share of the very periods PlantSim is timed over, in their state
+    (stepping the world afterwards without PlantSim's torques would time another state:
+    robots under a constant drive torque, say, ever faster)."""
+
+    def __init__(self):
+        self.seconds = 0.0
+        self._step = None
+
+    def __enter__(self):
+        self._step = step = p.stepSimulation
+
+        def timed(*args, **kwargs):
+            t0 = time.perf_counter()
+            try:
+                return step(*args, **kwargs)
+            finally:
+                self.seconds += time.perf_counter() - t0
+        p.stepSimulation = timed
+        return self
+
+    def __exit__(self, *exc):
+        p.stepSimulation = self._step
 
 
-def _time_raw(sim: PlantSim, substeps: int) -> float:
-    """Wall seconds for ``substeps`` bare p.stepSimulation calls on the same world."""
-    t0 = time.perf_counter()
-    for _ in range(substeps):
-        p.stepSimulation(physicsClientId=sim.client_id)
-    return time.perf_counter() - t0
+def _time_plant(sim: PlantSim, steps: int, actuators: dict) -> tuple:
+    """Wall seconds for ``steps`` periods, each with a command and a state() per robot,
+    and the seconds of those in PyBullet's stepping (this process's world only)."""
+    with _EngineTimer() as engine:
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            for name in sim.robot_names:
+                _command(sim, name, actuators[name])
+            sim.step()
+            for name in sim.robot_names:
+                sim.state(name)
+        wall = time.perf_counter() - t0
+    return wall, engine.seconds
 
 
 def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
                   workers: int = 0, **plant_kwargs) -> dict:
     """Setup time [s], raw stepSimulation rate [sub-steps/s] and its real-time factor,
     PlantSim.step rate [periods/s] and real-time factor of one world, with a command and
-    a state read per robot per period (what the plant node does). The two rates are
-    timed in turn ``repeats`` times and the best of each kept (the machine is shared).
-    plant_kwargs go to PlantSim (control_period, physics_substeps): the system benchmark
-    times the world of a scenario with the plant's own settings. ``workers`` > 0: the
-    robots shared over that many worker processes besides this one (SplitPlantSim, the
-    plant's physics_workers); its raw rate is then not measured (NaN: no single world
-    to step)."""
+    a state read per robot per period (what the plant node does). The raw rate is that
+    of PyBullet's stepping inside those same periods (_EngineTimer). Timed ``repeats``
+    times and the best of each kept (the machine is shared). plant_kwargs go to
+    PlantSim (control_period, physics_substeps): the system benchmark times the world of
+    a scenario with the plant's own settings. ``workers`` > 0: the robots shared over
+    that many worker processes besides this one (SplitPlantSim, the plant's
+    physics_workers); its raw rate is then not measured (NaN: no single world steps
+    here)."""
     actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
     sim = (SplitPlantSim(world, specs, workers=workers, **plant_kwargs) if workers
@@ -77,14 +99,12 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
             for name in sim.robot_names:
                 _command(sim, name, actuators[name])
             sim.step()
-        raw_steps = steps * sim.physics_substeps
         plant_s, raw_s = math.inf, math.inf
         for _ in range(repeats):
-            plant_s = min(plant_s, _time_plant(sim, steps, actuators))
-            if not workers:
-                raw_s = min(raw_s, _time_raw(sim, raw_steps))
-        period = sim.control_period
-    raw_hz = math.nan if workers else raw_steps / raw_s
+            wall, engine = _time_plant(sim, steps, actuators)
+            plant_s, raw_s = min(plant_s, wall), min(raw_s, engine)
+        period, substeps = sim.control_period, sim.physics_substeps
+    raw_hz = math.nan if workers else steps * substeps / raw_s
     raw_rtf = math.nan if workers else steps * period / raw_s
     return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_hz, 'raw_rtf': raw_rtf,
             'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
@@ -130,11 +150,12 @@ def main(argv=None) -> int:
               f'{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} '
               f'(the machine is shared: figures vary with other users\' load).\n'
               f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row '
-              f'(best of 2, PlantSim and raw timed in turn), '
+              f'(best of 2), '
               f'each robot gets a set_drive and a state() read every period; rough ground: default '
               f'RoughTerrainConfig (120 m square, 0.25 m grid, amplitude 0.15 m); the rows '
               f'"sphere wheels" with its option sphere_wheels (the wheels collide as spheres '
-              f'of their radius). Raw physics = p.stepSimulation alone on the same world.\n\n')
+              f'of their radius). Raw physics = the time spent inside p.stepSimulation in '
+              f'those periods.\n\n')
     text = header + table(rows) + '\n'
     out_dir = os.path.dirname(args.out)
     if out_dir:
