@@ -464,16 +464,17 @@ class PlantSim(ClosedOnExit):
         """Normal force [N] on each wheel of every robot from the last step's ground
         contacts; switch each wheel's friction to the patch it stands on.
 
-        One query for the whole world, not one a robot (22 against 42 us with 10 robots,
-        2026-12-24): PyBullet lists a body's contacts in the world's order either way, so
-        each wheel's sum has the same terms in the same order, the same bits."""
+        One query for the whole world, not one a robot (10 robots: 58 against 80 us a
+        sub-step, 2026-12-24). PyBullet lists a body's contacts in the world's order
+        either way, so each wheel's sum has the same terms in the same order: the states
+        of flat and rough worlds stayed the same to the last bit."""
         ground, robots = self._ground_ids, self._robot_of_body
         forces = {body: [0.0] * 4 for body in robots}
         positions = {body: [None] * 4 for body in robots}
         for c in p.getContactPoints(physicsClientId=self._client):
             if c[1] in robots and c[2] in ground:      # (robot, ground): the robot is A
                 body, link, position = c[1], c[3], c[5]
-            elif c[2] in robots and c[1] in ground:    # (ground, robot): the robot is B
+            elif c[2] in robots and c[1] in ground:    # (ground, robot): not seen so far
                 body, link, position = c[2], c[4], c[6]
             else:
                 continue
