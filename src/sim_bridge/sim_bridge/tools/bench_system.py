@@ -276,10 +276,11 @@ def memory_mib(pids: List[int]) -> Tuple[float, float]:
 
 
 class MemorySampler:
-    """Samples the launch's processes every SAMPLE_PERIOD_S in a thread; keeps, of the
-    samples with the most node processes, the one with the most resident memory (near
-    the end, before they are stopped: a process on its way out has already given most
-    of its memory back, which made one-process rows read 73-87 MiB instead of 230-280)."""
+    """Samples the launch's processes in a thread, once they are all started and then
+    every SAMPLE_PERIOD_S; keeps, of the samples with the most node processes, the one
+    with the most resident memory (near the end, before they are stopped: a process on
+    its way out has already given most of its memory back, which made one-process rows
+    read 73-87 MiB instead of 230-280)."""
 
     def __init__(self, marker: str, launcher_pid: int):
         self.marker, self.launcher_pid = marker, launcher_pid
@@ -299,6 +300,12 @@ class MemorySampler:
             self.rss_mib, self.pss_mib = rss, pss
 
     def _run(self) -> None:
+        # First as soon as the launcher has listed the processes it started (pids.yaml in
+        # the run directory): a launch shorter than a sampling period is counted whole.
+        listed = Path(self.marker) / 'pids.yaml'
+        while not listed.exists() and not self._stop.wait(0.05):
+            pass
+        self.sample()
         while not self._stop.wait(SAMPLE_PERIOD_S):
             self.sample()
 
