@@ -284,3 +284,21 @@ def test_memory_sampler_keeps_the_fullest_sample_of_the_most_processes(monkeypat
     for _ in range(5):
         sampler.sample()
     assert (sampler.processes, sampler.rss_mib, sampler.pss_mib) == (2, 300.0, 150.0)
+
+
+def test_the_sampler_reads_memory_between_its_periods_only_for_more_processes(monkeypatch):
+    current = {'pids': [10, 11], 'reads': 0}
+
+    def memory(_pids):
+        current['reads'] += 1
+        return 100.0 * len(current['pids']), 50.0
+    monkeypatch.setattr(bs, 'processes_with', lambda _marker: current['pids'])
+    monkeypatch.setattr(bs, 'with_descendants', lambda p: p)
+    monkeypatch.setattr(bs, 'memory_mib', memory)
+    sampler = bs.MemorySampler('marker', launcher_pid=10)
+    sampler.stop()
+    assert sampler.sample(memory_due=False) and current['reads'] == 1   # the first
+    assert not sampler.sample(memory_due=False) and current['reads'] == 1   # the same count
+    current['pids'] = [10, 11, 12, 13]                # more processes: read at once
+    assert sampler.sample(memory_due=False) and sampler.processes == 3
+    assert sampler.rss_mib == 400.0

@@ -56,6 +56,7 @@ LOAD_KG = 2000.0                 # constant load of every robot
 ROUGH_SOURCE = 'sim2_canyon'     # rough rows use this scenario's rough ground (no canyon)
 ROUGH_MARGIN_M = 10.0            # rough: last follower this far inside the heightfield
 SAMPLE_PERIOD_S = 1.0            # [s wall] between memory samples
+COUNT_PERIOD_S = 0.25            # [s wall] between counts of the processes (~5 ms of /proc each)
 CHAINS_UP_TIMEOUT_S = 180.0      # [s wall] real time: until the plant saw every robot answer
 RT_EXTRA_DURATION_S = 900.0      # real time: the plant's duration beyond the window
 STOP_TIMEOUT_S = 60.0            # [s wall] for the launch to stop after Ctrl-C
@@ -276,11 +277,12 @@ def memory_mib(pids: List[int]) -> Tuple[float, float]:
 
 
 class MemorySampler:
-    """Samples the launch's processes in a thread, once they are all started and then
-    every SAMPLE_PERIOD_S; keeps, of the samples with the most node processes, the one
-    with the most resident memory (near the end, before they are stopped: a process on
-    its way out has already given most of its memory back, which made one-process rows
-    read 73-87 MiB instead of 230-280)."""
+    """Counts the launch's processes every COUNT_PERIOD_S in a thread and reads their
+    memory every SAMPLE_PERIOD_S and whenever there are more of them than ever (so that
+    a launch shorter than a memory period is counted whole); keeps, of the samples with
+    the most node processes, the one with the most resident memory (near the end, before
+    they are stopped: a process on its way out has already given most of its memory
+    back, which made one-process rows read 73-87 MiB instead of 230-280)."""
 
     def __init__(self, marker: str, launcher_pid: int):
         self.marker, self.launcher_pid = marker, launcher_pid
@@ -289,25 +291,26 @@ class MemorySampler:
         self._thread = threading.Thread(target=self._run, daemon=True)
         self._thread.start()
 
-    def sample(self) -> None:
+    def sample(self, memory_due: bool = True) -> bool:
+        """Count the processes; read their memory if due or if they are more than ever.
+        True if it read the memory."""
         pids = with_descendants(processes_with(self.marker))
         nodes = [p for p in pids if p != self.launcher_pid]
         if not nodes or len(nodes) < self.processes:
-            return
+            return False
+        if len(nodes) == self.processes and not memory_due:
+            return False
         rss, pss = memory_mib(pids)
         if len(nodes) > self.processes or math.isnan(self.rss_mib) or rss >= self.rss_mib:
             self.processes = len(nodes)
             self.rss_mib, self.pss_mib = rss, pss
+        return True
 
     def _run(self) -> None:
-        # First as soon as the launcher has listed the processes it started (pids.yaml in
-        # the run directory): a launch shorter than a sampling period is counted whole.
-        listed = Path(self.marker) / 'pids.yaml'
-        while not listed.exists() and not self._stop.wait(0.05):
-            pass
-        self.sample()
-        while not self._stop.wait(SAMPLE_PERIOD_S):
-            self.sample()
+        read_at = time.monotonic()
+        while not self._stop.wait(COUNT_PERIOD_S):
+            if self.sample(memory_due=time.monotonic() - read_at >= SAMPLE_PERIOD_S):
+                read_at = time.monotonic()
 
     def stop(self) -> None:
         self._stop.set()
