@@ -505,8 +505,10 @@ REALTIME_HEAD = ('| robots | hosting | physics workers | processes | window [s] 
                  '|---:|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|')
 
 
-def _failed(row: Row, columns: int) -> str:
+def _failed(row: Row) -> str:
+    """A failed run's row, as many cells as its table's head has."""
     c = row.case
+    columns = (REALTIME_HEAD if c.realtime else LOCKSTEP_HEAD).splitlines()[0].count('|') - 1
     cells = ([str(c.robots), c.terrain, c.compose, str(c.workers)] if not c.realtime
              else [str(c.robots), c.compose, str(c.workers)])
     cells.append(f'FAILED (exit {row.exit_code}): {row.note.replace("|", "/")}')
@@ -516,7 +518,7 @@ def _failed(row: Row, columns: int) -> str:
 def lockstep_line(row: Row) -> str:
     c, t, ph, msg = row.case, row.timing, row.physics, row.messaging
     if row.exit_code != 0 or 'rtf' not in t:
-        return _failed(row, 18)
+        return _failed(row)
     ratio = t['rtf'] / ph['rtf'] if ph.get('rtf') else math.nan
     ceiling = ceiling_rtf(ph.get('rtf'), msg.get('rtf'))
     floor = ceiling_rtf(ph.get('raw_rtf'), msg.get('rtf'))
@@ -532,7 +534,7 @@ def lockstep_line(row: Row) -> str:
 def realtime_line(row: Row) -> str:
     c, ch = row.case, row.chains
     if row.exit_code != 0 or not ch:
-        return _failed(row, 16)
+        return _failed(row)
     return (f"| {c.robots} | {c.compose} | {c.workers} | {row.processes} | "
             f"{_f(ch['window_s'], 1)} | "
             f"{_f(ch['rtf'], 3)} | {ch['plant_late_ticks']} | {ch['missed_periods']} | "
