@@ -154,11 +154,16 @@ def test_cases_cover_every_count_and_hosting_mode():
     lockstep = [c for c in args.cases if not c.realtime]
     realtime = [c for c in args.cases if c.realtime]
     # 6 worlds x 3 hostings with no physics worker, and with one where a robot is left
-    # to give it (not 1 robot): 18 + 15 lockstep rows; 2 x 3 x 2 in real time
-    assert len(lockstep) == 33 and len(realtime) == 12
+    # to give it (not 1 robot): 18 + 15 lockstep rows, and all in one with robots stepped
+    # ahead (not 1 robot): 5 more; 2 x 3 x 2 in real time
+    assert len(lockstep) == 38 and len(realtime) == 12
     assert {(c.robots, c.terrain) for c in lockstep} == {
         (1, 'flat'), (2, 'flat'), (3, 'flat'), (5, 'flat'), (10, 'flat'), (3, 'rough')}
     assert {(c.robots, c.workers) for c in lockstep if c.robots == 1} == {(1, 0)}
+    ahead = [(c.robots, c.terrain, c.compose, c.ahead) for c in lockstep if c.ahead]
+    assert ahead == [(2, 'flat', 'all', 1), (3, 'flat', 'all', 2), (5, 'flat', 'all', 4),
+                     (10, 'flat', 'all', 7), (3, 'rough', 'all', 2)]
+    assert not any(c.ahead for c in realtime)
     assert {c.robots for c in realtime} == {2, 10}
     assert len({c.name for c in args.cases}) == len(args.cases)
     args = bs.parse_args(['--robots', '1', '--rough', '', '--compose', 'all',
@@ -166,9 +171,12 @@ def test_cases_cover_every_count_and_hosting_mode():
     assert [c.name for c in args.cases] == ['1r-flat-all-w0-lockstep']
     args = bs.parse_args(['--robots', '3', '--rough', '', '--compose', 'all',
                           '--physics-workers', '2', '--skip-realtime'])
-    assert [c.name for c in args.cases] == ['3r-flat-all-w2-lockstep']
+    assert [c.name for c in args.cases] == ['3r-flat-all-w2-lockstep', '3r-flat-all-a2-lockstep']
+    args = bs.parse_args(['--robots', '3', '--rough', '', '--compose', 'all',
+                          '--physics-workers', '0', '--physics-ahead', 'none', '--skip-realtime'])
+    assert [c.name for c in args.cases] == ['3r-flat-all-w0-lockstep']
     for bad in (['--compose', 'nonsense'], ['--physics-workers', '-1'],
-                ['--physics-workers', '']):
+                ['--physics-workers', ''], ['--physics-ahead', '3']):
         with pytest.raises(SystemExit):
             bs.parse_args(bad)
 
@@ -243,6 +251,22 @@ def test_a_wedge_with_a_physics_worker_gives_the_plant_the_parameter(tmp_path):
                                    physics_workers=1)
     cfg = bs.plant_config_for(load_scenario(path, REPO / 'config' / 'formations.yaml'))
     assert cfg.settings.physics_workers == 1
+    path = bs.write_wedge_scenario(tmp_path / 'ahead', 3, 'flat', 20.0, root=REPO,
+                                   physics_ahead=2)
+    cfg = bs.plant_config_for(load_scenario(path, REPO / 'config' / 'formations.yaml'))
+    assert (cfg.settings.physics_workers, cfg.settings.physics_ahead) == (0, 2)
+
+
+def test_a_row_with_robots_stepped_ahead_has_no_ceiling():
+    # their physics runs while the chains do: physics-then-messages bounds nothing
+    row = bs.Row(bs.Case(10, 'flat', 'all', False, ahead=7), exit_code=0, processes=2,
+                 timing={'rtf': 3.1, 'startup_s': 1.8},
+                 physics={'rtf': 6.0, 'raw_rtf': math.nan}, messaging={'rtf': 10.0})
+    cells = [c.strip() for c in bs.lockstep_line(row).strip('|').split('|')]
+    assert cells[3] == '1 (7 ahead)' and cells[5:8] == ['3.10', '6.00', '0.517']
+    assert cells[9:13] == ['-', '-', '-', '-']
+    assert row.case.name == '10r-flat-all-a7-lockstep'
+    assert '7 robot(s) stepped ahead in a worker' in row.case.describe()
 
 
 def test_a_launchs_processes_include_their_children():

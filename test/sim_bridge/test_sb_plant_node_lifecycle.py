@@ -102,6 +102,17 @@ def test_a_physics_worker_gives_the_same_odometry_bit_for_bit(tmp_path):
         assert len(bits[0]) == 121 and bits[0] == bits[1]
 
 
+def test_robots_stepped_ahead_give_the_same_odometry_bit_for_bit(tmp_path):
+    # physics_ahead 1: r1's period starts in the worker as its command comes, r2 steps here
+    runs = []
+    for name, params in (('one_world', {}), ('ahead', {'physics_ahead': 1})):
+        (tmp_path / name).mkdir()
+        runs.append(_scripted_run(tmp_path / name, **params))
+    for robot in ('r1', 'r2'):
+        bits = [[struct.pack('<q13d', *rec) for rec in run[robot]] for run in runs]
+        assert len(bits[0]) == 121 and bits[0] == bits[1]
+
+
 def test_robots_of_different_physics_worlds_close_together_are_warned_about(tmp_path):
     params = dict(QUIET, robots=['r1', 'r2'], physics_workers=1, startup_timeout=0.2,
                   lockstep_timeout=0.01, missing_command_policy='hold', duration=0.1,

@@ -55,6 +55,66 @@ def test_robots_apart_move_exactly_as_in_one_world(workers):
     assert got == expected
 
 
+def _states_dispatched(sim, steps, order):
+    """As _states, each robot's period started (dispatch) as its command is given."""
+    out = []
+    for k in range(steps):
+        _drive(sim, k)
+        for name in order:
+            sim.dispatch(name)
+        sim.step()
+        out.append([sim.state(n) for n in sim.robot_names])
+    return out
+
+
+@pytest.mark.parametrize('ahead', [1, 2, 3])
+def test_robots_stepped_ahead_move_exactly_as_in_one_world(ahead):
+    with PlantSim(ROUGH, _specs()) as one:
+        expected = _states(one, 200)
+    with SplitPlantSim(ROUGH, _specs(), ahead=ahead) as split:
+        # each robot ahead alone in a world of the one worker; the rest here in one world
+        assert split.worlds == ahead + (1 if ahead < 3 else 0)
+        assert split.ahead == ['r1', 'r2', 'r3'][:ahead]
+        assert split.drive_gains('r2') == one.drive_gains('r2')
+        got = _states_dispatched(split, 200, ['r2', 'r1', 'r3'])
+        assert split.close_pairs == []
+        assert split.time == pytest.approx(200 * 0.025)
+    assert got == expected
+
+
+def test_a_robot_stepped_ahead_keeps_the_command_its_period_began_with():
+    with SplitPlantSim(WorldConfig(), _specs(), ahead=1) as split:
+        split.set_drive('r1', 2.0, 0.0)
+        split.dispatch('r1')
+        with pytest.raises(ValueError, match="r1's period has begun"):
+            split.set_drive('r1', 0.0, 0.0)
+        split.set_drive('r3', 1.0, 0.0)       # r3 shares the plant's world: not begun
+        split.dispatch('r3')                  # nothing to start: it steps in step()
+        split.set_drive('r3', 1.5, 0.0)
+        split.step()
+        split.set_drive('r1', 1.0, 0.0)       # a new period: a new command
+        split.step()
+
+
+@pytest.mark.parametrize('kwargs, text', [
+    ({'ahead': 4}, 'ahead must be an integer from 0 to the 3 robots'),
+    ({'ahead': -1}, 'ahead must be an integer'),
+    ({'ahead': True}, 'ahead must be an integer'),
+    ({'ahead': 1, 'workers': 2}, 'workers must be 1'),
+])
+def test_bad_ahead_arguments_are_refused(kwargs, text):
+    with pytest.raises(ValueError, match=text):
+        SplitPlantSim(WorldConfig(), _specs(), **kwargs)
+
+
+def test_about_seven_in_ten_robots_are_suggested_to_step_ahead():
+    from sim_bridge.physics.split_plant import suggested_ahead
+    assert [suggested_ahead(n) for n in (2, 3, 5, 10, 20)] == [1, 2, 4, 7, 14]
+    for bad in (1, 0, True, 2.0):
+        with pytest.raises(ValueError, match='at least 2 robots'):
+            suggested_ahead(bad)
+
+
 def test_robots_of_different_worlds_within_reach_are_named():
     # side by side 2.2 m apart (axle to axle): 0.3 m between their outlines
     specs = [RobotSpec('a', (0.0, 0.0, 0.0), 'effort'), RobotSpec('b', (0.0, 2.2, 0.0), 'effort')]
@@ -177,12 +237,18 @@ def test_the_plant_parameter_is_read_and_checked():
                             'physics_workers': 1}).settings.physics_workers == 1
     with pytest.raises(pc.ConfigError, match='physics_workers'):
         pc.build_config({'robots': ['r1', 'r2'], 'physics_workers': -1})
+    assert pc.build_config({'robots': ['r1', 'r2'],
+                            'physics_ahead': 1}).settings.physics_ahead == 1
+    with pytest.raises(pc.ConfigError, match='physics_ahead.*set physics_workers to 0'):
+        pc.build_config({'robots': ['r1', 'r2'], 'physics_ahead': 1, 'physics_workers': 1})
 
 
 def test_physics_alone_can_be_timed_with_workers():
     from sim_bridge.tools import bench_physics
     row = bench_physics.measure_world(WorldConfig(), _specs(), steps=5, repeats=1, workers=1)
     assert row['robots'] == 3 and row['rtf'] > 0.0 and math.isnan(row['raw_hz'])
+    row = bench_physics.measure_world(WorldConfig(), _specs(), steps=5, repeats=1, ahead=2)
+    assert row['robots'] == 3 and row['rtf'] > 0.0 and math.isnan(row['raw_rtf'])
 
 
 def test_physics_alone_in_one_world_times_the_engine_inside_the_same_periods():

@@ -70,15 +70,19 @@ def test_quick_scenario_converges(repo_root, tmp_path, mode):
 def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp_path):
     """Twice one process per node (forks of the launcher under the batch scheduling
     policy, lockstep's defaults, and fresh Pythons under the normal one), twice one
-    process per robot (forks, fresh Pythons), then everything in one process: the same
-    formation errors to the last bit."""
+    process per robot (forks, fresh Pythons), then everything in one process, with one
+    world and with r1 stepped ahead in a worker (physics_ahead, chains delivered first):
+    the same formation errors to the last bit."""
+    ahead = tmp_path / 'ahead.yaml'
+    ahead.write_text('/plant:\n  ros__parameters:\n    physics_ahead: 1\n')
     streams = {}
-    for i, compose in enumerate(('none', 'none', 'robot', 'robot', 'all')):
+    for i, compose in enumerate(('none', 'none', 'robot', 'robot', 'all', 'all')):
         run_dir = tmp_path / f'run{i}-{compose}'
         sched = ['--sched', 'normal'] if i == 1 else []
         spawn = {'FORMATION_SPAWN': 'exec'} if i in (1, 3) else {}
+        params = ['--params', str(ahead)] if i == 5 else []
         result = _launch(repo_root, run_dir, 'quick', '--duration', '6', '--no-record',
-                         '--compose', compose, *sched, env=spawn)
+                         '--compose', compose, *sched, *params, env=spawn)
         assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
         summary = (run_dir / 'summary.md').read_text()
         assert 'outcome: completed' in summary
@@ -91,12 +95,15 @@ def test_lockstep_runs_are_identical_however_the_nodes_are_hosted(repo_root, tmp
                         'robot': ['plant.log', 'r1.log', 'r2.log'],
                         'all': ['all.log']}[compose], logs
         streams[i] = (run_dir / 'formation_errors.csv').read_text()
+        if i == 5:
+            assert ('2 physics worlds (r1 stepped ahead in a worker: physics_ahead)'
+                    in (run_dir / 'logs' / 'all.log').read_text())
         if compose != 'none':       # the hosted nodes delivered to each other directly
             for log in (run_dir / 'logs').glob('*.log'):
                 if log.name != 'plant.log':
                     assert _direct_deliveries(log) > 100, (compose, log.name)
     assert streams[0].count('\n') == 2 * 241 + 1
-    assert streams[0] == streams[1] == streams[2] == streams[3] == streams[4]
+    assert streams[0] == streams[1] == streams[2] == streams[3] == streams[4] == streams[5]
 
 
 def test_real_time_composed_runs_deliver_in_process_and_the_plant_times_the_answers(

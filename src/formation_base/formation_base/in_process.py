@@ -32,8 +32,9 @@ went by the bus before (so the launcher starts a restarted process without the b
 a real-time run that records a bag without it: the recorder must have every message).
 
 In lockstep delivery goes by rounds (what a round's callbacks publish waits for the next
-round). In real time the plant's process delivers chains first (``start_direct_delivery``'s
-``chains_first``): depth first, each state's chain through to its command before the
+round), unless the plant steps robots ahead (its physics_ahead: a robot's command should
+come as soon as its own chain is through). In real time the plant's process delivers
+chains first (``start_direct_delivery``'s ``chains_first``): depth first, each state's chain through to its command before the
 next message, and what goes only to other processes after the chains (``flush`` at the
 way out sends what is still held); ``after_chains`` runs a node's job for bags and tools
 once the chains are through.
@@ -83,7 +84,8 @@ def start_direct_delivery(chains_first: bool = False) -> None:
     messages, so each state's chain runs through to its command before the next chain
     starts, and messages that go only to other processes wait until the deliveries are
     through (still in the order published): a command is not held up by another robot's
-    chain or by outputs for bags and monitors. Lockstep keeps delivery by rounds."""
+    chain or by outputs for bags and monitors. Lockstep delivers by rounds, except in a
+    plant that steps robots ahead (physics_ahead)."""
     if _bus is not None:
         _bus.direct = True
         _bus.chains_first = chains_first

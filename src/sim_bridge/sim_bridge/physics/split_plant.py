@@ -1,4 +1,4 @@
-"""The robots of one world stepped in several PyBullet worlds, one process each.
+"""The robots of one world stepped in several PyBullet worlds, in several processes.
 
 Why: PyBullet holds Python's GIL while it steps, so one world runs on one core, and in
 lockstep every node waits while the plant steps: the other core sits idle for the
@@ -7,7 +7,10 @@ plant node uses; it keeps the first group of robots in a ``PlantSim`` of its own
 process and gives each other group to a worker process with a ``PlantSim`` of the same
 world (the whole terrain, walls and patches) holding only that group's robots. A step
 sends the group's commands to every worker, steps its own world meanwhile, then takes
-the workers' states.
+the workers' states. With ``ahead`` the first robots each have a world of their own in
+one worker, and each starts its period as soon as its command is final (``dispatch``),
+while the plant's process computes the other robots' commands (the plant's
+physics_ahead).
 
 What it changes: robots meet only through contacts, so a robot moves as it would with
 the others in one world, except that robots of different worlds cannot touch: they pass
@@ -54,6 +57,18 @@ def split_into_groups(names: Sequence[str], groups: int) -> List[List[str]]:
         out.append(names[start:end])
         start = end
     return out
+
+
+def suggested_ahead(robots: int) -> int:
+    """How many robots to step ahead (the plant's physics_ahead) in a lockstep run of
+    ``robots`` hosted in one process: about seven in ten, and one at least left in the
+    plant's world. The worker steps a robot while the plant's process computes the
+    commands of the robots after it, then the plant steps the rest itself while the worker
+    finishes; measured best with 7 of 10 robots (against 5, 6, 8, 9, 10) and 1 of 2 on
+    flat ground (docs/design.md, Physics workers)."""
+    if isinstance(robots, bool) or not isinstance(robots, int) or robots < 2:
+        raise ValueError(f'robots to step ahead need at least 2 robots, got {robots!r}')
+    return max(1, min(robots - 1, round(0.7 * robots)))
 
 
 # Robots of different worlds closer than this [m] are named in close_pairs: a robot moves
@@ -125,28 +140,33 @@ def pairs_that_could_touch(poses: Dict[str, Tuple[float, float, float]],
 
 
 def _serve(conn) -> None:
-    """A worker: one PlantSim, stepped on request over ``conn``.
+    """A worker: one or more PlantSims (worlds), each stepped on request over ``conn``.
 
-    The first message is (world, specs, control_period, physics_substeps); the worker
-    answers ('ready', {name: (drive gains, state)}) once its world is built, or
-    ('refused', text) if PlantSim refused it. Requests: ('step', [(method, name, args),
-    ...]) applies the commands, steps and answers ('states', {name: RobotState});
-    ('snapshot', name) answers ('snapshot', pose_snapshot); ('close',) ends it, as does
-    the plant's end of the socket closing. Any other failure is answered ('error', text)
-    and ends the worker."""
+    The first message is (world, [[RobotSpec] of each world], control_period,
+    physics_substeps); the worker answers ('ready', {name: (drive gains, state)}) once its
+    worlds are built, or ('refused', text) if PlantSim refused one. Requests: ('step',
+    index, [(method, name, args), ...]) applies the commands to world ``index``, steps it
+    and answers ('states', {name: RobotState}) of its robots; ('snapshot', name) answers
+    ('snapshot', pose_snapshot); ('close',) ends it, as does the plant's end of the
+    socket closing. Any other failure is answered ('error', text) and ends the worker."""
     signal.signal(signal.SIGINT, signal.SIG_IGN)     # the plant decides when it stops
+    sims: List[PlantSim] = []
     try:
-        world, specs, control_period, physics_substeps = conn.recv()
-        sim = PlantSim(world, specs, control_period=control_period,
-                       physics_substeps=physics_substeps)
+        world, worlds, control_period, physics_substeps = conn.recv()
+        for specs in worlds:
+            sims.append(PlantSim(world, specs, control_period=control_period,
+                                 physics_substeps=physics_substeps))
     except ValueError as err:                          # the configuration, as PlantSim's
         conn.send(('refused', str(err)))
+        _close_all(sims)
         return
     except Exception as err:                           # noqa: BLE001 - told to the plant
         conn.send(('error', f'{type(err).__name__}: {err}'))
+        _close_all(sims)
         return
+    sim_of = {n: sim for sim in sims for n in sim.robot_names}
     try:
-        conn.send(('ready', {n: (sim.drive_gains(n), sim.state(n)) for n in sim.robot_names}))
+        conn.send(('ready', {n: (sim.drive_gains(n), sim.state(n)) for n, sim in sim_of.items()}))
         while True:
             try:
                 request = conn.recv()
@@ -154,12 +174,13 @@ def _serve(conn) -> None:
                 return                                # the plant is gone
             kind = request[0]
             if kind == 'step':
-                for method, name, args in request[1]:
+                sim = sims[request[1]]
+                for method, name, args in request[2]:
                     getattr(sim, method)(name, *args)
                 sim.step()
                 conn.send(('states', {n: sim.state(n) for n in sim.robot_names}))
             elif kind == 'snapshot':
-                conn.send(('snapshot', sim.pose_snapshot(request[1])))
+                conn.send(('snapshot', sim_of[request[1]].pose_snapshot(request[1])))
             else:
                 return
     except Exception as err:                           # noqa: BLE001 - told to the plant
@@ -168,6 +189,11 @@ def _serve(conn) -> None:
         except OSError:
             pass
     finally:
+        _close_all(sims)
+
+
+def _close_all(sims) -> None:
+    for sim in sims:
         sim.close()
 
 
@@ -176,16 +202,27 @@ class _Worker:
     end of the socket it is given: a fresh interpreter, not a fork of the plant's process
     (its DDS threads) nor a re-import of the plant's main module."""
 
-    def __init__(self, world, specs, control_period, physics_substeps):
-        self.names = [s.name for s in specs]
+    def __init__(self, world, worlds: List[List[RobotSpec]], control_period, physics_substeps):
+        self.names = [s.name for specs in worlds for s in specs]
+        self.world_of = {s.name: i for i, specs in enumerate(worlds) for s in specs}
         ours, theirs = socket.socketpair()
         self.process = subprocess.Popen(
             [sys.executable, '-m', 'sim_bridge.physics.split_plant', str(theirs.fileno())],
             pass_fds=(theirs.fileno(),), stdin=subprocess.DEVNULL)
         theirs.close()
         self.conn = Connection(ours.detach())
-        self.conn.send((world, specs, control_period, physics_substeps))
-        self.pending: List[tuple] = []
+        self.conn.send((world, worlds, control_period, physics_substeps))
+        self.pending: Dict[int, List[tuple]] = {i: [] for i in range(len(worlds))}
+        self.in_flight = 0        # steps sent whose states have not been taken yet
+
+    def send_step(self, index: int) -> None:
+        """Step world ``index`` with the commands given since its last step."""
+        try:
+            self.conn.send(('step', index, self.pending[index]))
+        except OSError:
+            self.answer('states', 1.0)  # raises: the worker is gone
+        self.pending[index] = []
+        self.in_flight += 1
 
     def answer(self, expected: str, timeout_s: float):
         """The worker's next answer of kind ``expected``; ValueError if its PlantSim refused
@@ -229,40 +266,63 @@ class _Worker:
 
 
 class SplitPlantSim(ClosedOnExit):
-    """``PlantSim``'s stepping API over ``workers`` + 1 worlds (module docstring)."""
+    """``PlantSim``'s stepping API over several worlds (module docstring): ``workers`` + 1
+    worlds, the first in this process, the others in worker processes; or, ``ahead`` > 0,
+    the first ``ahead`` robots each in a world of its own in one worker process and the
+    others in this process's world. A robot stepped ahead starts its period as soon as its
+    command is final (``dispatch``): its physics runs on another core while this process
+    computes the other robots' commands."""
 
     def __init__(self, world, robots: list, control_period: float = 0.025,
                  physics_substeps: int = 6, gui: bool = False, workers: int = 1,
-                 answer_timeout_s: float = WORKER_ANSWER_TIMEOUT_S):
+                 answer_timeout_s: float = WORKER_ANSWER_TIMEOUT_S, ahead: int = 0):
         if gui:
             raise ValueError('physics workers cannot draw in PyBullet\'s window: the GUI '
                              'plant steps one world (set physics_workers to 0)')
-        _, robots = checked_plant_arguments(world, robots, control_period, physics_substeps)
+        period, robots = checked_plant_arguments(world, robots, control_period,
+                                                 physics_substeps)
         if isinstance(workers, bool) or not isinstance(workers, int) or workers < 1:
             raise ValueError(f'workers must be a positive integer, got {workers!r}')
         if (isinstance(answer_timeout_s, bool) or not isinstance(answer_timeout_s, (int, float))
                 or not (0 < answer_timeout_s < math.inf)):
             raise ValueError(f'answer_timeout_s must be a positive number of seconds, '
                              f'got {answer_timeout_s!r}')
+        if isinstance(ahead, bool) or not isinstance(ahead, int) or not 0 <= ahead <= len(robots):
+            raise ValueError(f'ahead must be an integer from 0 to the {len(robots)} robots, '
+                             f'got {ahead!r}')
         self._answer_timeout_s = float(answer_timeout_s)
-        if workers >= len(robots):
-            raise ValueError(f'{workers} physics worker(s) need more than {workers} robots '
-                             f'(got {len(robots)}): every world needs a robot')
+        names = [s.name for s in robots]
+        if ahead:
+            if workers != 1:
+                raise ValueError(f'the robots stepped ahead share one worker process: '
+                                 f'workers must be 1, got {workers}')
+            local_names = names[ahead:]
+            worlds_of_workers = [[[n] for n in names[:ahead]]]
+        else:
+            if workers >= len(robots):
+                raise ValueError(f'{workers} physics worker(s) need more than {workers} robots '
+                                 f'(got {len(robots)}): every world needs a robot')
+            groups = split_into_groups(names, workers + 1)
+            local_names = groups[0]
+            worlds_of_workers = [[g] for g in groups[1:]]
+        self.ahead = names[:ahead]
         self._specs = {s.name: s for s in robots}
-        groups = split_into_groups([s.name for s in robots], workers + 1)
-        self.robot_names = [s.name for s in robots]
-        self._group_of = {n: i for i, g in enumerate(groups) for n in g}
+        self.robot_names = names
+        worlds = [local_names] if local_names else []
+        worlds += [w for ws in worlds_of_workers for w in ws]
+        self._group_of = {n: i for i, w in enumerate(worlds) for n in w}
         self._workers: List[_Worker] = []
         self._local = None
+        self._steps = 0
         try:
             # The workers build their worlds while this process builds its own.
-            for g in groups[1:]:
-                self._workers.append(_Worker(world, [self._specs[n] for n in g],
-                                             control_period, physics_substeps))
-            local_names = set(groups[0])
-            self._local = PlantSim(world, [s for s in robots if s.name in local_names],
-                                   control_period=control_period,
-                                   physics_substeps=physics_substeps)
+            for ws in worlds_of_workers:
+                self._workers.append(_Worker(world, [[self._specs[n] for n in w] for w in ws],
+                                             period, physics_substeps))
+            if local_names:
+                self._local = PlantSim(world, [self._specs[n] for n in local_names],
+                                       control_period=period,
+                                       physics_substeps=physics_substeps)
             self._remote: Dict[str, _Worker] = {}
             self._gains, self._states = {}, {}
             for worker in self._workers:
@@ -272,18 +332,20 @@ class SplitPlantSim(ClosedOnExit):
         except BaseException:
             self.close()
             raise
+        self._open = True
         self.world = world
-        self.control_period = self._local.control_period
-        self.physics_substeps = self._local.physics_substeps
-        self.physics_dt = self._local.physics_dt
+        self.control_period = period
+        self.physics_substeps = int(physics_substeps)
+        self.physics_dt = period / self.physics_substeps
+        self._dispatched: set = set()
         self._footprints = {n: footprint_m(s) for n, s in self._specs.items()}
         self._read_local_states()
         self.close_pairs: List[Tuple[str, str]] = self._pairs_that_could_touch()
 
     @property
     def worlds(self) -> int:
-        """How many PyBullet worlds (one per process) simulate the robots."""
-        return 1 + len(self._workers)
+        """How many PyBullet worlds simulate the robots."""
+        return len(set(self._group_of.values()))
 
     def _spec(self, name) -> RobotSpec:
         spec = self._specs.get(name) if isinstance(name, str) else None
@@ -292,10 +354,10 @@ class SplitPlantSim(ClosedOnExit):
         return spec
 
     def _require_open(self) -> None:
-        if self._local is None:
+        if not getattr(self, '_open', False):
             raise ValueError('SplitPlantSim is closed')
 
-    # ---- commands: the local world's at once, a worker's sent with the next step -------
+    # ---- commands: the local world's at once, a worker's sent with its world's step ----
     def set_effort(self, name: str, drive_torque: float, steering_torque: float) -> None:
         self._require_open()
         args = effort_command(self._spec(name), drive_torque, steering_torque)
@@ -312,36 +374,56 @@ class SplitPlantSim(ClosedOnExit):
         self._command('brake', name, ())
 
     def _command(self, method: str, name: str, args: tuple) -> None:
+        if name in self._dispatched:
+            raise ValueError(f'{name}\'s period has begun (dispatch): its command for it '
+                             f'cannot change')
         worker = self._remote.get(name)
         if worker is None:
             getattr(self._local, method)(name, *args)
         else:
-            worker.pending.append((method, name, args))
+            worker.pending[worker.world_of[name]].append((method, name, args))
 
     # ---- stepping --------------------------------------------------------------------
     @property
     def time(self) -> float:
         """Simulation time [s] of the current state (every world's)."""
-        return self._local.time
+        return self._steps * self.control_period
+
+    def dispatch(self, name: str) -> None:
+        """``name``'s command for this period is final: a robot stepped ahead steps now, in
+        its worker, while this process goes on (the next ``step`` takes its state); any
+        other robot shares its world with others and steps in ``step``."""
+        self._require_open()
+        self._spec(name)
+        if name in self.ahead and name not in self._dispatched:
+            worker = self._remote[name]
+            worker.send_step(worker.world_of[name])
+            self._dispatched.add(name)
 
     def step(self) -> None:
         """One control period in every world, the workers' in parallel with this one's."""
         self._require_open()
+        if self.ahead:
+            for name in self.ahead:
+                self.dispatch(name)
+        else:
+            for worker in self._workers:
+                worker.send_step(0)
+        if self._local is not None:
+            self._local.step()
         for worker in self._workers:
-            try:
-                worker.conn.send(('step', worker.pending))
-            except OSError:
-                worker.answer('states', 1.0)  # raises: the worker is gone
-            worker.pending = []
-        self._local.step()
-        for worker in self._workers:
-            self._states.update(worker.answer('states', self._answer_timeout_s))
+            while worker.in_flight:
+                self._states.update(worker.answer('states', self._answer_timeout_s))
+                worker.in_flight -= 1
+        self._dispatched.clear()
+        self._steps += 1
         self._read_local_states()
         self.close_pairs = self._pairs_that_could_touch()
 
     def _read_local_states(self) -> None:
-        for name in self._local.robot_names:
-            self._states[name] = self._local.state(name)
+        if self._local is not None:
+            for name in self._local.robot_names:
+                self._states[name] = self._local.state(name)
 
     def _pairs_that_could_touch(self) -> List[Tuple[str, str]]:
         poses = {n: (self._states[n].x, self._states[n].y, self._states[n].yaw)
@@ -371,6 +453,7 @@ class SplitPlantSim(ClosedOnExit):
 
     def close(self) -> None:
         """Stop the workers and close this world; idempotent."""
+        self._open = False
         for worker in self._workers:
             worker.close()
         self._workers = []

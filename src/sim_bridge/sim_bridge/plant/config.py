@@ -72,6 +72,7 @@ class NodeSettings:
     gui_follow: str = 'centroid'  # the window's camera follows: centroid or leader
     gui_leader: str = ''         # the robot the camera follows in 'leader' ('' = the first)
     physics_workers: int = 0     # processes stepping a share of the robots (SplitPlantSim)
+    physics_ahead: int = 0       # the first robots, each in a world of its own in a worker
     hold_gc: bool = True         # real time: Python's cyclic collector off while stepping
 
 
@@ -125,6 +126,12 @@ def global_param_specs():
                   'world, in parallel with the plant (fewer than the robots); robots of '
                   'different copies cannot touch: the plant warns when two come within '
                   'reach. 0 = one world, every contact simulated', 0, 15),
+        ParamSpec('physics_ahead', 'integer', 0,
+                  'the first N robots each in a world of its own in one worker process, the '
+                  'others in the plant\'s world; in lockstep a robot\'s period starts in the '
+                  'worker as soon as its command is in, while the plant computes the others. '
+                  'Robots of different worlds cannot touch. 0 = off; not with physics_workers',
+                  0, 64),
         ParamSpec('mode', 'string', 'lockstep',
                   'lockstep: step when every command for t_k is in; realtime: wall clock',
                   choices=MODES),
@@ -355,6 +362,9 @@ def _settings(values, specs):
         period_ns = period_to_ns(v['control_period'])
     except ValueError as err:
         raise ConfigError('control_period', str(err)) from None
+    if v['physics_ahead'] and v['physics_workers']:
+        raise ConfigError('physics_ahead', f'brings its own worker process: set '
+                          f'physics_workers to 0 (got {v["physics_workers"]})')
     return NodeSettings(
         control_period=v['control_period'], period_ns=period_ns,
         physics_substeps=v['physics_substeps'], mode=v['mode'],
@@ -366,7 +376,8 @@ def _settings(values, specs):
         marker_period=v['marker_period'], start_paused=v['start_paused'],
         pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'],
         gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'],
-        physics_workers=v['physics_workers'], hold_gc=v['realtime_hold_gc'])
+        physics_workers=v['physics_workers'], physics_ahead=v['physics_ahead'],
+        hold_gc=v['realtime_hold_gc'])
 
 
 def _bounds(values, params):

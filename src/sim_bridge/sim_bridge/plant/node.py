@@ -82,6 +82,7 @@ class PlantNode(FormationNode):
         self.robots = [spec.name for spec in self.config.robots]
         self._actuator = {spec.name: spec.actuator for spec in self.config.robots}
         self.plant = self._make_plant(plant_factory)
+        self._ahead = frozenset(getattr(self.plant, 'ahead', ()))   # physics_ahead's robots
         self._close_pairs = set()     # robot pairs of different physics worlds within reach
 
         self._period_ns = s.period_ns
@@ -97,6 +98,7 @@ class PlantNode(FormationNode):
         self._gc_hold = CollectorHold()   # real time: no collection inside a step (gc_hold)
         self._refused = {name: 0 for name in self.robots}   # commands refused
         self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
+        self._dispatched = set()   # physics_ahead: robots whose period has begun
         self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
@@ -127,7 +129,17 @@ class PlantNode(FormationNode):
         self.get_logger().info(
             f'plant: robots {self.robots} ({", ".join(self._actuator.values())}), '
             f'mode {s.mode}, T = {s.control_period} s x {s.physics_substeps} substeps, '
-            f'duration {s.duration or "unlimited"} s')
+            f'duration {s.duration or "unlimited"} s{self._worlds_text()}')
+
+    def _worlds_text(self) -> str:
+        """', N physics worlds (...)' when the robots are stepped in more than one."""
+        worlds = getattr(self.plant, 'worlds', 1)
+        if worlds == 1:
+            return ''
+        if self._ahead:
+            return (f', {worlds} physics worlds ({", ".join(self.plant.ahead)} stepped '
+                    f'ahead in a worker: physics_ahead)')
+        return f', {worlds} physics worlds (physics_workers {self.settings.physics_workers})'
 
     def _create_topics(self):
         """State publishers per robot, both command subscriptions per robot (the wrong
@@ -215,9 +227,10 @@ class PlantNode(FormationNode):
 
     def _make_plant(self, plant_factory):
         extra = {}
-        if plant_factory is None and self.settings.physics_workers:
+        if plant_factory is None and (self.settings.physics_workers or self.settings.physics_ahead):
             from sim_bridge.physics.split_plant import SplitPlantSim as plant_factory
-            extra['workers'] = self.settings.physics_workers
+            extra['workers'] = self.settings.physics_workers or 1
+            extra['ahead'] = self.settings.physics_ahead
         elif plant_factory is None:
             from sim_bridge.physics.plant_sim import PlantSim as plant_factory
         try:
@@ -272,8 +285,25 @@ class PlantNode(FormationNode):
                                  f'{self._waited_for()})',
                                  level='info' if verdict == lockstep.STALE else 'warn')
             return
+        if robot in self._ahead and not self._phase.in_final_wait:
+            self._dispatch(robot, command)
         if self._gate.ready():
             self._lockstep_step()
+
+    def _dispatch(self, robot, command):
+        """physics_ahead: a robot stepped ahead starts its period now, in the worker,
+        while the other robots' commands are computed; a repeat for the same stamp comes
+        too late for it."""
+        if robot in self._dispatched:
+            self._warn_throttled((robot, 'repeat'),
+                                 f'{robot} sent a second command stamped '
+                                 f'{lockstep.format_stamp(self._gate.stamp_ns)} s; with '
+                                 f'physics_ahead its period had begun with the first one, '
+                                 f'which stays')
+            return
+        self._apply({robot: command})
+        self.plant.dispatch(robot)
+        self._dispatched.add(robot)
 
     def _waited_for(self):
         stamp_ns = self._gate.stamp_ns
@@ -355,7 +385,7 @@ class PlantNode(FormationNode):
             self._wait_for_matching()
             return
         if self._step_index == 0:
-            start_direct_delivery()     # hosted with the chains: the run begins
+            start_direct_delivery(chains_first=bool(self.settings.physics_ahead))   # the run begins
         self._publish_state()
         if not self._phase.finished:
             self._open_gate()
@@ -495,8 +525,9 @@ class PlantNode(FormationNode):
                 throttle_duration_sec=WARN_THROTTLE_S)
         if decision.resumed:
             self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
-        self._apply(decision.commands)
+        self._apply({r: c for r, c in decision.commands.items() if r not in self._dispatched})
         self._step()
+        self._dispatched.clear()
         if self._phase.phase != lockstep.STEPPING:    # final wait, or finished
             return
         if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
@@ -564,14 +595,17 @@ class PlantNode(FormationNode):
                 self.plant.set_drive(robot, command.speed, command.steering_angle)
 
     def _warn_of_close_pairs(self, pairs) -> None:
-        """Once per approach: robots simulated in different worlds (physics_workers) near
-        enough to touch pass through each other instead."""
+        """Once per approach: robots simulated in different worlds (physics_workers,
+        physics_ahead) near enough to touch pass through each other instead."""
+        s = self.settings
+        option = (f'physics_ahead {s.physics_ahead}' if s.physics_ahead
+                  else f'physics_workers {s.physics_workers}')
         for a, b in set(pairs) - self._close_pairs:
             self.get_logger().warning(
                 f'{a} and {b} are within reach of each other at t = '
-                f'{self._step_index * self._period_ns * 1e-9:.3f} s, but physics_workers '
-                f'{self.settings.physics_workers} simulates them in different worlds: they '
-                f'cannot collide (set physics_workers to 0 to simulate every contact)')
+                f'{self._step_index * self._period_ns * 1e-9:.3f} s, but {option} simulates '
+                f'them in different worlds: they cannot collide (set {option.split()[0]} to 0 '
+                f'to simulate every contact)')
         self._close_pairs = set(pairs)
 
     def _step(self):

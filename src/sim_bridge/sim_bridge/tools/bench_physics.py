@@ -78,7 +78,7 @@ def _time_plant(sim: PlantSim, steps: int, actuators: dict) -> tuple:
 
 
 def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
-                  workers: int = 0, **plant_kwargs) -> dict:
+                  workers: int = 0, ahead: int = 0, **plant_kwargs) -> dict:
     """Setup time [s], raw stepSimulation rate [sub-steps/s] and its real-time factor,
     PlantSim.step rate [periods/s] and real-time factor of one world, with a command and
     a state read per robot per period (what the plant node does). The raw rate is that
@@ -87,12 +87,15 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
     PlantSim (control_period, physics_substeps): the system benchmark times the world of
     a scenario with the plant's own settings. ``workers`` > 0: the robots shared over
     that many worker processes besides this one (SplitPlantSim, the plant's
-    physics_workers); its raw rate is then not measured (NaN: no single world steps
-    here)."""
+    physics_workers); ``ahead`` > 0: that many robots each in a world of its own in one
+    worker (the plant's physics_ahead; with no commands to wait for, a period sends
+    them all before this process steps the rest). With either, the raw rate is not
+    measured (NaN: no single world steps here)."""
     actuators = {spec.name: spec.actuator for spec in specs}
     t0 = time.perf_counter()
-    sim = (SplitPlantSim(world, specs, workers=workers, **plant_kwargs) if workers
-           else PlantSim(world, specs, **plant_kwargs))
+    split = bool(workers or ahead)
+    sim = (SplitPlantSim(world, specs, workers=workers or 1, ahead=ahead, **plant_kwargs)
+           if split else PlantSim(world, specs, **plant_kwargs))
     with sim:
         setup = time.perf_counter() - t0
         for _ in range(20):                       # warm up, get moving
@@ -104,8 +107,8 @@ def measure_world(world: WorldConfig, specs: list, steps: int, repeats: int = 2,
             wall, engine = _time_plant(sim, steps, actuators)
             plant_s, raw_s = min(plant_s, wall), min(raw_s, engine)
         period, substeps = sim.control_period, sim.physics_substeps
-    raw_hz = math.nan if workers else steps * substeps / raw_s
-    raw_rtf = math.nan if workers else steps * period / raw_s
+    raw_hz = math.nan if split else steps * substeps / raw_s
+    raw_rtf = math.nan if split else steps * period / raw_s
     return {'robots': len(specs), 'setup_s': setup, 'raw_hz': raw_hz, 'raw_rtf': raw_rtf,
             'steps_per_s': steps / plant_s, 'rtf': steps * period / plant_s}
 
