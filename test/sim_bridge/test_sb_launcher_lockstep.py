@@ -71,3 +71,18 @@ def test_bad_stall_timeout_option_is_refused(tmp_path, value, monkeypatch):
                                 '--run-dir', str(tmp_path / 'run')])
     with pytest.raises(launcher.ScenarioError, match='--stall-timeout'):
         launcher.make_options(args)
+
+
+def test_physics_ahead_goes_to_the_plant_with_no_other_workers(tmp_path, monkeypatch):
+    monkeypatch.setenv('REPO_ROOT', str(Path(__file__).resolve().parents[2]))
+    base = ['quick', '--no-record', '--run-dir', str(tmp_path / 'run')]
+    opts = launcher.make_options(launcher.parse_args(base + ['--physics-ahead', 'auto']))
+    plant = launcher.launch_overrides(opts)['/plant']['ros__parameters']
+    assert (plant['physics_ahead'], plant['physics_workers']) == (1, 0)   # 1 of 2 robots
+    opts = launcher.make_options(launcher.parse_args(base + ['--physics-ahead', '2']))
+    assert opts.physics_ahead == 2
+    assert 'physics_ahead' not in launcher.launch_overrides(
+        launcher.make_options(launcher.parse_args(base)))['/plant']['ros__parameters']
+    for bad in ('0', '3', 'two', '-1'):
+        with pytest.raises(launcher.ScenarioError, match='--physics-ahead'):
+            launcher.make_options(launcher.parse_args(base + ['--physics-ahead', bad]))

@@ -8,7 +8,7 @@
                                 [--part all|plant|robots] [--robots R1,R2,...]
                                 [--gui] [--gui-follow centroid|leader]
                                 [--foxglove [PORT]] [--foxglove-address ADDR]
-                                [--sched batch|normal]
+                                [--sched batch|normal] [--physics-ahead N|auto]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -124,6 +124,7 @@ class RunOptions:
     foxglove_address: str = FOXGLOVE_DEFAULT_ADDRESS
     chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
     sched: Optional[str] = None   # --sched, else None: scheduling.launch_policy decides
+    physics_ahead: Optional[int] = None   # --physics-ahead: the plant's physics_ahead
 
     @property
     def compose_label(self) -> str:
@@ -243,6 +244,8 @@ def launch_overrides(opts: RunOptions) -> dict:
         plant['pause_at'] = [float(e.time) for e in sc.events]
     if opts.stall_timeout is not None:
         plant['stall_timeout'] = float(opts.stall_timeout)
+    if opts.physics_ahead is not None:     # its own worker: no other physics workers
+        plant.update({'physics_ahead': opts.physics_ahead, 'physics_workers': 0})
     if opts.gui:
         plant.update({'gui.enabled': True, 'gui.follow': opts.gui_follow,
                       'gui.leader': sc.leader})
@@ -546,7 +549,31 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         'batch (the default in lockstep: a woken node does not preempt the '
                         'process that woke it; the results are the same) or normal (the '
                         'usual one); default in real time: as the launch was started')
+    parser.add_argument('--physics-ahead', metavar='N|auto',
+                        help='the plant\'s physics_ahead: the first N robots each in a '
+                        'physics world of its own in a worker, each stepped as soon as its '
+                        'command is in (lockstep; fastest all in one process); auto: about '
+                        'seven in ten; robots of different worlds cannot touch (default: the '
+                        'scenario\'s, usually none)')
     return parser.parse_args(argv)
+
+
+def parse_physics_ahead(text: str, robots: int) -> int:
+    """--physics-ahead: a robot count in [1, robots], or 'auto' (split_plant.suggested_ahead)."""
+    if text == 'auto':
+        if robots < 2:
+            raise ScenarioError('--physics-ahead auto needs 2 robots or more (one robot '
+                                'has nothing to compute while its world steps)')
+        from sim_bridge.physics.split_plant import suggested_ahead  # PyBullet: only then
+        return suggested_ahead(robots)
+    try:
+        count = int(text)
+    except ValueError:
+        count = 0
+    if not 1 <= count <= robots:
+        raise ScenarioError(f'--physics-ahead {text}: a number of robots from 1 to the '
+                            f'scenario\'s {robots}, or auto')
+    return count
 
 
 def check_params_file(path: Path) -> Path:
@@ -623,7 +650,10 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       foxglove_address=address,
                       extra_params=tuple(check_params_file(p) for p in args.params),
                       chain_reference=args.chain_reference,
-                      sched=args.sched)
+                      sched=args.sched,
+                      physics_ahead=(None if args.physics_ahead is None else
+                                     parse_physics_ahead(args.physics_ahead,
+                                                         len(scenario.robots))))
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:
