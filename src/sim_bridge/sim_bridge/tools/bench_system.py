@@ -13,7 +13,7 @@ the same node graph and hosting (bench_messaging: stand-ins, no physics, no cont
 Every row runs with each count of physics workers (the plant parameter physics_workers:
 a share of the robots stepped in a copy of the world in another process; the wedge's
 robots never come within reach of each other). All in one process, each lockstep count
-of two robots or more also runs with robots stepped ahead (physics_ahead, about two thirds
+of two robots or more also runs with robots stepped ahead (physics_ahead, about seven in ten
 of them: split_plant.suggested_ahead). A lockstep step cannot take less than its physics
 plus its messaging, so together they give the row's ceiling (not with robots stepped
 ahead, whose physics runs while the chains do); the ratios to them do not depend much on
