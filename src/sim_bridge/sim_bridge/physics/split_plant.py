@@ -290,6 +290,7 @@ class SplitPlantSim(ClosedOnExit):
         if isinstance(ahead, bool) or not isinstance(ahead, int) or not 0 <= ahead <= len(robots):
             raise ValueError(f'ahead must be an integer from 0 to the {len(robots)} robots, '
                              f'got {ahead!r}')
+        self._open = False          # True once every world is built, False again at close
         self._answer_timeout_s = float(answer_timeout_s)
         names = [s.name for s in robots]
         if ahead:
@@ -337,7 +338,7 @@ class SplitPlantSim(ClosedOnExit):
         self.control_period = period
         self.physics_substeps = int(physics_substeps)
         self.physics_dt = period / self.physics_substeps
-        self._dispatched: set = set()
+        self.begun: set = set()     # robots ahead whose period has begun (dispatch)
         self._footprints = {n: footprint_m(s) for n, s in self._specs.items()}
         self._read_local_states()
         self.close_pairs: List[Tuple[str, str]] = self._pairs_that_could_touch()
@@ -354,7 +355,7 @@ class SplitPlantSim(ClosedOnExit):
         return spec
 
     def _require_open(self) -> None:
-        if not getattr(self, '_open', False):
+        if not self._open:
             raise ValueError('SplitPlantSim is closed')
 
     # ---- commands: the local world's at once, a worker's sent with its world's step ----
@@ -374,7 +375,7 @@ class SplitPlantSim(ClosedOnExit):
         self._command('brake', name, ())
 
     def _command(self, method: str, name: str, args: tuple) -> None:
-        if name in self._dispatched:
+        if name in self.begun:
             raise ValueError(f'{name}\'s period has begun (dispatch): its command for it '
                              f'cannot change')
         worker = self._remote.get(name)
@@ -395,10 +396,10 @@ class SplitPlantSim(ClosedOnExit):
         other robot shares its world with others and steps in ``step``."""
         self._require_open()
         self._spec(name)
-        if name in self.ahead and name not in self._dispatched:
+        if name in self.ahead and name not in self.begun:
             worker = self._remote[name]
             worker.send_step(worker.world_of[name])
-            self._dispatched.add(name)
+            self.begun.add(name)
 
     def step(self) -> None:
         """One control period in every world, the workers' in parallel with this one's."""
@@ -415,7 +416,7 @@ class SplitPlantSim(ClosedOnExit):
             while worker.in_flight:
                 self._states.update(worker.answer('states', self._answer_timeout_s))
                 worker.in_flight -= 1
-        self._dispatched.clear()
+        self.begun.clear()
         self._steps += 1
         self._read_local_states()
         self.close_pairs = self._pairs_that_could_touch()

@@ -98,7 +98,6 @@ class PlantNode(FormationNode):
         self._gc_hold = CollectorHold()   # real time: no collection inside a step (gc_hold)
         self._refused = {name: 0 for name in self.robots}   # commands refused
         self._late = {name: 0 for name in self.robots}      # lockstep steps without its command
-        self._dispatched = set()   # physics_ahead: robots whose period has begun
         self._warned_at = {}
         self._marker_every = (max(1, round(s.marker_period / s.control_period))
                               if s.marker_period > 0.0 else 0)
@@ -294,7 +293,7 @@ class PlantNode(FormationNode):
         """physics_ahead: a robot stepped ahead starts its period now, in the worker,
         while the other robots' commands are computed; a repeat for the same stamp comes
         too late for it."""
-        if robot in self._dispatched:
+        if robot in self.plant.begun:
             self._warn_throttled((robot, 'repeat'),
                                  f'{robot} sent a second command stamped '
                                  f'{lockstep.format_stamp(self._gate.stamp_ns)} s; with '
@@ -303,7 +302,6 @@ class PlantNode(FormationNode):
             return
         self._apply({robot: command})
         self.plant.dispatch(robot)
-        self._dispatched.add(robot)
 
     def _waited_for(self):
         stamp_ns = self._gate.stamp_ns
@@ -525,9 +523,9 @@ class PlantNode(FormationNode):
                 throttle_duration_sec=WARN_THROTTLE_S)
         if decision.resumed:
             self.get_logger().info(f'lockstep: commands from {decision.resumed} back on time')
-        self._apply({r: c for r, c in decision.commands.items() if r not in self._dispatched})
+        begun = getattr(self.plant, 'begun', ())      # physics_ahead: already applied
+        self._apply({r: c for r, c in decision.commands.items() if r not in begun})
         self._step()
-        self._dispatched.clear()
         if self._phase.phase != lockstep.STEPPING:    # final wait, or finished
             return
         if self._pauses_ns and self._step_index * self._period_ns >= self._pauses_ns[0]:
