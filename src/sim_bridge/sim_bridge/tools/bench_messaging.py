@@ -33,7 +33,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import platform
 import signal
 import subprocess
 import sys
@@ -47,6 +46,7 @@ from nav_msgs.msg import Odometry
 from formation_base import in_process
 from formation_base.in_process import FormationNode
 from sim_bridge.run import forked, scheduling
+from sim_bridge.tools import machine
 from rclpy.parameter import Parameter
 from rosgraph_msgs.msg import Clock
 from sensor_msgs.msg import JointState
@@ -344,7 +344,7 @@ def main(argv=None) -> int:
     if any(h not in HOSTINGS for h in hostings):
         parser.error(f'--hosting: comma-separated names of {", ".join(HOSTINGS)}, '
                      f'got {args.hosting!r}')
-    print(f'{platform.node()}, {os.cpu_count()} CPUs, load {os.getloadavg()}, '
+    print(f'{machine.describe(os.getloadavg())}, '
           f'executor {executor_kind()}, scheduling {scheduling.current_policy()}')
     print('| robots | hosting | processes | steps/s | real-time factor (T = 0.025 s) | ms per step '
           '| start-up [s] |')

@@ -9,13 +9,13 @@ import argparse
 import datetime
 import math
 import os
-import platform
 import time
 
 import pybullet as p
 
 from sim_bridge.physics.plant_sim import PlantSim, RobotSpec, RoughTerrainConfig, WorldConfig
 from sim_bridge.physics.split_plant import SplitPlantSim
+from sim_bridge.tools import machine
 
 
 def _specs(count: int) -> list:
@@ -149,8 +149,8 @@ def main(argv=None) -> int:
             print(table(rows[-1:]).splitlines()[-1], flush=True)
     load = os.getloadavg()
     header = (f'# PlantSim physics benchmark\n\n'
-              f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, {platform.node()}, '
-              f'{os.cpu_count()} CPUs, load average {load[0]:.2f} {load[1]:.2f} {load[2]:.2f} '
+              f'{datetime.datetime.now(datetime.timezone.utc):%Y-%m-%d %H:%M} UTC, '
+              f'{machine.describe(load)} '
               f'(the machine is shared: figures vary with other users\' load).\n'
               f'Control period 0.025 s, 6 physics sub-steps (1/240 s); {args.steps} periods per row '
               f'(best of 2), '

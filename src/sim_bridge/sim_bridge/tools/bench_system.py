@@ -29,7 +29,6 @@ import argparse
 import datetime
 import math
 import os
-import platform
 import re
 import shutil
 import signal
@@ -51,7 +50,7 @@ from sim_bridge.plant import config as plant_config
 from sim_bridge.plant.answer_timing import EVERY_ROBOT_ANSWERED
 from sim_bridge.run.launcher import COMPOSE_MODES, repo_root
 from sim_bridge.run.scenario import Scenario, load_scenario
-from sim_bridge.tools import bench_messaging, bench_physics
+from sim_bridge.tools import bench_messaging, bench_physics, machine
 
 MODE = 'cm_dynamics'             # inner loop of every robot (torques: the plant's effort input)
 SPEED_M_S = 2.0                  # leader's cruise speed
@@ -634,15 +633,19 @@ def write_report(path: Path, rows: List[Row], header: str, done: bool, total: in
     path.write_text('\n'.join(parts))
 
 
-def make_header(args, load_start, load_end, started: datetime.datetime) -> str:
+def make_header(args, load_start, load_end, started: datetime.datetime,
+                steal: Optional[float] = None) -> str:
+    """The report's title and machine: ``steal`` the share of CPU time the host took over
+    the bench (machine.steal_share; None until it ends)."""
     from formation_base.node_main import executor_kind
     end = (f'{load_end[0]:.2f} {load_end[1]:.2f} {load_end[2]:.2f}' if load_end
            else '(not finished)')
+    stolen = (f'; {machine.steal_text(steal)} over the bench' if load_end else '')
     return (f'# System benchmark\n\n'
-            f'{started:%Y-%m-%d %H:%M} UTC; {platform.node()}, {platform.platform()}, '
-            f'Python {platform.python_version()}, {os.cpu_count()} CPUs; load average at the '
+            f'{started:%Y-%m-%d %H:%M} UTC; {machine.describe()}; load average at the '
             f'start {load_start[0]:.2f} {load_start[1]:.2f} {load_start[2]:.2f}, at the end '
-            f'{end} (the machine may be shared: absolute rates vary with other load). '
+            f'{end}{stolen} (the machine may be shared: absolute rates vary with other load '
+            f'and with the processor). '
             f'Executor of every node process: {executor_kind()} (FORMATION_EXECUTOR); '
             f'CPU scheduling policy: the launcher\'s defaults, batch in lockstep (the '
             f'messaging floor too), in real time as started (--sched); '
@@ -782,6 +785,7 @@ def main(argv=None) -> int:
     run_root = args.run_root or repo_root() / 'runs' / f'bench-system-{started:%Y%m%d-%H%M%S}'
     run_root.mkdir(parents=True, exist_ok=True)
     load_start = os.getloadavg()
+    cpu_start = machine.cpu_times()
     rows: List[Row] = []
     total = len(args.cases)
     for index, case in enumerate(args.cases, start=1):
@@ -790,7 +794,8 @@ def main(argv=None) -> int:
         rows.append(row)
         print(f'[{index}/{total}] {case.describe()}: {summary_line(row)}', flush=True)
         write_report(args.out, rows, make_header(args, load_start, None, started), False, total)
-    header = make_header(args, load_start, os.getloadavg(), started)
+    header = make_header(args, load_start, os.getloadavg(), started,
+                         machine.steal_share(cpu_start, machine.cpu_times()))
     write_report(args.out, rows, header, True, total)
     print(args.out.read_text())
     print(f'bench: written to {args.out}; runs in {run_root}')
