@@ -3,7 +3,8 @@
 Why: the same bench on the same kind of 2-core machine has run 2 robots' physics alone
 at 11× in one hour and 31× in another. A rate means something only next to the
 processor it ran on and the share of time the hypervisor gave to others (*steal*, from
-/proc/stat), so every bench states both (Linux; elsewhere they read as unknown).
+/proc/stat): every bench names the processor, and the system bench the steal over its
+run (Linux; elsewhere they read as unknown).
 """
 from __future__ import annotations
 
