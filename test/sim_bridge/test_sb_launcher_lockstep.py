@@ -86,3 +86,18 @@ def test_physics_ahead_goes_to_the_plant_with_no_other_workers(tmp_path, monkeyp
     for bad in ('0', '3', 'two', '-1'):
         with pytest.raises(launcher.ScenarioError, match='--physics-ahead'):
             launcher.make_options(launcher.parse_args(base + ['--physics-ahead', bad]))
+
+
+def test_max_rtf_paces_the_plant_in_lockstep_only(tmp_path, monkeypatch):
+    monkeypatch.setenv('REPO_ROOT', str(Path(__file__).resolve().parents[2]))
+    base = ['quick', '--no-record', '--run-dir', str(tmp_path / 'run')]
+    opts = launcher.make_options(launcher.parse_args(base + ['--max-rtf', '2.5']))
+    assert launcher.launch_overrides(opts)['/plant']['ros__parameters'][
+        'max_real_time_factor'] == 2.5
+    assert 'max_real_time_factor' not in launcher.launch_overrides(
+        launcher.make_options(launcher.parse_args(base)))['/plant']['ros__parameters']
+    for bad in ('0', '-1', '1001', 'nan'):
+        with pytest.raises(launcher.ScenarioError, match='--max-rtf'):
+            launcher.make_options(launcher.parse_args(base + ['--max-rtf', bad]))
+    with pytest.raises(launcher.ScenarioError, match='--realtime'):
+        launcher.make_options(launcher.parse_args(base + ['--max-rtf', '1', '--realtime']))

@@ -18,8 +18,8 @@ FUZZ = [sys.executable, '-m', 'sim_bridge.tools.fuzz_surface', '--seed', '7',
 REFUSAL = re.compile(r'\] \[([^\]]+)\]: refused (\S+): .* \[([^;\]]+); (\d+) so far\]$')
 
 
-def _launch(repo_root, run_dir):
-    return subprocess.Popen(LAUNCH + ['--run-dir', str(run_dir)], cwd=repo_root,
+def _launch(repo_root, run_dir, *extra):
+    return subprocess.Popen(LAUNCH + ['--run-dir', str(run_dir), *extra], cwd=repo_root,
                             stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
                             env={**os.environ, 'REPO_ROOT': str(repo_root)})
 
@@ -30,7 +30,9 @@ def test_fuzzed_run_is_identical_to_a_clean_run(repo_root, tmp_path):
     out, _ = clean.communicate(timeout=120)
     assert clean.returncode == 0, out[-3000:]
 
-    fuzzed = _launch(repo_root, tmp_path / 'fuzzed')
+    # Paced to at least 10 s of wall time, so that the fuzzer reaches every node before the
+    # run ends however fast the machine steps (the results are the same at any pace).
+    fuzzed = _launch(repo_root, tmp_path / 'fuzzed', '--max-rtf', '0.3')
     fuzz = subprocess.run(FUZZ, cwd=repo_root, capture_output=True, text=True, timeout=120)
     out, _ = fuzzed.communicate(timeout=120)
     assert fuzzed.returncode == 0, out[-3000:] + fuzz.stdout[-3000:]

@@ -213,8 +213,9 @@ def test_switch_by_service_mid_run_reaches_the_new_formation(repo_root, tmp_path
     from sim_bridge.bag import decode, open_bag
 
     run_dir = tmp_path / 'run'
-    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', '30', '--run-dir', str(run_dir),
-                                      '--no-plots', '--quiet'],
+    # Paced (at least 10 s of wall time): the switch must come while the run is on.
+    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', '30', '--max-rtf', '3',
+                                      '--run-dir', str(run_dir), '--no-plots', '--quiet'],
                             cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env={**os.environ, 'REPO_ROOT': str(repo_root)})
     try:
@@ -252,8 +253,9 @@ def test_respawn_restarts_a_killed_node_with_the_formation_in_force(repo_root, t
     from formation_kinematics.formation_cli import FormationClient
 
     run_dir = tmp_path / 'run'
-    proc, _ = _start_launch(repo_root, run_dir, '--duration', '30', '--supervision',
-                            'respawn', '--respawn-delay', '0.5')
+    # Paced (at least 10 s of wall time): the restarted node is asked while the run is on.
+    proc, _ = _start_launch(repo_root, run_dir, '--duration', '30', '--max-rtf', '3',
+                            '--supervision', 'respawn', '--respawn-delay', '0.5')
     try:
         assert _wait_for_sim_time(ros_node, spin_until, 3)
         switched = FormationClient(ros_node, timeout=10.0).switch(

@@ -5,6 +5,7 @@ hogs that saturate every core; a node stopped for less than the stall limit chan
 nothing; a node stopped for longer ends the run with an error naming it.
 """
 import os
+import re
 import signal
 import subprocess
 import sys
@@ -32,9 +33,12 @@ def _launch(repo_root, run_dir, *args, timeout=400):
 
 
 def _start_launch(repo_root, run_dir, *args):
-    """Start a launch; returns (process, output lines so far) once it is simulating."""
-    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', DURATION, '--run-dir',
-                                      str(run_dir), '--no-plots', '--no-record', *args],
+    """Start a launch; returns (process, output lines so far) once it is simulating.
+    Paced to at least 4 s of wall time (--max-rtf 2), so that a node can be stopped in
+    the middle of the run however fast the machine steps."""
+    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', DURATION, '--max-rtf', '2',
+                                      '--run-dir', str(run_dir), '--no-plots', '--no-record',
+                                      *args],
                             cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=_env(repo_root))
     lines = []
@@ -114,15 +118,25 @@ def test_busy_machine_gives_the_same_run_and_both_say_fully_lockstep(repo_root, 
         assert report['outcome'] == 'completed' and report['policy'] == 'wait'
 
 
+def test_a_paced_run_keeps_its_pace_and_gives_the_same_run(repo_root, tmp_path, quiet_run):
+    """--max-rtf 4: the plant releases no state sooner than T / 4 after the last, so the
+    8 s take 2 s of stepping at least, whatever the machine; the results do not change."""
+    run_dir = tmp_path / 'paced'
+    result = _launch(repo_root, run_dir, '--max-rtf', '4', '--no-record')
+    assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
+    assert (run_dir / 'formation_errors.csv').read_text() == \
+        (quiet_run / 'formation_errors.csv').read_text()
+    stepping = re.search(r'stepping ([0-9.]+) s wall', _summary(run_dir))
+    assert stepping and float(stepping.group(1)) >= 0.95 * 8 / 4, _summary(run_dir)
+
+
 def test_a_node_stopped_shorter_than_the_stall_limit_changes_nothing(repo_root, tmp_path,
                                                                      quiet_run):
     run_dir = tmp_path / 'run'
     proc, lines = _start_launch(repo_root, run_dir, '--stall-timeout', '8')
     victim = _node_pid(run_dir, 'cm_dynamics.inner_loop_node', 'r2')
     try:
-        # A moment into the run: the whole 8 s can take under 2 s of wall time on a fast
-        # day (it did, with the discovery profile), so a longer wait may find it over.
-        time.sleep(0.2)
+        time.sleep(0.2)          # a moment into the run (paced: it lasts 4 s at least)
         os.kill(victim, signal.SIGSTOP)
         time.sleep(2.0)
     finally:

@@ -73,6 +73,7 @@ class NodeSettings:
     gui_leader: str = ''         # the robot the camera follows in 'leader' ('' = the first)
     physics_workers: int = 0     # processes stepping a share of the robots (SplitPlantSim)
     physics_ahead: int = 0       # the first robots, each in a world of its own in a worker
+    max_real_time_factor: float = 0.0   # lockstep: at most this fast against the wall; 0 = off
     hold_gc: bool = True         # real time: Python's cyclic collector off while stepping
 
 
@@ -132,6 +133,11 @@ def global_param_specs():
                   'worker as soon as its command is in, while the plant computes the others. '
                   'Robots of different worlds cannot touch. 0 = off; not with physics_workers',
                   0, 64),
+        ParamSpec('max_real_time_factor', 'double', 0.0,
+                  'lockstep: step at most this many times faster than real time (1 = real '
+                  'time), to watch a run live or to give tools time to reach its nodes; '
+                  'the results are the same at any pace. 0 = as fast as the commands come',
+                  0.0, 1000.0, runtime=True),
         ParamSpec('mode', 'string', 'lockstep',
                   'lockstep: step when every command for t_k is in; realtime: wall clock',
                   choices=MODES),
@@ -377,7 +383,7 @@ def _settings(values, specs):
         pause_at=tuple(sorted(v['pause_at'])), pause_timeout=v['pause_timeout'],
         gui=v['gui.enabled'], gui_follow=v['gui.follow'], gui_leader=v['gui.leader'],
         physics_workers=v['physics_workers'], physics_ahead=v['physics_ahead'],
-        hold_gc=v['realtime_hold_gc'])
+        max_real_time_factor=v['max_real_time_factor'], hold_gc=v['realtime_hold_gc'])
 
 
 def _bounds(values, params):

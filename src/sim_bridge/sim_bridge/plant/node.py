@@ -116,6 +116,9 @@ class PlantNode(FormationNode):
         self._stats = lockstep.RunStats(self._period_ns, self._wall_start)  # from t = 0 out
         self._wait_timer = None
         self._step_timer = None
+        self._max_rtf = s.max_real_time_factor   # lockstep pace; 0 = as fast as answered
+        self._released_at = None      # [s monotonic] the last state released (lockstep)
+        self._pace_timer = None       # max_real_time_factor: the next release, when due
         self._startup_timer = None
         self._last_progress = -math.inf
         if s.progress_period > 0.0:
@@ -221,6 +224,8 @@ class PlantNode(FormationNode):
                 self._gate.policy = value
             elif name == 'command_timeout':
                 self._watchdog.timeout_s = value
+            elif name == 'max_real_time_factor':
+                self._max_rtf = value
         if self._wait_timer is not None and not self._phase.finished:
             self._arm_wait_timer()
 
@@ -384,6 +389,7 @@ class PlantNode(FormationNode):
             return
         if self._step_index == 0:
             start_direct_delivery(chains_first=bool(self.settings.physics_ahead))   # the run begins
+        self._released_at = time.monotonic()
         self._publish_state()
         if not self._phase.finished:
             self._open_gate()
@@ -533,6 +539,28 @@ class PlantNode(FormationNode):
                 self._pauses_ns.pop(0)
             self._pause()
         else:
+            self._release_paced()
+
+    def _release_paced(self):
+        """max_real_time_factor: the next state goes out no sooner than T / factor of wall
+        time after the last one (a steady pace, no catching up after a pause or a wait);
+        at once without it. Only when states go out changes, never what they hold."""
+        if self._max_rtf > 0.0 and self._released_at is not None:
+            wait_s = (self._released_at + self.settings.control_period / self._max_rtf
+                      - time.monotonic())
+            if wait_s > 0.0:
+                if self._pace_timer is None:
+                    self._pace_timer = self.create_timer(wait_s, self._on_pace_timer,
+                                                         clock=self._steady)
+                else:
+                    self._pace_timer.timer_period_ns = max(1, round(wait_s * 1e9))
+                    self._pace_timer.reset()
+                return
+        self._release_state()
+
+    def _on_pace_timer(self):
+        self._pace_timer.cancel()
+        if not self._phase.finished:
             self._release_state()
 
     # ---- real time --------------------------------------------------------------------

@@ -9,6 +9,7 @@
                                 [--gui] [--gui-follow centroid|leader]
                                 [--foxglove [PORT]] [--foxglove-address ADDR]
                                 [--sched batch|normal] [--physics-ahead N|auto]
+                                [--max-rtf X]
 
 Starts the plant and, per robot, its reference node (leader_planner or virtual_robot), its
 kinematic_controller and its inner_loop: one process per node (``--compose none``, the
@@ -125,6 +126,7 @@ class RunOptions:
     chain_reference: Optional[str] = None   # --chain-reference: every virtual robot's option
     sched: Optional[str] = None   # --sched, else None: scheduling.launch_policy decides
     physics_ahead: Optional[int] = None   # --physics-ahead: the plant's physics_ahead
+    max_rtf: Optional[float] = None   # --max-rtf: the plant's max_real_time_factor
 
     @property
     def compose_label(self) -> str:
@@ -244,6 +246,8 @@ def launch_overrides(opts: RunOptions) -> dict:
         plant['pause_at'] = [float(e.time) for e in sc.events]
     if opts.stall_timeout is not None:
         plant['stall_timeout'] = float(opts.stall_timeout)
+    if opts.max_rtf is not None:
+        plant['max_real_time_factor'] = float(opts.max_rtf)
     if opts.physics_ahead is not None:     # its own worker: no other physics workers
         plant.update({'physics_ahead': opts.physics_ahead, 'physics_workers': 0})
     if opts.gui:
@@ -555,6 +559,10 @@ def parse_args(argv: Optional[List[str]]) -> argparse.Namespace:
                         'command is in (lockstep; fastest all in one process); auto: about '
                         'seven in ten; robots of different worlds cannot touch (default: the '
                         'scenario\'s, usually none)')
+    parser.add_argument('--max-rtf', type=float, metavar='X',
+                        help='lockstep: step at most X times faster than real time (1: '
+                        'real time, e.g. to watch a run live; the results are the same at '
+                        'any pace); default: as fast as the nodes answer')
     return parser.parse_args(argv)
 
 
@@ -653,7 +661,19 @@ def make_options(args: argparse.Namespace) -> RunOptions:
                       sched=args.sched,
                       physics_ahead=(None if args.physics_ahead is None else
                                      parse_physics_ahead(args.physics_ahead,
-                                                         len(scenario.robots))))
+                                                         len(scenario.robots))),
+                      max_rtf=check_max_rtf(args.max_rtf, args.realtime))
+
+
+def check_max_rtf(value: Optional[float], realtime: bool) -> Optional[float]:
+    """--max-rtf: a pace for lockstep, above 0 and at most 1000 (the plant's range)."""
+    if value is None:
+        return None
+    if realtime:
+        raise ScenarioError('--max-rtf paces lockstep; a --realtime run runs at real time')
+    if not (0.0 < value <= 1000.0):
+        raise ScenarioError(f'--max-rtf {value:g}: a factor above 0 and at most 1000')
+    return value
 
 
 def supervision_policy(args: argparse.Namespace, scenario: Scenario) -> SupervisionPolicy:

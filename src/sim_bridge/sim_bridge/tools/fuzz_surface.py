@@ -241,6 +241,9 @@ def bad_values(descriptor, current: ParameterValue, rng: random.Random) -> List[
         if descriptor.dynamic_typing and wrong in (ParameterType.PARAMETER_DOUBLE,
                                                    ParameterType.PARAMETER_INTEGER):
             continue   # a dynamically typed number may be given either way
+        if (descriptor.dynamic_typing and kind == ParameterType.PARAMETER_DOUBLE_ARRAY
+                and wrong == ParameterType.PARAMETER_INTEGER_ARRAY):
+            continue   # and so may a list of numbers ([1, 2] is a point as [1.0, 2.0] is)
         out.append((f'type {wrong}', _pv(wrong, value)))
     numeric = kind in (ParameterType.PARAMETER_DOUBLE, ParameterType.PARAMETER_INTEGER) \
         or descriptor.dynamic_typing and kind in (ParameterType.PARAMETER_DOUBLE,
