@@ -101,6 +101,7 @@ def foxglove_run(repo_root, tmp_path_factory):
     log = open(run_dir.parent / 'launch.log', 'w')
     launcher = subprocess.Popen(
         [sys.executable, '-m', 'sim_bridge.run.launcher', 'quick', '--duration', '10',
+         '--max-rtf', '2',      # 5 s of wall time at least: the client joins a running run
          '--foxglove', str(port), '--run-dir', str(run_dir), '--no-plots', '--quiet'],
         cwd=repo_root, stdout=log, stderr=subprocess.STDOUT,
         env={**os.environ, 'REPO_ROOT': str(repo_root)})

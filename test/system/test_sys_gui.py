@@ -59,8 +59,10 @@ def test_gui_window_shows_the_run_and_changes_nothing(repo_root, tmp_path, xvfb_
     assert result.returncode == 0, result.stdout[-3000:] + result.stderr[-3000:]
 
     gui = tmp_path / 'gui'
-    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', duration, '--gui', '--no-record',
-                                      '--no-plots', '--quiet', '--run-dir', str(gui)],
+    # Paced (3 s of wall time at least): the window is grabbed at two moments of the run.
+    proc = subprocess.Popen(LAUNCH + ['quick', '--duration', duration, '--gui', '--max-rtf',
+                                      '2', '--no-record', '--no-plots', '--quiet', '--run-dir',
+                                      str(gui)],
                             cwd=repo_root, stdout=subprocess.PIPE, stderr=subprocess.STDOUT,
                             text=True, env=_env(repo_root, DISPLAY=xvfb_display))
     shots = []
