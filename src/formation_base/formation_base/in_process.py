@@ -34,10 +34,10 @@ a real-time run that records a bag without it: the recorder must have every mess
 In lockstep delivery goes by rounds (what a round's callbacks publish waits for the next
 round), unless the plant steps robots ahead (its physics_ahead: a robot's command should
 come as soon as its own chain is through). In real time the plant's process delivers
-chains first (``start_direct_delivery``'s ``chains_first``): depth first, each state's chain through to its command before the
-next message, and what goes only to other processes after the chains (``flush`` at the
-way out sends what is still held); ``after_chains`` runs a node's job for bags and tools
-once the chains are through.
+chains first (``start_direct_delivery``'s ``chains_first``): depth first, each state's
+chain through to its command before the next message, and what goes only to other
+processes after the chains (``flush`` at the way out sends what is still held);
+``after_chains`` runs a node's job for bags and tools once the chains are through.
 """
 from __future__ import annotations
 

@@ -18,7 +18,8 @@ from sim_bridge.physics import load_schedule, terrain
 from sim_bridge.physics.uncertainty import UncertaintyConfig, load_factor, perturbed_pose
 from formation_base.robot import RobotParams
 from formation_base.stamps import period_to_ns
-from sim_bridge.plant.lockstep import DEFAULT_POLICY, DEFAULT_STALL_TIMEOUT_S, POLICIES
+from sim_bridge.plant.lockstep import (DEFAULT_POLICY, DEFAULT_STALL_TIMEOUT_S,
+                                      MAX_REAL_TIME_FACTOR, POLICIES)
 
 MODES = ('lockstep', 'realtime')
 SCHEDULES = load_schedule.KINDS
@@ -137,7 +138,7 @@ def global_param_specs():
                   'lockstep: step at most this many times faster than real time (1 = real '
                   'time), to watch a run live or to give tools time to reach its nodes; '
                   'the results are the same at any pace. 0 = as fast as the commands come',
-                  0.0, 1000.0, runtime=True),
+                  0.0, MAX_REAL_TIME_FACTOR, runtime=True),
         ParamSpec('mode', 'string', 'lockstep',
                   'lockstep: step when every command for t_k is in; realtime: wall clock',
                   choices=MODES),

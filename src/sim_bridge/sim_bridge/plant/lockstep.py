@@ -66,6 +66,9 @@ def check_stall_timeout(value):
     return _check_timeout('stall_timeout', value)
 
 
+MAX_REAL_TIME_FACTOR = 1000.0   # the plant's max_real_time_factor, and --max-rtf, at most
+
+
 def format_stamp(stamp_ns):
     """Stamp [ns] -> exact decimal seconds, e.g. 1250000000 -> '1.25', 0 -> '0'."""
     sec, frac = divmod(int(stamp_ns), 1_000_000_000)

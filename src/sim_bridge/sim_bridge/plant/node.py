@@ -118,7 +118,7 @@ class PlantNode(FormationNode):
         self._step_timer = None
         self._max_rtf = s.max_real_time_factor   # lockstep pace; 0 = as fast as answered
         self._released_at = None      # [s monotonic] the last state released (lockstep)
-        self._pace_timer = None       # max_real_time_factor: the next release, when due
+        self._pace_timer = None       # max_real_time_factor: the next release (lockstep)
         self._startup_timer = None
         self._last_progress = -math.inf
         if s.progress_period > 0.0:
@@ -349,6 +349,9 @@ class PlantNode(FormationNode):
         self._wait_timer = self.create_timer(self.settings.lockstep_timeout,
                                              self._on_wait_timer, clock=self._steady)
         self._wait_timer.cancel()
+        self._pace_timer = self.create_timer(self.settings.control_period,
+                                             self._on_pace_timer, clock=self._steady)
+        self._pace_timer.cancel()
         if self.settings.start_paused:
             self._pause()
         else:
@@ -448,10 +451,7 @@ class PlantNode(FormationNode):
         if due is None:
             self._wait_timer.cancel()
             return
-        period_ns = max(1_000_000, round((due - now) * 1e9))
-        if self._wait_timer.timer_period_ns != period_ns:
-            self._wait_timer.timer_period_ns = period_ns
-        self._wait_timer.reset()
+        _fire_in(self._wait_timer, max(1_000_000, round((due - now) * 1e9)))
 
     def _on_wait_timer(self):
         now = time.monotonic()
@@ -549,12 +549,7 @@ class PlantNode(FormationNode):
             wait_s = (self._released_at + self.settings.control_period / self._max_rtf
                       - time.monotonic())
             if wait_s > 0.0:
-                if self._pace_timer is None:
-                    self._pace_timer = self.create_timer(wait_s, self._on_pace_timer,
-                                                         clock=self._steady)
-                else:
-                    self._pace_timer.timer_period_ns = max(1, round(wait_s * 1e9))
-                    self._pace_timer.reset()
+                _fire_in(self._pace_timer, max(1, round(wait_s * 1e9)))
                 return
         self._release_state()
 
@@ -897,6 +892,14 @@ class PlantNode(FormationNode):
         gui, self._gui = getattr(self, '_gui', None), None
         if gui is not None:
             gui.close()
+
+
+def _fire_in(timer, period_ns: int) -> None:
+    """(Re)start a steady timer of the plant's so that it next fires ``period_ns`` from
+    now (its callback cancels it, or sets it again, when it should not repeat)."""
+    if timer.timer_period_ns != period_ns:
+        timer.timer_period_ns = period_ns
+    timer.reset()
 
 
 def main(args=None):

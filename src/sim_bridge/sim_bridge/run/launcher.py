@@ -66,7 +66,7 @@ from formation_base.container import IN_PROCESS_FLAG, ZEROED_FLAG
 from formation_base.interfaces import (ACTUATOR_FOR_MODE, CMD_VEL, INNER_LOOP_MODES, VIRTUAL_ODOM,
                                        chain_nodes, command_topic, robot_topic)
 from formation_kinematics.chain import CHAIN_REFERENCES
-from sim_bridge.plant.lockstep import check_stall_timeout
+from sim_bridge.plant.lockstep import MAX_REAL_TIME_FACTOR, check_stall_timeout
 from sim_bridge.run import forked, scheduling
 from sim_bridge.run.scenario import (Scenario, ScenarioError,
                                  load_scenario, resolve_scenario_path)
@@ -666,13 +666,15 @@ def make_options(args: argparse.Namespace) -> RunOptions:
 
 
 def check_max_rtf(value: Optional[float], realtime: bool) -> Optional[float]:
-    """--max-rtf: a pace for lockstep, above 0 and at most 1000 (the plant's range)."""
+    """--max-rtf: a pace for lockstep, above 0 and at most the plant's
+    MAX_REAL_TIME_FACTOR."""
     if value is None:
         return None
     if realtime:
         raise ScenarioError('--max-rtf paces lockstep; a --realtime run runs at real time')
-    if not (0.0 < value <= 1000.0):
-        raise ScenarioError(f'--max-rtf {value:g}: a factor above 0 and at most 1000')
+    if not (0.0 < value <= MAX_REAL_TIME_FACTOR):
+        raise ScenarioError(f'--max-rtf {value:g}: a factor above 0 and at most '
+                            f'{MAX_REAL_TIME_FACTOR:g}')
     return value
 
 
